@@ -1,9 +1,11 @@
-"""Speed and periodic state of the bundled networks, on one core.
+"""Speed and periodic state of the bundled networks: both integrators, one and two threads.
 
-    NUMBA_NUM_THREADS=1 python benchmarks/networks.py [sherwin55] [circle_of_willis] [aortic_bifurcation]
+    python benchmarks/networks.py [sherwin55] [circle_of_willis] [aortic_bifurcation]
 
 Resolution: the scenario files' own, cells of 1 mm (cell_size = 1e-3; vessels shorter
-than a few mm keep at least 3 cells), the solver's default CFL (printed).
+than a few mm keep at least 3 cells), each integrator's default CFL (printed).  Each
+network runs with each integrator on one thread, then with the default integrator on
+two threads; the 2-thread speed-up is the ratio of the median wall times per cycle.
 
 For sherwin55 and circle_of_willis it prints the number of cells, time steps per cardiac
 cycle, wall time per cycle, cell-updates per second (cells x steps / wall, the median over
@@ -19,11 +21,12 @@ import sys
 import time
 from pathlib import Path
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+os.environ.setdefault("NUMBA_NUM_THREADS", "2")
 
 import numpy as np  # noqa: E402
 
 from hemo_fmu import Simulation, load_scenario  # noqa: E402
+from hemo_fmu.integrators import DEFAULT_INTEGRATOR, INTEGRATORS  # noqa: E402
 from hemo_fmu.physics import MMHG  # noqa: E402
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -35,8 +38,11 @@ def _warm_up(model):
     sim.advance(20 * 1e-5)
 
 
-def measure(name, max_cycles=None):
+def measure(name, integrator=DEFAULT_INTEGRATOR, threads=1, max_cycles=None):
     model = load_scenario(SCENARIOS / f"{name}.toml")
+    model.run.integrator = integrator
+    model.run.cfl = INTEGRATORS[integrator].default_cfl
+    model.run.threads = threads
     _warm_up(model)
     sim = Simulation(model)
     stamps = [(time.perf_counter(), 0)]
@@ -49,7 +55,8 @@ def measure(name, max_cycles=None):
     steps = np.diff([n for _, n in stamps])
     cells = sim.layout.n_cells
     p_v1 = result.probe(result.probe_names[0], "P") / MMHG
-    return dict(name=name, cells=cells, steps_per_cycle=float(np.mean(steps)),
+    return dict(name=name, integrator=integrator, threads=threads, cfl=model.run.cfl,
+                cells=cells, steps_per_cycle=float(np.mean(steps)),
                 wall_per_cycle=float(np.median(walls)), wall_min=float(np.min(walls)),
                 updates_per_s=float(np.median(cells * steps / walls)),
                 cycles=result.cycles, converged=result.converged, tolerance=model.run.tolerance_mmHg,
@@ -57,26 +64,40 @@ def measure(name, max_cycles=None):
                 systolic=float(p_v1.max()), diastolic=float(p_v1.min()))
 
 
+def _report(m):
+    state = (f"periodic after {m['cycles']} cycles (max RMSE {m['difference']:.3g} mmHg < "
+             f"{m['tolerance']} mmHg)" if m["converged"] else
+             f"NOT periodic after {m['cycles']} cycles (max RMSE {m['difference']:.3g} mmHg, "
+             f"tolerance {m['tolerance']} mmHg)")
+    print(f"{m['name']} [{m['integrator']}, CFL {m['cfl']}, {m['threads']} thread(s)]: "
+          f"cells {m['cells']}, time steps per cycle {m['steps_per_cycle']:.0f}, wall time per "
+          f"cycle {m['wall_per_cycle']:.3f} s (median; fastest {m['wall_min']:.3f} s), "
+          f"cell-stage updates per second {m['updates_per_s']:.3g} (median); {state}; "
+          f"{m['probe']} pressure {m['systolic']:.1f}/{m['diastolic']:.1f} mmHg "
+          "(systolic/diastolic, last cycle)", flush=True)
+
+
 def main(argv):
     names = argv[1:] or [*NETWORKS, "aortic_bifurcation"]
-    from hemo_fmu.simulation import DEFAULT_CFL
     print(f"cores: {os.cpu_count()}, NUMBA_NUM_THREADS={os.environ['NUMBA_NUM_THREADS']}, "
-          f"cells of 1 mm (cell_size = 1e-3), CFL {DEFAULT_CFL} (the solver's default)")
+          f"cells of 1 mm (cell_size = 1e-3)")
     for name in names:
-        m = measure(name)
-        state = (f"periodic after {m['cycles']} cycles (max RMSE {m['difference']:.3g} mmHg < "
-                 f"{m['tolerance']} mmHg)" if m["converged"] else
-                 f"NOT periodic after {m['cycles']} cycles (max RMSE {m['difference']:.3g} mmHg, "
-                 f"tolerance {m['tolerance']} mmHg)")
         if name == "aortic_bifurcation":
-            print(f"{name}: {state}")
+            m = measure(name)
+            print(f"{name}: periodic after {m['cycles']} cycles "
+                  f"(converged: {m['converged']}, tolerance {m['tolerance']} mmHg)")
             continue
-        print(f"{name}: cells {m['cells']}, time steps per cycle {m['steps_per_cycle']:.0f}, "
-              f"wall time per cycle {m['wall_per_cycle']:.3f} s (median; fastest {m['wall_min']:.3f} s), "
-              f"cell-updates per second {m['updates_per_s']:.3g} (median); {state}; "
-              f"{m['probe']} pressure {m['systolic']:.1f}/{m['diastolic']:.1f} mmHg "
-              "(systolic/diastolic, last cycle)")
-        sys.stdout.flush()
+        one = {}
+        for integrator in INTEGRATORS:
+            one[integrator] = measure(name, integrator)
+            _report(one[integrator])
+        two = measure(name, DEFAULT_INTEGRATOR, threads=2)
+        _report(two)
+        print(f"{name}: 2-thread speed-up ({DEFAULT_INTEGRATOR}) "
+              f"{one[DEFAULT_INTEGRATOR]['wall_per_cycle'] / two['wall_per_cycle']:.2f}x; "
+              f"{DEFAULT_INTEGRATOR} vs ab2 on one thread "
+              f"{one['ab2']['wall_per_cycle'] / one[DEFAULT_INTEGRATOR]['wall_per_cycle']:.2f}x",
+              flush=True)
 
 
 if __name__ == "__main__":

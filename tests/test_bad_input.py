@@ -52,7 +52,13 @@ SCENARIO_CASES = {
     "unknown_probe_vessel": ("cca", 'vessel = "cca"\nposition = 0.063',
                              'vessel = "carotid"\nposition = 0.063', "probes[1].vessel",
                              "carotid"),
-    "cfl_above_limit": ("cca", "cfl = 0.25", "cfl = 0.9", "run.cfl", "cfl <="),
+    "cfl_above_limit": ("cca", "[run]\n", "[run]\ncfl = 0.95\n", "run.cfl", "cfl <="),
+    "cfl_above_ab2_limit": ("cca", "[run]\n", '[run]\nintegrator = "ab2"\ncfl = 0.3\n', "run.cfl",
+                            'integrator = "hancock"'),
+    "unknown_integrator": ("cca", "[run]\n", '[run]\nintegrator = "rk4"\n', "run.integrator",
+                           "hancock"),
+    "threads_not_an_integer": ("cca", "[run]\n", "[run]\nthreads = 1.5\n", "run.threads",
+                               "number of threads"),
     "waveform_missing": ("cca", CCA_WAVEFORM, 'waveform = { file = "data/nonexistent.dat" }',
                          "ports[0].waveform.file", "does not exist"),
     "waveform_not_numbers": ("cca", CCA_WAVEFORM, 'waveform = { file = "garbage.dat" }',
@@ -144,10 +150,10 @@ def test_cfl_above_limit_in_a_python_model():
                     lambda z: np.full(np.shape(z), 2e7))
     ports = [Port("in", "v", "proximal", "flow", waveform=Waveform("constant", amplitude=1e-6)),
              Port("out", "v", "distal", "reflective", Rt=0.0)]
-    model = Model("m", Blood(), [vessel], ports, run=RunControls(end_time=0.1, cfl=0.9))
+    model = Model("m", Blood(), [vessel], ports, run=RunControls(end_time=0.1, cfl=0.95))
     with pytest.raises(SimulationError) as info:
         Simulation(model)
-    _check_message(str(info.value), "run.cfl", "0.9")
+    _check_message(str(info.value), "run.cfl", "0.95")
 
 
 # ------------------------------------------------------------------------------------ CLI

@@ -73,8 +73,8 @@ def test_bad_parameter_at_initialisation_names_itself(fmus):
 
     inst = FmuInstance(fmus["aorta_test"], "init-err")
     with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
-        inst.initialize(cfl=0.9)
-    assert any("cfl = 0.9" in m[2] and m[0] == "error" for m in inst.messages)
+        inst.initialize(cfl=0.95)
+    assert any("cfl = 0.95" in m[2] and m[0] == "error" for m in inst.messages)
     inst.fmu.freeInstance()
 
 

@@ -73,7 +73,7 @@ def test_tree_state_includes_tunable_parameters(fmus):
         changed = _steps(inst, 0.02, 20, 1e-3, ["mid.P", "root.Q"])
         assert not np.array_equal(ref, changed)
         inst.set_state(state)
-        assert inst.get("cfl") == pytest.approx(0.25)
+        assert inst.get("cfl") == pytest.approx(0.9)
         assert np.array_equal(ref, _steps(inst, 0.02, 20, 1e-3, ["mid.P", "root.Q"]))
     finally:
         inst.free()

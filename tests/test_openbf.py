@@ -13,7 +13,9 @@ from hemo_fmu.model import DISTAL, PROXIMAL
 from hemo_fmu.openbf import (load_openbf, openbf_cells, openbf_lookup_table, openbf_wall_thickness,
                              read_yaml)
 from hemo_fmu.physics import MMHG, characteristic_impedance
-from hemo_fmu.simulation import DEFAULT_CFL
+from hemo_fmu.integrators import DEFAULT_INTEGRATOR, INTEGRATORS
+
+DEFAULT_LIMIT = INTEGRATORS[DEFAULT_INTEGRATOR].cfl_limit
 
 DATA = Path(__file__).resolve().parents[1] / "scenarios" / "data"
 CCA = DATA / "boileau2015_cca" / "cca.yaml"
@@ -51,7 +53,7 @@ def test_cca_maps_every_key():
     assert (outlet.R, outlet.R2, outlet.C) == (2.4875e8, 1.8697e9, 1.7529e-10)
     run = m.run
     assert run.max_cycles == 10 and run.tolerance_mmHg == 1.0
-    assert run.cfl == DEFAULT_CFL  # min(Ccfl = 0.9, our stable default)
+    assert run.cfl == 0.9  # openBF's Ccfl, within the default integrator's limit
     assert run.output_dt == pytest.approx(1.1 / 100)  # jump = 100 points per cycle
     assert [p.name for p in m.probes] == [v.name]
 
@@ -179,7 +181,12 @@ def test_rp_rd_taper_and_default_wall(tmp_path):
     assert _at(v.A0, v.length) == pytest.approx(math.pi * 0.7e-2 ** 2)
     h_d = float(openbf_wall_thickness(0.7e-2))
     assert _at(v.beta, v.length) == pytest.approx(math.sqrt(math.pi) * h_d * 500e3 / (math.pi * 0.7e-2 ** 2 * 0.75))
-    assert m.run.cfl == min(0.2, DEFAULT_CFL)  # a Ccfl below our default is kept
+    assert m.run.cfl == 0.2  # a Ccfl below the limit is kept
+
+
+def test_a_ccfl_above_the_integrators_limit_is_clamped_to_it(tmp_path):
+    m = load_openbf(_variant(tmp_path, lambda s: s.replace("  Ccfl: 0.9", "  Ccfl: 1.0")))
+    assert m.run.cfl == DEFAULT_LIMIT and m.run.integrator == DEFAULT_INTEGRATOR
 
 
 def test_impedance_matching_keeps_the_total_and_false_is_accepted_anywhere(tmp_path):

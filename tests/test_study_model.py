@@ -232,8 +232,8 @@ def test_foot_to_foot_pwv_is_the_wave_speed_in_a_long_non_reflecting_vessel():
 
 
 def test_a_cfl_override_above_the_limit_is_refused_before_running():
-    from hemo_fmu.simulation import CFL_LIMIT
+    from hemo_fmu.integrators import DEFAULT_INTEGRATOR, INTEGRATORS
     study = _study([{"name": "s", "type": "E", "values": [1.0]}])
-    study.run = {"cfl": CFL_LIMIT * 1.5}
+    study.run = {"cfl": INTEGRATORS[DEFAULT_INTEGRATOR].cfl_limit * 1.5}
     with pytest.raises(StudyError, match="run.cfl"):
         ScenarioRunner(study)

@@ -170,7 +170,7 @@ def write_sherwin55(tex, path):
                    comment)]
     out.append("[run]\nperiod = 1.0        # s (inflow period)\nmax_cycles = 30\n"
                "tolerance = 1.0     # mmHg: cycle-to-cycle max RMSE of pressure over the probes\n"
-               "output_dt = 1.0e-3  # s (cfl: the solver's default, simulation.DEFAULT_CFL)\n\n")
+               "output_dt = 1.0e-3  # s (cfl: the integrator's default, hemo_fmu.integrators)\n\n")
     for r in rows:
         out.append(
             f'[[vessels]]   # {r["n"]}: {_pretty(r["label"])}\n'
@@ -217,7 +217,7 @@ def write_circle_of_willis(tex, path):
                    comment)]
     out.append("[run]\nperiod = 1.0        # s (inflow period)\nmax_cycles = 30\n"
                "tolerance = 1.0     # mmHg: cycle-to-cycle max RMSE of pressure over the probes\n"
-               "output_dt = 1.0e-3  # s (cfl: the solver's default, simulation.DEFAULT_CFL)\n\n")
+               "output_dt = 1.0e-3  # s (cfl: the integrator's default, hemo_fmu.integrators)\n\n")
     for r in rows:
         out.append(
             f'[[vessels]]   # {r["n"]}: {_pretty(r["label"])}\n'

@@ -57,6 +57,11 @@ def cmd_run(args):
         if args.cycles < 1:
             raise ScenarioError(args.scenario, "--cycles", f"{args.cycles} is not >= 1", "give a positive number of cycles")
         model.run.max_cycles = args.cycles
+    if args.threads is not None:
+        if not 1 <= args.threads <= 256:
+            raise ScenarioError(args.scenario, "--threads", f"{args.threads} is not in 1..256",
+                                "give the number of threads that advance the vessels, e.g. 2")
+        model.run.threads = args.threads
     sim = Simulation(model, record_vessel=model.plot_vessel if args.plot else None)
     progress = None if args.quiet else ProgressBar(model.name)
     result = sim.run(progress=progress)
@@ -96,6 +101,9 @@ def build_parser():
     run.add_argument("--cycles", type=int, help="maximum number of cardiac cycles")
     run.add_argument("--plot", action="store_true", help="also write PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--threads", type=int, metavar="N",
+                     help="advance the vessels on N threads (default: the scenario's [run] "
+                          "threads, 1); results are bit-identical for any N")
     run.set_defaults(func=cmd_run)
     build = sub.add_parser("build", help="package a scenario (or all bundled models) as FMI 2.0 co-simulation FMUs")
     build.add_argument("scenario", nargs="?")

@@ -55,12 +55,16 @@ def _momentum_flux(A, Q, beta, rho):
     return Q * Q / A + beta * A * math.sqrt(A) / (3.0 * rho)
 
 
-# The per-step helpers are inlined into their caller (numba IR inlining), which removes the
-# call and reference-counting overhead of passing ~20 arrays per call; they then compile
-# with the caller's flags: fast-math without nnan/ninf (NaN checks must survive;
-# reassociation and FMA are welcome) and error_model="numpy" (x/0 gives inf/NaN, caught
-# by the health check, instead of a Python exception whose check stops vectorisation).
-_FAST = {"nsz", "arcp", "contract", "reassoc"}
+# The per-vessel helpers are inlined into their caller (numba IR inlining), which removes
+# the call and reference-counting overhead of passing ~20 arrays per call; the once-per-step
+# helpers (boundaries, characteristics, probes) are ordinary calls, so that their code is
+# compiled once (compile time and cache size). The kernels compile with few fast-math
+# flags: no nnan/ninf (NaN checks must survive), no reassoc/arcp (the serial and the
+# threaded kernel are two compilations, and only IEEE order of operations makes them give
+# bit-identical results; measured cost 2-3 %), FMA contraction allowed (the same source
+# expressions contract the same way); error_model="numpy" (x/0 gives inf/NaN, caught by the
+# health check, instead of a Python exception whose check stops vectorisation).
+_FAST = {"nsz", "contract"}
 _U = numba.uint64  # hot-loop index type (see _limited_slopes)
 
 
@@ -267,7 +271,7 @@ def spatial_operator(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
     return dt
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out):
     """Outgoing invariant at every vessel end, traced back along its characteristic.
 
@@ -303,10 +307,13 @@ def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out):
         else:
             w2 = sgn * Q[i2] / A[i2] + 4.0 * (wave_speed(A[i2], cp[C_BETA, i2], rho) - cp[C_C0, i2])
             w = w1 + (w2 - w1) * (foot - 0.5 * dz) / dz
-        w_out[e] = w + 4.0 * c0_e
+        # friction acts along the characteristic too: dw/dt = s du/dt = -s K_R u / A, taken
+        # at the end cell; without it the traced state lags the flux by O(dt) in steady flow
+        a1 = A[i1]
+        w_out[e] = w + 4.0 * c0_e - dt * sgn * cp[C_KR, i1] * Q[i1] / (a1 * a1)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq):
     """(A, Q) at every probe: the blend (1-w) X[i0] + w X[i1] of two points, where a point
     index >= 0 is a cell and < 0 the boundary state of end -index-1."""
@@ -328,7 +335,7 @@ def _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq):
         aq[p, 1] = q
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _write_sample(theta, aq_old, aq_new, pr_par, out, k):
     """Sample k of every probe, linear in time between the states before and after a step."""
     for p in range(aq_old.shape[0]):
@@ -340,7 +347,7 @@ def _write_sample(theta, aq_old, aq_new, pr_par, out, k):
         out[k, p, 3] = q / a
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _record_fields(field_cells, A, Q, fieldA, fieldQ, k):
     if fieldA.shape[0] > k:
         for m in range(field_cells.shape[0]):
@@ -348,11 +355,11 @@ def _record_fields(field_cells, A, Q, fieldA, fieldQ, k):
             fieldQ[k, m] = Q[field_cells[m]]
 
 
-@numba.njit(cache=True, inline="always")
-def _solve_boundaries(t_new, w_out, UbA, UbQ, ep, ekind, pstate, node_ptr, node_end,
+@numba.njit(cache=True)
+def _solve_boundaries(t_new, w_out, UbA, UbQ, ep, ekind, p_cap, node_ptr, node_end,
                       wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, res, info):
     """New boundary state at every end from its outgoing invariant: ports, then all junctions."""
-    status = _ports.solve_ports(t_new, w_out, UbA, UbQ, ep, ekind, pstate,
+    status = _ports.solve_ports(t_new, w_out, UbA, UbQ, ep, ekind, p_cap,
                                 wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, info)
     if status != OK:
         return status
@@ -360,30 +367,311 @@ def _solve_boundaries(t_new, w_out, UbA, UbQ, ep, ekind, pstate, node_ptr, node_
                                       rho, res, info)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
-def advance(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
-            A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, clock, vol, pstate,
-            cp, fp, ep, ekind, vstart, vn,
-            node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par,
-            pr_i, pr_w, pr_par, samples, field_cells, fieldA, fieldQ,
-            work, info):
-    """Advance the network from ``clock[0]`` to exactly ``t_end``.
+# ---------------------------------------------------------------- MUSCL-Hancock
+@numba.njit(cache=True, inline="always")
+def _cell_speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho):
+    """max(|u| + c) over one vessel's cells and its two boundary states."""
+    lam = 0.0
+    for i in range(s, s + n):
+        a = A[i]
+        sp = abs(Q[i] / a) + wave_speed(a, cp[C_BETA, i], rho)
+        if not (sp <= lam):  # also catches NaN
+            lam = sp
+    for e in (e0, e0 + 1):
+        i = s if e == e0 else s + n - 1
+        a = UbA[e]
+        sp = abs(UbQ[e] / a) + wave_speed(a, cp[C_BETA, i], rho)
+        if not (sp <= lam):
+            lam = sp
+    return lam
 
-    ``clock`` = [t, dt_prev, steps_taken, bootstrapped]; ``vol[e]`` accumulates
-    the volume through end e in the vessel's direction (the time integral of the
-    boundary face flux with the AB2 weights the update used, so that volume
-    bookkeeping is exact).  Samples are taken at ``sample_t0 + k*sample_dt`` for
-    k < n_samples; ``info`` returns [where, status, extra-int] and ``work`` holds
-    scratch arrays.  Returns the status code (0 = OK).
 
-    A step: the face fluxes of U^n and the CFL dt; the outgoing invariants traced
-    in U^n; one in-place pass per vessel forming Phi^n and applying AB2; the port
-    volumes and states; the new boundary states from the ports and junctions.
+@numba.njit(cache=True, inline="always")
+def _hancock_half_step(A, Q, cp, beta_f, a0_f, s, n, f0, rho, dt, dev, slopeA, slopeQ, hA, hQ):
+    """Hancock predictor: the change of each cell's edge states over dt/2.
+
+    Both edges of cell i move by (dt/2) [-(F(U_i^+) - F(U_i^-))/dz + S(U_i)], the rate of
+    the cell evaluated with its own reconstructed edge states.  In a uniform vessel the
+    flux difference is taken through the Jacobian at the cell centre, J(U_i) (U^+ - U^-)
+    with dF2/dA = c^2 - u^2 and dF2/dQ = 2u (second order like the exact difference, at
+    one division and one square root per cell instead of three and two).  A tapered
+    vessel keeps the exact difference: at rest it cancels the taper source, so the step
+    stays well balanced.
     """
+    inv_dz = 1.0 / cp[C_DZ, s]
+    half_dt = 0.5 * dt
+    kr = cp[C_KR]
+    su, fu, one = _U(s), _U(f0), _U(1)
+    if cp[C_TAPER, s] == 0.0:
+        k2 = beta_f[f0] * (0.5 / rho)  # c^2 = k2 sqrt(A)
+        h = half_dt * inv_dz
+        for j in range(_U(n)):
+            i = su + j
+            a = A[i]
+            u = Q[i] / a
+            c2 = k2 * math.sqrt(a)
+            hA[i] = -h * slopeQ[i]
+            hQ[i] = -h * ((c2 - u * u) * slopeA[i] + 2.0 * u * slopeQ[i]) - half_dt * kr[i] * u
+        return
+    inv_rho = 1.0 / rho
+    for j in range(_U(n)):
+        i = su + j
+        f = fu + j
+        aM = a0_f[f] + dev[i] - 0.5 * slopeA[i]
+        aP = a0_f[f + one] + dev[i] + 0.5 * slopeA[i]
+        qM = Q[i] - 0.5 * slopeQ[i]
+        qP = Q[i] + 0.5 * slopeQ[i]
+        a = A[i]
+        src = -kr[i] * Q[i] / a + _taper_source(a, cp, i, inv_rho)
+        hA[i] = -half_dt * slopeQ[i] * inv_dz
+        hQ[i] = half_dt * ((_momentum_flux(aM, qM, beta_f[f], rho)
+                            - _momentum_flux(aP, qP, beta_f[f + one], rho)) * inv_dz + src)
+
+
+@numba.njit(cache=True, inline="always")
+def _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
+                         FA, FQ, LAM, SUB):
+    """Rusanov flux of each interior face from the predicted (t + dt/2) edge states."""
+    su, fu, one = _U(s), _U(f0), _U(1)
+    for j in range(_U(n) - one):
+        iL = su + j
+        iR = iL + one
+        f = fu + j + one
+        a0 = a0_f[f]
+        fa, fq, lam, margin = _rusanov_face(
+            a0 + dev[iL] + 0.5 * slopeA[iL] + hA[iL], Q[iL] + 0.5 * slopeQ[iL] + hQ[iL],
+            a0 + dev[iR] - 0.5 * slopeA[iR] + hA[iR], Q[iR] - 0.5 * slopeQ[iR] + hQ[iR],
+            beta_f[f], rho)
+        FA[f] = fa
+        FQ[f] = fq
+        LAM[f] = lam
+        SUB[f] = margin
+
+
+@numba.njit(cache=True, inline="always")
+def _hancock_update(A, Q, cp, s, n, f0, rho, dt, FA, FQ, hA, hQ):
+    """U^{n+1} = U^n - dt/dz (F_{i+1/2} - F_{i-1/2}) + dt S(U^{n+1/2})."""
+    dt_dz = dt / cp[C_DZ, s]
+    kr = cp[C_KR]
+    tapered = cp[C_TAPER, s] != 0.0
+    inv_rho = 1.0 / rho
+    su, fu, one = _U(s), _U(f0), _U(1)
+    for j in range(_U(n)):
+        i = su + j
+        f = fu + j
+        a_half = A[i] + hA[i]
+        q_half = Q[i] + hQ[i]
+        src = -kr[i] * q_half / a_half
+        if tapered:
+            src += _taper_source(a_half, cp, i, inv_rho)
+        A[i] -= dt_dz * (FA[f + one] - FA[f])
+        Q[i] += -dt_dz * (FQ[f + one] - FQ[f]) + dt * src
+
+
+@numba.njit(cache=True, inline="always")
+def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp, vstart,
+                    vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v):
+    """One MUSCL-Hancock step of vessel v; lam_v[v] = its largest face speed (-1 if unhealthy).
+
+    The slopes of the end cells use the boundary states at t; the boundary faces carry the
+    physical flux of the boundary states at t + dt/2 (solved from characteristics traced
+    in U^n before the step), time-centred like the Hancock interior fluxes, and the port
+    volumes are dt times that flux: exactly the volume the update moved.  (A trapezoid of
+    the states at t and t + dt would lag the boundary by a step and leave a weakly damped
+    two-step mode at the ends, measured as a 1e-5 noise floor in a steady Poiseuille run.)
+    """
+    s = vstart[v]
+    n = vn[v]
+    f0 = s + v
+    e0 = 2 * v
+    a0_c = cp[C_A0]
+    beta_f = fp[F_BETA]
+    a0_f = fp[F_A0]
+    _limited_slopes(A, Q, UbA_old, UbQ_old, a0_c, a0_f, s, n, f0, e0, dev, slopeA, slopeQ)
+    _hancock_half_step(A, Q, cp, beta_f, a0_f, s, n, f0, rho, dt, dev, slopeA, slopeQ, hA, hQ)
+    _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
+                         FA, FQ, LAM, SUB)
+    for e, f in ((e0, f0), (e0 + 1, f0 + n)):
+        FA[f] = UbQ_half[e]
+        FQ[f] = _momentum_flux(UbA_half[e], UbQ_half[e], beta_f[f], rho)
+    lam = _face_health(f0, n, LAM, SUB)
+    lam_v[v] = lam
+    if lam < 0.0:
+        return
+    _hancock_update(A, Q, cp, s, n, f0, rho, dt, FA, FQ, hA, hQ)
+    # a vessel of one cell has no interior face: its speed comes from the cell itself
+    if n == 1:
+        lam_v[v] = _cell_speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho)
+
+
+@numba.njit(cache=True, inline="always")
+def _hancock_vessels(groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
+                     vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v):
+    """Every vessel's step; vessel groups run in parallel where the caller is parallel.
+
+    Each vessel touches only its own cells and faces, so the result does not depend on
+    how the groups are spread over threads (bit-identical for any thread count).
+    """
+    for g in numba.prange(groups.shape[0] - 1):
+        for v in range(groups[g], groups[g + 1]):
+            _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
+                            vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB,
+                            lam_v)
+
+
+@numba.njit(cache=True)
+def _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
+    """min over vessels of dz / lam (the time step at Courant number 1), or 0 when a vessel
+    reported an unhealthy state (info then names the cell)."""
+    dt1 = 1e300
+    for v in range(vstart.shape[0]):
+        lam = lam_v[v]
+        if not (lam > 0.0):
+            _locate_bad_cell(A, Q, cp, rho, info)
+            return 0.0
+        d = cp[C_DZ, vstart[v]] / lam
+        if d < dt1:
+            dt1 = d
+    return dt1
+
+
+@numba.njit(cache=True, inline="always")
+def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
+    """One MUSCL-Hancock step (entered with the outgoing invariants of U^n over dt in w_out).
+
+    Returns the Courant-1 time step of the new state's faces (the next step's dt / cfl),
+    or 0 on failure with info set.
+    """
+    A, Q, UbA, UbQ, _, _, _, vol, pstate = state
+    cp, fp, vstart, vn, groups = geom
+    ep, ekind, node_ptr, node_end = net
+    wf_kind, wf_ptr, wf_t, wf_v, wf_par = wf
     NE = UbA.shape[0]
-    slopeA, slopeQ, PhiA, PhiQ, A_old, Q_old, dev = work[:7]
+    slopeA, slopeQ, hA, hQ, dev = work[0], work[1], work[2], work[3], work[6]
     FA, FQ, LAM, SUB = work[7], work[8], work[9], work[10]
     w_out, UbQ_old, res = work[11], work[12], work[13]
+    UbA_old, p_cap, lam_v = work[16], work[17], work[18]
+    w_half, UbA_half, UbQ_half = work[19], work[20], work[21]
+    for e in range(NE):
+        UbA_old[e] = UbA[e]
+        UbQ_old[e] = UbQ[e]
+        UbA_half[e] = UbA[e]
+        UbQ_half[e] = UbQ[e]
+    # the boundary states at t + dt/2 (fluxes) and t + dt (the next step's slopes)
+    _outgoing_invariants(A, Q, UbA_old, UbQ_old, cp, ep, vstart, vn, rho, 0.5 * dt, w_half)
+    _ports.predict_capacitor_pressures(0.5 * dt, UbQ_old, ep, ekind, pstate, p_cap)
+    status = _solve_boundaries(t + 0.5 * dt, w_half, UbA_half, UbQ_half, ep, ekind, p_cap,
+                               node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho,
+                               res, info)
+    if status != OK:
+        return 0.0
+    _ports.predict_capacitor_pressures(dt, UbQ_old, ep, ekind, pstate, p_cap)
+    status = _solve_boundaries(t + dt, w_out, UbA, UbQ, ep, ekind, p_cap, node_ptr, node_end,
+                               wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, res, info)
+    if status != OK:
+        return 0.0
+    _hancock_vessels(groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
+                     vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v)
+    dt1 = _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info)
+    if dt1 == 0.0:
+        return 0.0
+    for e in range(NE):
+        dv = dt * UbQ_half[e]
+        vol[e] += dv
+        _ports.integrate_port_state(e, dv, dt, ekind, ep, pstate)
+    return dt1
+
+
+@numba.njit(cache=True)
+def _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, info):
+    """Courant-1 time step of the current cells and boundary states (the first Hancock step)."""
+    dt1 = 1e300
+    for v in range(vstart.shape[0]):
+        lam = _cell_speed_max(A, Q, UbA, UbQ, cp, vstart[v], vn[v], 2 * v, rho)
+        if not (lam > 0.0 and lam < 1e300):
+            _locate_bad_cell(A, Q, cp, rho, info)
+            return 0.0
+        d = cp[C_DZ, vstart[v]] / lam
+        if d < dt1:
+            dt1 = d
+    return dt1
+
+
+# ---------------------------------------------------------------- AB2
+@numba.njit(cache=True, inline="always")
+def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
+    """One AB2 step (Heun on the first), entered with the face fluxes of U^n in FA/FQ and
+    the outgoing invariants in w_out; ends with the boundary states at t + dt."""
+    A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, clock, vol, pstate = state
+    cp, fp, vstart, vn, groups = geom
+    ep, ekind, node_ptr, node_end = net
+    wf_kind, wf_ptr, wf_t, wf_v, wf_par = wf
+    NE = UbA.shape[0]
+    FA, FQ = work[7], work[8]
+    w_out, UbQ_old, res = work[11], work[12], work[13]
+    for e in range(NE):
+        UbQ_old[e] = UbQ[e]
+    if clock[3] == 0.0:
+        status = _heun_bootstrap(t, dt, A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, vol, pstate,
+                                 cp, fp, ep, ekind, vstart, vn, node_ptr, node_end,
+                                 wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, cfl, work, info)
+        if status != OK:
+            return status
+        clock[3] = 1.0
+    else:
+        r = dt / clock[1]
+        c1 = 1.0 + 0.5 * r
+        c2 = -0.5 * r
+        for v in range(vstart.shape[0]):
+            _ab2_update(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, FA, FQ,
+                        PhiA_prev, PhiQ_prev, dt, c1, c2)
+        for e in range(NE):
+            dv = dt * (c1 * UbQ_old[e] + c2 * pstate[_ports.S_QPREV, e])
+            vol[e] += dv
+            _ports.integrate_port_state(e, dv, dt, ekind, ep, pstate)
+    for e in range(NE):
+        pstate[_ports.S_QPREV, e] = UbQ_old[e]
+    return _solve_boundaries(t + dt, w_out, UbA, UbQ, ep, ekind, pstate[_ports.S_PC],
+                             node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho,
+                             res, info)
+
+
+# ---------------------------------------------------------------- the time loop
+# Integrator codes (hemo_fmu.integrators maps names and CFL limits to them).
+INT_AB2, INT_HANCOCK = 0, 1
+
+
+@numba.njit(cache=True, inline="always")
+def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+                  state, geom, net, wf, probes, work, info):
+    """Advance the network from ``clock[0]`` to exactly ``t_end``.
+
+    ``clock`` = [t, dt_prev, steps_taken, started, dt_courant1]; ``vol[e]`` accumulates
+    the volume through end e in the vessel's direction (the time integral of the
+    boundary face flux with the weights the update used, so that volume bookkeeping is
+    exact).  Samples are taken at ``sample_t0 + k*sample_dt`` for k < n_samples;
+    ``info`` returns [where, status, extra-int] and ``work`` holds scratch arrays.
+    Returns the status code (0 = OK).
+
+    The arrays come grouped by role: ``state`` (what evolves: A, Q, UbA, UbQ, PhiA_prev,
+    PhiQ_prev, clock, vol, pstate), ``geom`` (cp, fp, vstart, vn, vessel groups), ``net``
+    (ep, ekind, node_ptr, node_end), ``wf`` (the waveform tables) and ``probes`` (pr_i,
+    pr_w, pr_par and the output arrays samples, field_cells, fieldA, fieldQ).
+
+    AB2 step: the face fluxes of U^n and the CFL dt; the outgoing invariants traced in
+    U^n; one in-place pass per vessel forming Phi^n and applying AB2; the port volumes
+    and states; the new boundary states from the ports and junctions.
+    Hancock step: dt from the last step's face speeds; the outgoing invariants traced in
+    U^n; the boundary states at t + dt; one pass per vessel (predictor, fluxes, update);
+    the port volumes and states.
+    """
+    A, Q, UbA, UbQ, _, _, clock, _, _ = state
+    cp, fp, vstart, vn, _ = geom
+    ep = net[0]
+    pr_i, pr_w, pr_par, samples, field_cells, fieldA, fieldQ = probes
+    slopeA, slopeQ, dev = work[0], work[1], work[6]
+    FA, FQ, LAM, SUB = work[7], work[8], work[9], work[10]
+    w_out = work[11]
     aq_old = work[14].reshape((-1, 2))
     aq_new = work[15].reshape((-1, 2))
     k_sample = 0
@@ -396,13 +684,21 @@ def advance(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
     steps = 0
     while clock[0] < t_end - 1e-14 * max(1.0, abs(t_end)):
         t = clock[0]
-        dt = spatial_fluxes(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
-                            dev, slopeA, slopeQ, FA, FQ, LAM, SUB, info)
-        if info[1] != OK:
-            return info[1]
-        # smooth growth keeps variable-step AB2 stable after a shortened step
-        if clock[3] > 0.0 and dt > 1.25 * clock[1]:
-            dt = 1.25 * clock[1]
+        if integrator == INT_HANCOCK:
+            if clock[3] == 0.0:
+                clock[4] = _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, info)
+                if clock[4] == 0.0:
+                    return info[1]
+                clock[3] = 1.0
+            dt = cfl * clock[4]
+        else:
+            dt = spatial_fluxes(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
+                                dev, slopeA, slopeQ, FA, FQ, LAM, SUB, info)
+            if info[1] != OK:
+                return info[1]
+            # smooth growth keeps variable-step AB2 stable after a shortened step
+            if clock[3] > 0.0 and dt > 1.25 * clock[1]:
+                dt = 1.25 * clock[1]
         remaining = t_end - t
         if dt >= remaining:
             dt = remaining
@@ -412,32 +708,15 @@ def advance(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
         if sampling:
             _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq_old)
         _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out)
-        for e in range(NE):
-            UbQ_old[e] = UbQ[e]
-        if clock[3] == 0.0:
-            status = _heun_bootstrap(t, dt, A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, vol, pstate,
-                                     cp, fp, ep, ekind, vstart, vn, node_ptr, node_end,
-                                     wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, cfl, work, info)
+        if integrator == INT_HANCOCK:
+            dt1 = _hancock_step(t, dt, state, geom, net, wf, rho, work, info)
+            if dt1 == 0.0:
+                return info[1]
+            clock[4] = dt1
+        else:
+            status = _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info)
             if status != OK:
                 return status
-            clock[3] = 1.0
-        else:
-            r = dt / clock[1]
-            c1 = 1.0 + 0.5 * r
-            c2 = -0.5 * r
-            for v in range(vstart.shape[0]):
-                _ab2_update(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, FA, FQ,
-                            PhiA_prev, PhiQ_prev, dt, c1, c2)
-            for e in range(NE):
-                dv = dt * (c1 * UbQ_old[e] + c2 * pstate[_ports.S_QPREV, e])
-                vol[e] += dv
-                _ports.integrate_port_state(e, dv, dt, ekind, ep, pstate)
-        for e in range(NE):
-            pstate[_ports.S_QPREV, e] = UbQ_old[e]
-        status = _solve_boundaries(t + dt, w_out, UbA, UbQ, ep, ekind, pstate, node_ptr,
-                                   node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, res, info)
-        if status != OK:
-            return status
         clock[0] = t + dt
         clock[1] = dt
         clock[2] += 1.0
@@ -458,7 +737,23 @@ def advance(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
     return OK
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def advance(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+            state, geom, net, wf, probes, work, info):
+    """The time loop on one thread (see _advance_body)."""
+    return _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl,
+                         rho, state, geom, net, wf, probes, work, info)
+
+
+@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+def advance_threads(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+                    state, geom, net, wf, probes, work, info):
+    """The time loop with the vessel groups on numba's threads (compiled on first use)."""
+    return _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl,
+                         rho, state, geom, net, wf, probes, work, info)
+
+
+@numba.njit(cache=True)
 def _heun_bootstrap(t, dt, A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, vol, pstate,
                     cp, fp, ep, ekind, vstart, vn, node_ptr, node_end,
                     wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, cfl, work, info):
@@ -480,8 +775,9 @@ def _heun_bootstrap(t, dt, A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, vol, pstate,
         A[i] = A_old[i] + dt * PhiA_prev[i]
         Q[i] = Q_old[i] + dt * PhiQ_prev[i]
     # predictor boundary states at t + dt (port states are still those of t)
-    status = _solve_boundaries(t + dt, w_out, UbA, UbQ, ep, ekind, pstate, node_ptr, node_end,
-                               wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, res, info)
+    status = _solve_boundaries(t + dt, w_out, UbA, UbQ, ep, ekind, pstate[_ports.S_PC],
+                               node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho,
+                               res, info)
     if status != OK:
         return status
     spatial_operator(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
@@ -498,11 +794,13 @@ def _heun_bootstrap(t, dt, A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, vol, pstate,
     return OK
 
 
-def allocate_work(n_cells, n_faces, n_ends, n_probes):
+def allocate_work(n_cells, n_faces, n_ends, n_probes, n_vessels):
     """Scratch arrays for ``advance`` (allocated once, reused every call).
 
     A tuple of separate contiguous arrays (7 per cell, 4 per face, 3 per end, 2 for
-    the probes), so that numba knows every one is contiguous and vectorises the loops.
+    the probes, 2 more per end, 1 per vessel, 3 more per end), so that numba knows every one is
+    contiguous and vectorises the loops.
     """
-    sizes = [n_cells] * 7 + [n_faces] * 4 + [n_ends] * 3 + [2 * max(1, n_probes)] * 2
+    sizes = ([n_cells] * 7 + [n_faces] * 4 + [n_ends] * 3 + [2 * max(1, n_probes)] * 2
+             + [n_ends] * 2 + [n_vessels] + [n_ends] * 3)
     return tuple(np.zeros(n) for n in sizes), np.zeros(4, dtype=np.int64)

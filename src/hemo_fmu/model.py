@@ -91,7 +91,9 @@ class RunControls:
     period: float = 1.0  # s
     max_cycles: int = 20
     tolerance_mmHg: float = 1.0  # cycle-to-cycle max RMSE of pressure
-    cfl: float = 0.25  # the measured linear stability limit (simulation.CFL_LIMIT)
+    cfl: float = 0.9  # Courant number; limits per integrator in hemo_fmu.integrators
+    integrator: str = "hancock"  # "hancock" | "ab2" (hemo_fmu.integrators)
+    threads: int = 1  # vessel groups advanced in parallel inside the kernel
     output_dt: float = 1.0e-3  # s between samples
     end_time: float | None = None  # a transient run of fixed length instead of cycles
 

@@ -21,11 +21,10 @@ Top level
 blood
     rho, mu                 Blood (kg/m^3, Pa s)
 solver
-    Ccfl                    openBF's Courant number (0.9 is for openBF's own MUSCL/Heun
-                            scheme).  Rule: ``cfl = min(Ccfl, simulation.DEFAULT_CFL)``, so a
-                            model never asks this solver (MUSCL/Rusanov/AB2, whose measured
-                            stability limit is simulation.CFL_LIMIT) for more than its
-                            stable default; a smaller Ccfl is kept.  Ccfl must be in (0, 1].
+    Ccfl                    openBF's Courant number, kept up to the measured stability limit
+                            of the default integrator (MUSCL-Hancock: 0.9, see
+                            hemo_fmu.integrators): ``cfl = min(Ccfl, limit)``.  Ccfl must be
+                            in (0, 1].
     cycles                  RunControls.max_cycles
     jump                    time points saved per cycle -> output_dt = period / jump
                             (default 100, as openBF)
@@ -94,7 +93,7 @@ from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunCo
                     Waveform)
 from .physics import characteristic_impedance
 from .scenario import _check_ends, _check_vessel_values, _Reader, read_waveform_table
-from .simulation import DEFAULT_CFL
+from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS
 
 _TOP_KEYS = {"project_name", "inlet_file", "write_results", "blood", "solver", "network"}
 _BLOOD_KEYS = {"rho", "mu"}
@@ -420,7 +419,8 @@ def load_openbf(path) -> Model:
     probes = [Probe(name=v.name, vessel=v.name, position=0.5 * v.length)
               for v, r in zip(vessels, tables) if r.boolean("to_save", True)]
     run = RunControls(period=period, max_cycles=cycles, tolerance_mmHg=tolerance,
-                      cfl=min(Ccfl, DEFAULT_CFL), output_dt=period / jump)
+                      cfl=min(Ccfl, INTEGRATORS[DEFAULT_INTEGRATOR].cfl_limit),
+                      integrator=DEFAULT_INTEGRATOR, output_dt=period / jump)
     model = Model(name=project, blood=blood, vessels=vessels, ports=ports, junctions=junctions,
                   probes=probes, run=run, source=path, plot_vessel=vessels[0].name,
                   write_results=list(write_results))

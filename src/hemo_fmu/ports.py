@@ -132,9 +132,13 @@ def area_for_thevenin(p_src, R, w, k, beta, sqrt_a0, p0, a_guess):
 
 
 @numba.njit(cache=True, inline="always")
-def solve_ports(t, w_out, UbA, UbQ, ep, ekind, pstate, wf_kind, wf_ptr, wf_t, wf_v, wf_par,
+def solve_ports(t, w_out, UbA, UbQ, ep, ekind, p_cap, wf_kind, wf_ptr, wf_t, wf_v, wf_par,
                 rho, info):
-    """Boundary state of every port end at time t (junction ends are left alone)."""
+    """Boundary state of every port end at time t (junction ends are left alone).
+
+    ``p_cap[e]`` is the capacitor pressure a Windkessel end sees at t (its state, or a
+    prediction of it when the integrator needs the boundary before the state is advanced).
+    """
     for e in range(UbA.shape[0]):
         kind = ekind[e]
         if kind == K_JUNCTION:
@@ -169,7 +173,7 @@ def solve_ports(t, w_out, UbA, UbQ, ep, ekind, pstate, wf_kind, wf_ptr, wf_t, wf
             UbQ[e] = sgn * a * 0.5 * (w + v)
         else:
             if kind == K_WINDKESSEL:
-                p_src = pstate[S_PC, e]
+                p_src = p_cap[e]
             else:
                 p_src = ep[E_PS, e]
             closed = ep[E_OPEN, e] == 0.0
@@ -191,6 +195,21 @@ def solve_ports(t, w_out, UbA, UbQ, ep, ekind, pstate, wf_kind, wf_ptr, wf_t, wf
             UbA[e] = a
             UbQ[e] = q
     return OK
+
+
+@numba.njit(cache=True, inline="always")
+def predict_capacitor_pressures(dt, UbQ, ep, ekind, pstate, p_cap):
+    """Explicit-Euler prediction of every Windkessel's P_C at t + dt from the state at t.
+
+    A one-step integrator needs the boundary state at t + dt before the volume that passes
+    in the step is known; the prediction is O(dt^2) off, which keeps the step second order.
+    """
+    for e in range(UbQ.shape[0]):
+        p_cap[e] = pstate[S_PC, e]
+        if ekind[e] == K_WINDKESSEL:
+            sgn = 1.0 if e % 2 == 1 else -1.0
+            q_out = (pstate[S_PC, e] - ep[E_POUT, e]) / ep[E_R2, e]
+            p_cap[e] += dt * (sgn * UbQ[e] - q_out) / ep[E_C, e]
 
 
 @numba.njit(cache=True, inline="always")

@@ -17,7 +17,7 @@ from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls,
                     Vessel, Waveform)
 from .physics import characteristic_impedance
-from .simulation import CFL_LIMIT, DEFAULT_CFL
+from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, cfl_problem
 
 PORT_TYPES = ("flow", "pressure", "reflective", "thevenin", "windkessel")
 _TOP_KEYS = {"scenario", "blood", "run", "vessels", "ports", "junctions", "probes", "output"}
@@ -282,12 +282,20 @@ def _read_probe(source, table, k, vessels):
 
 def _read_run(source, table):
     r = _Reader(source, table, "run", {"period", "max_cycles", "cycles", "tolerance", "cfl",
-                                        "output_dt", "end_time"})
-    cfl = r.number("cfl", default=DEFAULT_CFL, positive=True)
-    if cfl > CFL_LIMIT:
-        r.fail("cfl", f"{cfl} is above the measured stability limit {CFL_LIMIT} of MUSCL-Rusanov with AB2",
-               f"set cfl <= {CFL_LIMIT} (default {DEFAULT_CFL})")
-    ctl = RunControls(cfl=cfl, output_dt=r.number("output_dt", default=1e-3, positive=True, unit="s"),
+                                        "output_dt", "end_time", "integrator", "threads"})
+    name = r.string("integrator", default=DEFAULT_INTEGRATOR, choices=sorted(INTEGRATORS))
+    cfl = r.number("cfl", default=INTEGRATORS[name].default_cfl, positive=True)
+    problem = cfl_problem(name, cfl)
+    if problem:
+        lim = INTEGRATORS[name].cfl_limit
+        r.fail("cfl", problem, f"set cfl <= {lim} (default {INTEGRATORS[name].default_cfl})"
+               + ("" if name == "hancock" else ', or use integrator = "hancock" (limit 0.9)'))
+    threads = r.table.get("threads", 1)
+    if not isinstance(threads, int) or isinstance(threads, bool) or not 1 <= threads <= 256:
+        r.fail("threads", f"{threads!r} is not an integer in 1..256",
+               "give the number of threads that advance the vessels, e.g. 2")
+    ctl = RunControls(cfl=cfl, integrator=name, threads=threads,
+                      output_dt=r.number("output_dt", default=1e-3, positive=True, unit="s"),
                       tolerance_mmHg=r.number("tolerance", default=1.0, positive=True, unit="mmHg"))
     if r.has("end_time"):
         ctl.end_time = r.number("end_time", positive=True, unit="s")

@@ -16,23 +16,33 @@ from . import ports as P
 from .errors import SimulationError
 from .model import Model
 from .network import build_layout, probe_arrays
+from .integrators import cfl_problem, integrator as _integrator
 from .physics import MMHG
 
-# Largest CFL number accepted, measured with benchmarks/cfl_limit.py. Two limits show:
-# * linear stability: where minmod selects the upwind slope the scheme is locally
-#   semi-discrete Beam-Warming, whose grid-scale mode has the eigenvalue -4 c/dz, and AB2
-#   is stable on the negative real axis only for lambda dt >= -1, so CFL <= 0.25. Above it
-#   a 1e-15 perturbation grows to a sawtooth that the limiter clips at truncation-error
-#   size (1.8e-10 m^2 at CFL 0.3 and 0.4, round-off at 0.25) and the observed order
-#   drops from 1.9 to about 1.6-1.8;
-# * blow-up: the zero-slope sawtooth (eigenvalue -2 c/dz) diverges above CFL 0.52
-#   (single vessel and CCA, unstable at 0.54).
-# The accepted maximum and the default are the linear limit: second order is the point.
-CFL_LIMIT = 0.25
-DEFAULT_CFL = 0.25
 MAX_STEPS_PER_CALL = 50_000_000
 
 _STATE_ARRAYS = ("A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock", "vol", "pstate")
+
+
+def vessel_groups(vn, threads) -> np.ndarray:
+    """Split the vessels (in order) into at most ``threads`` groups of about equal cells.
+
+    Returns group pointers: group g holds vessels groups[g] .. groups[g+1]-1. Contiguous
+    groups keep each thread's cells together in memory; small vessels may share a group,
+    so there can be fewer groups than threads.
+    """
+    n_groups = max(1, min(int(threads), len(vn)))
+    cum = np.concatenate(([0], np.cumsum(vn)))
+    targets = cum[-1] * np.arange(1, n_groups) / n_groups
+    cuts = np.searchsorted(cum, targets)
+    ptr = np.unique(np.concatenate(([0], np.clip(cuts, 1, len(vn) - 1), [len(vn)])))
+    return ptr.astype(np.int64)
+
+
+def _set_threads(n):
+    """Ask numba for n threads (at most what it was started with: NUMBA_NUM_THREADS)."""
+    import numba
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
 
 
 @dataclass
@@ -63,11 +73,7 @@ class Simulation:
     def __init__(self, model: Model, record_vessel: str | None = None):
         self.model = model
         self.layout = build_layout(model)
-        cfl = model.run.cfl
-        if not (0.0 < cfl <= CFL_LIMIT):
-            raise SimulationError(
-                f"run.cfl = {cfl}: MUSCL-Rusanov with AB2 is stable only up to CFL = {CFL_LIMIT} "
-                f"(measured). Fix: set run.cfl to at most {CFL_LIMIT} (default {DEFAULT_CFL}).")
+        self.check_controls()
         mids = [(v.name, 0.5 * v.length) for v in model.vessels]
         self.probe_names = [p.name for p in model.probes]
         self._pr_i, self._pr_w, self._pr_par = probe_arrays(self.layout, model, mids)
@@ -76,9 +82,27 @@ class Simulation:
                              else np.zeros(0, dtype=np.int64))
         lay = self.layout
         self._work, self._info = K.allocate_work(lay.n_cells, lay.fp.shape[1], lay.ep.shape[1],
-                                                 self._pr_i.shape[0])
+                                                 self._pr_i.shape[0], lay.vn.shape[0])
         self._last_fields = (np.zeros((0, 0)), np.zeros((0, 0)))
         self.reset()
+
+    def check_controls(self):
+        """Refuse an integrator, CFL number or thread count the kernel cannot honour."""
+        ctl = self.model.run
+        try:
+            method = _integrator(ctl.integrator)
+        except KeyError as exc:
+            raise SimulationError(f"run.integrator: {exc.args[0]}") from None
+        problem = cfl_problem(ctl.integrator, ctl.cfl)
+        if problem:
+            raise SimulationError(f"run.{problem}. Fix: set run.cfl to at most "
+                                  f"{method.cfl_limit} (default {method.default_cfl}).")
+        if not (isinstance(ctl.threads, int) and ctl.threads >= 1):
+            raise SimulationError(f"run.threads = {ctl.threads!r}: give a positive integer")
+        self._method = method
+        self._threads = ctl.threads
+        self._cfl = ctl.cfl
+        self._groups = vessel_groups(self.layout.vn, ctl.threads)
 
     # ------------------------------------------------------------------ state
     def reset(self):
@@ -90,7 +114,7 @@ class Simulation:
         self.UbQ = np.zeros(lay.ep.shape[1])
         self.PhiA_prev = np.zeros(lay.n_cells)
         self.PhiQ_prev = np.zeros(lay.n_cells)
-        self.clock = np.zeros(4)  # t, dt_prev, steps, bootstrapped
+        self.clock = np.zeros(5)  # t, dt_prev, steps, started, Courant-1 time step
         self.vol = np.zeros(lay.ep.shape[1])
         self.pstate = np.zeros((P.N_PORT_STATE, lay.ep.shape[1]))
         for port in self.model.ports:
@@ -192,14 +216,22 @@ class Simulation:
         fieldA = np.zeros((n_samples if nf else 0, nf))
         fieldQ = np.zeros_like(fieldA)
         lay = self.layout
-        status = K.advance(float(t_end), float(sample_t0), float(sample_dt), int(n_samples),
-                           MAX_STEPS_PER_CALL, self.model.run.cfl, self.model.blood.rho,
-                           self.A, self.Q, self.UbA, self.UbQ, self.PhiA_prev, self.PhiQ_prev,
-                           self.clock, self.vol, self.pstate,
-                           lay.cp, lay.fp, lay.ep, lay.ekind, lay.vstart, lay.vn,
-                           lay.node_ptr, lay.node_end, lay.wf_kind, lay.wf_ptr, lay.wf_t,
-                           lay.wf_v, lay.wf_par, self._pr_i, self._pr_w, self._pr_par,
-                           samples, self._field_cells, fieldA, fieldQ, self._work, self._info)
+        ctl = self.model.run
+        if (ctl.threads, ctl.integrator, ctl.cfl) != (self._threads, self._method.name, self._cfl):
+            self.check_controls()  # changed since the last call (FMU parameters, studies)
+        if self._groups.shape[0] > 2:
+            kernel = K.advance_threads
+            _set_threads(self._groups.shape[0] - 1)
+        else:
+            kernel = K.advance
+        state = tuple(getattr(self, k) for k in _STATE_ARRAYS)
+        geom = (lay.cp, lay.fp, lay.vstart, lay.vn, self._groups)
+        net = (lay.ep, lay.ekind, lay.node_ptr, lay.node_end)
+        wf = (lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
+        probes = (self._pr_i, self._pr_w, self._pr_par, samples, self._field_cells, fieldA, fieldQ)
+        status = kernel(self._method.code, float(t_end), float(sample_t0), float(sample_dt),
+                        int(n_samples), MAX_STEPS_PER_CALL, ctl.cfl, self.model.blood.rho,
+                        state, geom, net, wf, probes, self._work, self._info)
         if status != K.OK:
             raise self._error(status)
         self._last_fields = (fieldA, fieldQ)

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from hemo_fmu import load_scenario
+from hemo_fmu.integrators import DEFAULT_INTEGRATOR, INTEGRATORS
 from hemo_fmu.model import (DISTAL, PROXIMAL, Blood, Model, Port, Probe, RunControls, Vessel,
                             Waveform)
 
@@ -29,8 +30,29 @@ def scenario_path(name: str) -> Path:
     return path
 
 
+# --------------------------------------------------------------------------- integrators
+# Every verification test runs once per time integrator: the autouse fixture below sets
+# the integrator that load() and single_vessel_model() give their models.
+_CURRENT = {"integrator": DEFAULT_INTEGRATOR}
+
+
+@pytest.fixture(autouse=True, params=sorted(INTEGRATORS))
+def integrator(request):
+    _CURRENT["integrator"] = request.param
+    yield request.param
+    _CURRENT["integrator"] = DEFAULT_INTEGRATOR
+
+
+def use_integrator(model: Model, cfl=None) -> Model:
+    """Give the model the current test's integrator, at ``cfl`` or the integrator's default."""
+    name = _CURRENT["integrator"]
+    model.run.integrator = name
+    model.run.cfl = INTEGRATORS[name].default_cfl if cfl is None else cfl
+    return model
+
+
 def load(name: str) -> Model:
-    return load_scenario(scenario_path(name))
+    return use_integrator(load_scenario(scenario_path(name)))
 
 
 # --------------------------------------------------------------------------- analytic constants
@@ -90,14 +112,14 @@ def single_vessel_model(inlet: Port, outlet: Port, *, length=0.1, n_cells=50, A0
                         end_time=1.0, output_dt=1.0e-3, cfl=None) -> Model:
     """One uniform vessel "v" between two ports, probes at both ends (p0, pL) unless given.
 
-    ``cfl=None`` keeps the package's default (RunControls().cfl)."""
+    ``cfl=None`` keeps the current integrator's default."""
     vessel = uniform_vessel("v", length, n_cells, A0, beta, gamma)
     if probes is None:
         probes = [Probe("p0", "v", 0.0), Probe("pL", "v", length)]
-    return Model(name="verification", blood=Blood(rho=rho, mu=mu), vessels=[vessel],
-                 ports=[inlet, outlet], probes=probes,
-                 run=RunControls(end_time=end_time, output_dt=output_dt,
-                                 cfl=RunControls().cfl if cfl is None else cfl))
+    model = Model(name="verification", blood=Blood(rho=rho, mu=mu), vessels=[vessel],
+                  ports=[inlet, outlet], probes=probes,
+                  run=RunControls(end_time=end_time, output_dt=output_dt))
+    return use_integrator(model, cfl)
 
 
 def flow_port(name, vessel, end, Q):

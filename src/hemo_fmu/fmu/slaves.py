@@ -37,7 +37,7 @@ import json
 import pickle
 from pathlib import Path
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
@@ -98,7 +98,7 @@ class UnitAdapter(abc.ABC):
     # ------------------------------------------------------------------ variables
     def _add(self, name, causality, variability, getter, setter=None, type="real",
              description=None):
-        cls = Boolean if type == "bool" else Real
+        cls = {"bool": Boolean, "int": Integer}.get(type, Real)
         if setter is not None and variability == "fixed":
             setter = self._fixed_setter(name, setter)
         kwargs = dict(causality=_CAUSALITY[causality], variability=_VARIABILITY[variability],

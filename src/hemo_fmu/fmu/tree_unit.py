@@ -25,7 +25,7 @@ Windkessel ports report ``<port>.Q``, ``<port>.P``, ``<port>.P_C`` and
 ``<probe>.Q`` at the end of the step (a probe whose name is also a port's gets
 the prefix ``probe.``).  ``V_vessels`` [m^3] is the blood volume in the vessels.
 
-Parameters: ``cfl`` and the internal ports' Windkessel (``R1``, ``R2``, ``C``,
+Parameters: ``cfl``, ``threads`` and the internal ports' Windkessel (``R1``, ``R2``, ``C``,
 ``P_out``) and Thevenin (``P_src``, ``R``) values are tunable (they act from
 the next step on); ``blood.rho``, ``blood.mu`` and ``<vessel>.beta_scale`` are
 structural ("fixed") and rebuild the network when changed before the run.
@@ -41,7 +41,8 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..model import Model
-from ..simulation import CFL_LIMIT, Simulation
+from ..integrators import cfl_problem
+from ..simulation import Simulation
 
 EXTERNAL_KINDS = ("thevenin", "windkessel", "flow", "pressure")
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -73,7 +74,7 @@ class Var:
     """One named scalar of the unit: what it is, its unit, and where it lives."""
     name: str
     kind: str  # "input" | "output" | "parameter"
-    type: str  # "real" | "bool"
+    type: str  # "real" | "int" | "bool"
     unit: str
     description: str
     variability: str = "continuous"  # parameters: "fixed" | "tunable"; bool inputs: "discrete"
@@ -158,6 +159,8 @@ class TreeUnit:
             raise ValueError(f"{name!r} is an output")
         if var.type == "bool":
             value = bool(value)
+        elif var.type == "int":
+            value = int(value)
         else:
             value = float(value)
         self.values[name] = value
@@ -182,9 +185,15 @@ class TreeUnit:
     def _apply_parameter(self, name, value):
         sim = self.sim
         if name == "cfl":
-            if not (0.0 < value <= CFL_LIMIT):
-                raise ValueError(f"cfl = {value!r}: must be in (0, {CFL_LIMIT}] (measured stability limit)")
+            problem = cfl_problem(sim.model.run.integrator, value)
+            if problem:
+                raise ValueError(problem)
             sim.model.run.cfl = value
+            return
+        if name == "threads":
+            if int(value) != value or not 1 <= value <= 256:
+                raise ValueError(f"threads = {value!r}: give an integer in 1..256")
+            sim.model.run.threads = int(value)
             return
         port, _, what = name.rpartition(".")
         if not math.isfinite(value):
@@ -276,6 +285,7 @@ class TreeUnit:
         self.values = dict(snapshot["values"])
         self._pending = set()
         self.sim.model.run.cfl = float(values["cfl"])
+        self.sim.model.run.threads = int(values["threads"])
         self.sim.set_state(snapshot["sim"])
 
 
@@ -344,6 +354,9 @@ def _interface(model: Model):
     variables.append(Var("V_vessels", "output", "real", "m3", "blood volume in all vessels"))
     variables.append(Var("cfl", "parameter", "real", "1", "CFL number of the internal steps",
                          variability="tunable", start=float(model.run.cfl)))
+    variables.append(Var("threads", "parameter", "int", "1",
+                         "threads that advance the vessels (results bit-identical for any count)",
+                         variability="tunable", start=int(model.run.threads)))
     variables.append(Var("blood.rho", "parameter", "real", "kg/m3", "blood density",
                          variability="fixed", start=float(model.blood.rho)))
     variables.append(Var("blood.mu", "parameter", "real", "Pa s", "blood viscosity",

@@ -75,10 +75,12 @@ class ScenarioRunner(Runner):
             raise StudyError(study.base, "run.end_time", "the base scenario is a transient run of fixed length",
                              "a study samples periodic states: give the base run.period and max_cycles "
                              "instead of end_time")
-        from ..simulation import CFL_LIMIT
-        if not 0.0 < self.model.run.cfl <= CFL_LIMIT:
-            raise StudyError(study.source, "run.cfl", f"{self.model.run.cfl} is above the stability "
-                             f"limit {CFL_LIMIT} of the scheme", f"give run.cfl <= {CFL_LIMIT}")
+        from ..integrators import INTEGRATORS, cfl_problem
+        ctl = self.model.run
+        problem = cfl_problem(ctl.integrator, ctl.cfl)
+        if problem:
+            lim = INTEGRATORS[ctl.integrator].cfl_limit
+            raise StudyError(study.source, "run.cfl", problem, f"give run.cfl <= {lim}")
         if not self.model.probes:
             raise StudyError(study.base, "probes", "the base scenario has no probes",
                              "add [[probes]] where the study should measure the features")

@@ -1,0 +1,57 @@
+"""Vessels advanced on several threads give bit-identical results (and the CLI option works).
+
+Each vessel's cells and faces are touched by exactly one thread and the junctions and
+ports are solved once per step on one thread, so the floating-point operations do not
+depend on the thread count: the states must be equal bit for bit, not within a tolerance.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+
+from hemo_fmu import Simulation, load_scenario
+from hemo_fmu.simulation import vessel_groups
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+def _state_after(name, threads, integrator, t_end):
+    model = load_scenario(SCENARIOS / f"{name}.toml")
+    model.run.threads = threads
+    model.run.integrator = integrator
+    model.run.cfl = 0.9 if integrator == "hancock" else 0.25
+    sim = Simulation(model)
+    samples = sim.advance(t_end, 0.0, t_end / 50, 51)
+    return sim, samples
+
+
+@pytest.mark.parametrize("integrator", ["hancock", "ab2"])
+def test_threads_give_bit_identical_results(integrator):
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba was started with one thread (NUMBA_NUM_THREADS=1)")
+    for name, t_end in (("aortic_bifurcation", 0.05), ("circle_of_willis", 0.01)):
+        ref, ref_samples = _state_after(name, 1, integrator, t_end)
+        for threads in (2, 3):
+            sim, samples = _state_after(name, threads, integrator, t_end)
+            assert sim._groups.shape[0] - 1 == threads
+            for key in ("A", "Q", "UbA", "UbQ", "vol", "pstate", "clock"):
+                assert np.array_equal(getattr(sim, key), getattr(ref, key)), (name, threads, key)
+            assert np.array_equal(samples, ref_samples, equal_nan=True)
+
+
+def test_vessel_groups_balance_cells_and_cover_every_vessel():
+    vn = np.array([100, 5, 5, 5, 100, 5, 80, 20, 10])
+    for threads in (1, 2, 3, 4, 9, 20):
+        ptr = vessel_groups(vn, threads)
+        assert ptr[0] == 0 and ptr[-1] == len(vn)
+        assert np.all(np.diff(ptr) >= 1)  # no empty group
+        assert len(ptr) - 1 <= min(threads, len(vn))
+    cells = [vn[a:b].sum() for a, b in zip(ptr[:-1], ptr[1:])]
+    ptr2 = vessel_groups(vn, 2)
+    halves = [vn[a:b].sum() for a, b in zip(ptr2[:-1], ptr2[1:])]
+    # contiguous split of 330 cells: the best possible is 205/125 or 105/225 -> within one vessel
+    assert abs(halves[0] - halves[1]) <= vn.max()
+    assert sum(cells) == vn.sum()
