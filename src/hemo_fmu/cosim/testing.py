@@ -98,6 +98,8 @@ def build_linear_fmu(out_path) -> Path:
     """Build the HemoCosimTestLinear FMU at ``out_path`` (state handling on)."""
     from pythonfmu import FmuBuilder
 
+    from ..fmu.native import install_native_binaries
+
     out_path = Path(out_path).resolve()
     out_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="hemo_cosim_test_") as tmp:
@@ -107,6 +109,7 @@ def build_linear_fmu(out_path) -> Path:
         try:
             built = FmuBuilder.build_FMU(script, dest=out_path, canGetAndSetFMUstate=True,
                                          canSerializeFMUstate=True)
+            install_native_binaries(built)
         finally:
             sys.path[:] = path_before
             sys.modules.pop(LINEAR_MODULE, None)

@@ -31,6 +31,7 @@ from ..paths import scenarios_dir
 from ..lumped.heart import HeartParameters
 from ..lumped.windkessel import WindkesselParameters
 from ..scenario import load_scenario
+from .native import install_native_binaries
 from .slaves import CONFIG_FILE, RESOURCE_DIR, SCENARIO_FILE
 from .tree_unit import TreeUnit
 
@@ -233,6 +234,7 @@ def _build(identifier, adapter, what, config, out_path, scenario=None, files=(),
         try:
             built = FmuBuilder.build_FMU(script, dest=out_path, project_files=[res],
                                          canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+            install_native_binaries(built)
         finally:
             # pythonfmu leaves the script folder on sys.path and the module imported
             sys.path[:] = path_before
