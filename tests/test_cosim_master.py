@@ -142,7 +142,9 @@ def test_integer_and_boolean_exchange(linear_fmu, tmp_path):
     assert np.all(off["y.x"] == 0.0) and np.all(off["x.positive"] == 0)
 
 
-@pytest.mark.parametrize("mode,status", [(0, "discard"), (1, "fatal")])
+# mode 0: do_step logs and returns False (fmi2Discard); mode 1: do_step raises, which the
+# FMU binary reports as fmi2Error with the exception's message in the log
+@pytest.mark.parametrize("mode,status", [(0, "discard"), (1, "error")])
 def test_fmu_failure_names_component_time_and_log_and_keeps_results(mode, status, linear_fmu, tmp_path):
     system = oscillator_system(linear_fmu, step=0.01, stop_time=1.0)
     system.components[1].bindings[0].parameters += [Parameter("fail_at", "Real", 0.5),
@@ -154,9 +156,8 @@ def test_fmu_failure_names_component_time_and_log_and_keeps_results(mode, status
     text = str(e)
     assert e.component == "y" and abs(e.time - 0.5) < 1e-12 and e.call == "fmi2DoStep"
     assert "'y'" in text and "t = 0.5 s" in text and f"status {status}" in text
-    if mode == 0:
-        assert "forced failure at t = 0.5 s" in text, text  # the FMU's own log message
-        assert "forced failure" in (out / "fmu_logs" / "y.log").read_text()
+    assert "forced failure at t = 0.5" in text, text  # the FMU's own message
+    assert "forced failure" in (out / "fmu_logs" / "y.log").read_text()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is False and summary["status"] == "failed"
     assert summary["error"]["component"] == "y" and abs(summary["error"]["time_s"] - 0.5) < 1e-12

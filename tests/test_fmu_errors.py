@@ -1,10 +1,9 @@
 """A failure inside a step reaches the host as an error status with the message; the host survives.
 
-pythonfmu 0.7.0 maps a slave's ``do_step`` returning False to fmi2Discard (and
-any Python exception to fmi2Fatal, with no status in between reachable from
-Python).  The slaves therefore catch every exception, log it at fmi2Error
-status with the FMU's logger and return False: the host gets fmi2Discard from
-fmi2DoStep and the original message at error status in its log.
+The slaves catch every exception inside a step, log it at fmi2Error status with the
+FMU's logger and return False: the host gets fmi2Discard from fmi2DoStep and the
+original message at error status in its log.  An exception that leaves a slave method
+(e.g. at exitInitializationMode) reaches the host as fmi2Error with its message.
 """
 from __future__ import annotations
 
@@ -66,7 +65,7 @@ def test_heart_and_windkessel_failures_are_reported(fmus):
 
 
 def test_bad_parameter_at_initialisation_names_itself(fmus):
-    """Errors at exitInitializationMode reach the host as fmi2Fatal (pythonfmu) with the message."""
+    """Errors at exitInitializationMode reach the host as fmi2Error with the message."""
     from fmpy.fmi1 import FMICallException
 
     from hemo_fmu.fmu.host import FmuInstance
@@ -78,7 +77,7 @@ def test_bad_parameter_at_initialisation_names_itself(fmus):
     inst.fmu.freeInstance()
 
 
-def test_messages_need_logging_on_at_instantiate(fmus):
+def test_errors_reach_the_host_with_logging_off_other_messages_need_it(fmus):
     from hemo_fmu.fmu.host import FmuInstance
 
     quiet = FmuInstance(fmus["heart"], "quiet", logging_on=False).initialize()
@@ -87,9 +86,10 @@ def test_messages_need_logging_on_at_instantiate(fmus):
         for inst in (quiet, loud):
             inst.set_value("P_la", np.inf)
             assert inst.step(0.0, 1e-3) == "discard"
-        assert quiet.errors() == []
-        assert loud.errors() and "non-finite" in loud.errors()[-1][2]
+        for inst in (quiet, loud):
+            assert inst.errors() and "non-finite" in inst.errors()[-1][2]
         assert any("left heart" in m[2] for m in loud.messages)  # the message at instantiate
+        assert not any("left heart" in m[2] for m in quiet.messages)
     finally:
         quiet.free()
         loud.free()

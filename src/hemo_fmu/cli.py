@@ -6,7 +6,6 @@ code 2; nothing is left in the output directory.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -111,20 +110,9 @@ def build_parser():
     return parser
 
 
-# Set when FMUs ran inside this interpreter (hemo-fmu cosim). Rarely, a native library of
-# an in-process FMU aborts while the interpreter finalises ("corrupted double-linked list",
-# see tests/conftest.py); the console entry point then leaves without finalisation.
-FMUS_HOSTED = False
-
-
 def console_main():
     """Entry point of the ``hemo-fmu`` script and of ``python -m hemo_fmu``."""
-    code = main()
-    if FMUS_HOSTED:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
-    return code
+    return main()
 
 
 def main(argv=None):

@@ -16,8 +16,6 @@ def cmd_cosim(args):
     from .run import print_report, run_cosim
     result = run_cosim(args.system, args.out, plot=args.plot, progress=not args.quiet)
     print_report(result)
-    from .. import cli
-    cli.FMUS_HOSTED = True  # the console entry point then skips interpreter finalisation
     return 0
 
 
