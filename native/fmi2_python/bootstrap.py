@@ -26,6 +26,8 @@ def prepare(resources, sites, executable, version, embedded):
     if resources not in sys.path:
         sys.path.insert(0, resources)
     importlib.invalidate_caches()
+    started = "started by an FMU" if getattr(sys, "_fmi2_python_embedded", False) else "of the host"
+    return f"Python {sys.version.split()[0]} at {sys.prefix} ({started}); sys.path: {os.pathsep.join(sys.path)}"
 
 
 def slave_class(module_name):

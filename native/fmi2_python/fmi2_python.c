@@ -385,12 +385,16 @@ static int create_slave(Instance *c, const BuildPython *rt, const char *module)
                          ? py->Object_CallFunction(helper(c, "prepare"), "(OOssi)", resources, sites,
                                                    rt->executable, rt->version, python_embedded_by_us())
                          : NULL;
+    const char *where = done ? py->Unicode_AsUTF8(done) : NULL;
+    if (where)
+        emit(c, fmi2OK, "%s", where);
     PyObject *owned[] = {resources, sites, done};
     for (int i = 0; i < 3; ++i)
         if (owned[i])
             py->DecRef(owned[i]);
     if (!done)
         return 0;
+    py->Err_Clear(); /* a description that was not text is no failure */
     c->slave_class = py->Object_CallFunction(helper(c, "slave_class"), "(s)", module);
     return c->slave_class && new_slave(c);
 }

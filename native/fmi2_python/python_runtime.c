@@ -19,6 +19,7 @@ static pthread_mutex_t runtime_lock = PTHREAD_MUTEX_INITIALIZER;
 static PythonApi api;
 static int api_ready;
 static int embedded;
+static int loaded_build_libpython; /* the recorded libpython, so its recorded home fits */
 
 /* ------------------------------------------------------------ the recorded build Python */
 static void strip_line(char *s)
@@ -167,8 +168,10 @@ static void *load_libpython(const BuildPython *rt, char *why, size_t why_size)
     char first_error[512] = "";
     for (int i = 0; i < n; ++i) {
         void *handle = dlopen(list[i], RTLD_NOW | RTLD_GLOBAL);
-        if (handle)
+        if (handle) {
+            loaded_build_libpython = list[i] == rt->libpython;
             return handle;
+        }
         if (!first_error[0])
             snprintf(first_error, sizeof first_error, "%s", dlerror());
     }
@@ -190,11 +193,13 @@ static int is_directory(const char *path)
     return dir != NULL;
 }
 
-/* Points an interpreter we start at the build's installation, unless the user chose one.
+/* Points an interpreter we start at the build's installation, unless the user chose one
+ * or another libpython was loaded (a wrong home makes Py_InitializeEx abort the process).
  * Python keeps the pointer, so the decoded string lives for the process. */
 static void set_home(const BuildPython *rt)
 {
-    if (getenv("PYTHONHOME") || !is_directory(rt->home) || !api.SetPythonHome || !api.DecodeLocale)
+    if (!loaded_build_libpython || getenv("PYTHONHOME") || !is_directory(rt->home) || !api.SetPythonHome
+        || !api.DecodeLocale)
         return;
     wchar_t *home = api.DecodeLocale(rt->home, NULL);
     if (home)
