@@ -7,7 +7,7 @@
 ``enable = false`` freezes x.  Variables: parameters ``a``, ``b``, ``x0``,
 ``fail_at`` (a step starting at t >= fail_at >= 0 fails: the FMU logs
 "forced failure at t = ..." at error status and returns an error, or, with
-``fail_mode = 1``, raises so that pythonfmu reports fmi2Fatal) and
+``fail_mode = 1``, raises, which the FMU binary reports as fmi2Error) and
 ``fail_mode``; inputs ``u`` (Real), ``k`` (Integer), ``enable`` (Boolean);
 outputs ``x`` (Real), ``steps`` (Integer: steps taken, part of the FMU state,
 so a rollback shows) and ``positive`` (Boolean: x > 0).  It can get and set

@@ -3,12 +3,12 @@
 Each FMU's slave script (written by build.py, one unique module name per FMU)
 defines a class that derives *directly* from pythonfmu's ``Fmi2Slave`` and
 forwards every FMI call in one line to an adapter of this module.  Two
-measured facts of pythonfmu 0.7.0 shape this:
+measured facts shaped this:
 
-* a slave class that inherits its methods from a base class defined in
-  another module (``class X(TreeSlave): pass``) instantiates once, but a
-  second instance of the same FMU in one process segfaults the host at
-  fmi2Instantiate; the direct subclass with forwarding methods does not;
+* with pythonfmu 0.7.0's own FMU binary, a slave class that inherits its
+  methods from a base class defined in another module instantiated once and
+  the second instance segfaulted the host (the FMUs now carry this project's
+  binary, native/fmi2_python, which finds such classes safely);
 * a numba function with ``cache=True`` defined in the slave module itself
   (loaded from the FMU's resources) segfaults the host at instantiate, so all
   code, the compiled kernels included, stays in the installed package.
@@ -18,13 +18,11 @@ What every adapter does the same way (``UnitAdapter``):
 * variables are registered on the slave with explicit getters/setters onto
   the wrapped unit; outputs are declared ``initial="exact"`` so that fmpy's
   validation finds a complete ModelStructure, parameters carry a variability;
-* ``do_step`` never lets an exception reach pythonfmu (which would turn it
-  into fmi2Fatal): it logs the message with the FMU's logger at fmi2Error
-  status and returns False, which pythonfmu 0.7.0 reports to the host as
-  **fmi2Discard** (its fmi2DoStep maps False -> fmi2Discard and any Python
-  exception -> fmi2Fatal; no status in between is reachable from Python).
-  The instance then refuses further steps, with the same message, until a
-  state is restored with fmi2SetFMUstate;
+* ``do_step`` never lets an exception escape: it logs the message with the
+  FMU's logger at fmi2Error status and returns False, which the FMU binary
+  reports to the host as **fmi2Discard** (an exception that escapes a slave
+  method becomes fmi2Error).  The instance then refuses further steps, with
+  the same message, until a state is restored with fmi2SetFMUstate;
 * FMU state = the unit's full snapshot (solver arrays included), pickled for
   serialisation, so get/set state rolls back exactly;
 * a message at instantiate names the unit and the package version (visible
