@@ -3,7 +3,7 @@
 Nothing is preloaded and no Python variable is set: the FMU binary loads the libpython
 recorded at build time and the build's site-packages itself.  The bundled system
 heart_aortic_bifurcation then agrees with hemo-fmu cosim (Jacobi, the same 1 ms macro
-step) to 1e-6 mmHg; an FMU whose Python packages cannot be found makes fmi2Instantiate
+step) to 1e-6 mmHg, with Ecos stepping the FMUs from its worker threads (its default); an FMU whose Python packages cannot be found makes fmi2Instantiate
 fail with a message, and the host does not crash.
 """
 from __future__ import annotations
@@ -54,7 +54,7 @@ def ecos(tmp_path_factory):
 
     def run(path, *args, cwd):
         return subprocess.run([str(exe), "simulate", "--path", str(path), "--stepSize", str(STEP),
-                               "--stopTime", str(STOP), "--noParallel", "-l", "debug", *args],
+                               "--stopTime", str(STOP), "-l", "debug", *args],
                               cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
     return run
 
