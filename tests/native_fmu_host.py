@@ -140,7 +140,13 @@ def odd_paths(host, rounds):
     return {"uri": host.uri(), "values": values}
 
 
-SCENARIOS = {"exit": exit_after_hosting, "fail": failing_calls, "free": freeing_orders, "path": odd_paths}
+def every_sequence(host, rounds):
+    """The failing calls and the freeing orders, one after the other (for memcheck)."""
+    return {"fail": failing_calls(host, rounds), "free": freeing_orders(host, rounds)}
+
+
+SCENARIOS = {"exit": exit_after_hosting, "fail": failing_calls, "free": freeing_orders, "path": odd_paths,
+             "every": every_sequence}
 
 if __name__ == "__main__":
     scenario, fmu_dir, rounds = sys.argv[1], sys.argv[2], int(sys.argv[3])

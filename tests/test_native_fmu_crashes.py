@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -23,6 +25,8 @@ import pytest
 HOST = Path(__file__).with_name("native_fmu_host.py")
 RUNS = 50
 HEAP_CHECKS = {"MALLOC_CHECK_": "3", "MALLOC_PERTURB_": "165"}
+MEMCHECK_KINDS = ("Invalid ", "Conditional jump", "Use of uninitialised", "Syscall param", "Mismatched free",
+                  "Source and destination overlap", "Argument ")
 
 PROBE_BASE = textwrap.dedent('''
     from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
@@ -147,3 +151,34 @@ def test_fmu_under_a_folder_with_umlaut_hash_percent_and_spaces(probe):
     assert "dir%20%C3%BC%23%2541%20x" in report["uri"]  # the folder really needs decoding
     assert report["values"] == [[form, 0, pytest.approx(0.1, abs=1e-15)]
                                 for _ in range(RUNS) for form in ("uri", "file:/", "plain")]
+
+
+def memcheck_errors(log: str) -> list[str]:
+    """The error records of a valgrind memcheck log, each as one text block."""
+    records, current = [], []
+    for line in log.splitlines() + [""]:
+        line = re.sub(r"^==\d+== ?", "", line)
+        if line.strip():
+            current.append(line)
+        elif current:
+            records.append("\n".join(current))
+            current = []
+    return [r for r in records if r.startswith(MEMCHECK_KINDS)]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+def test_memcheck_finds_no_error_through_the_fmu_binary(probe, tmp_path):
+    """Failing calls and every freeing order under valgrind: no error record (invalid
+    read/write/free, uninitialised value) has the FMU's library on its stacks.  CPython's
+    own reports (it is not memcheck-clean) do not pass through the library."""
+    log = tmp_path / "memcheck.log"
+    done = subprocess.run(["valgrind", "--tool=memcheck", "--num-callers=50", f"--log-file={log}",
+                           sys.executable, str(HOST), "every", str(probe["plain"]), "1"],
+                          env=dict(os.environ, PYTHONMALLOC="malloc"), capture_output=True, text=True,
+                          timeout=1200)
+    assert done.returncode == 0, done.stderr[-2000:]
+    report = json.loads(done.stdout.splitlines()[-1])
+    assert report["fail"]["statuses"] == [[0, 3, 3, 0, 3]] * 3  # the calls really ran
+    ours = [r for r in memcheck_errors(log.read_text()) if "/binaries/linux64/" in r]
+    assert ours == []

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import subprocess
 import sys
 import tempfile
@@ -27,21 +26,9 @@ SCENARIOS = ("exit", "fail", "free", "path")
 
 
 def error_records(log: str) -> list[str]:
-    """The error records of a memcheck log (each starts with a line naming the error)."""
-    lines = [re.sub(r"^==\d+== ?", "", line) for line in log.splitlines()]
-    records, current = [], []
-    for line in lines:
-        if not line.strip():
-            if current:
-                records.append("\n".join(current))
-            current = []
-        else:
-            current.append(line)
-    if current:
-        records.append("\n".join(current))
-    kinds = ("Invalid ", "Conditional jump", "Use of uninitialised", "Syscall param", "Mismatched free",
-             "Source and destination overlap", "Argument ")
-    return [r for r in records if r.startswith(kinds)]
+    sys.path.insert(0, str(TESTS))
+    from test_native_fmu_crashes import memcheck_errors
+    return memcheck_errors(log)
 
 
 def probe_folders(root: Path, pythonfmu_binary: bool) -> dict:
