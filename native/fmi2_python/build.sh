@@ -14,5 +14,6 @@ cd "$here"
 ${CC:-gcc} -std=gnu11 -O2 -fPIC -shared -fvisibility=hidden -fno-ident \
     -Wall -Wextra -Werror -Wno-format-truncation -ffile-prefix-map="$here"=. \
     -Wl,--build-id=sha1 -Wl,-z,defs -Wl,-z,now \
-    -o "$out" fmi2_python.c python_runtime.c resource_uri.c -ldl -lpthread
+    -o "$out.tmp.$$" fmi2_python.c python_runtime.c resource_uri.c -ldl -lpthread
+mv -f "$out.tmp.$$" "$out"  # atomic: a process reading the library never sees half of it
 echo "$out"

@@ -194,8 +194,8 @@ static int take_exception(const Instance *c, char *text, size_t size)
         return 0;
     }
     py->Err_NormalizeException(&type, &value, &tb);
-    if (value && tb)
-        py->Exception_SetTraceback(value, tb);
+    if (value && tb && py->Exception_SetTraceback(value, tb) != 0)
+        py->Err_Clear(); /* no traceback then, but no exception left set for the next call */
     PyObject *described = value ? py->Object_CallFunction(helper(c, "describe"), "(O)", value) : NULL;
     PyObject *kind = described ? py->Sequence_GetItem(described, 0) : NULL;
     PyObject *message = described ? py->Sequence_GetItem(described, 1) : NULL;
