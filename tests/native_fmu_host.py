@@ -90,12 +90,17 @@ def exit_after_hosting(host, rounds):
 
 
 def failing_calls(host, rounds):
-    """Rounds of instantiate, a step that raises, a refused step, a value read, free."""
+    """Rounds of instantiate, a step that raises, a refused step, a value read, free; every
+    other round resets the instance after the error and steps again before the free."""
     seen = []
-    for _ in range(rounds * 3):
+    for k in range(rounds * 3):
         c = host.instantiate("failing")
         host.initialize(c)
-        seen.append([host.set_fail(c, 1), host.step(c, 0.0), host.step(c, 0.1), host.x(c)[0], host.set_fail(c, 0)])
+        statuses = [host.set_fail(c, 1), host.step(c, 0.0), host.step(c, 0.1), host.x(c)[0], host.set_fail(c, 0)]
+        if k % 2:
+            host.lib.fmi2Reset.argtypes = [ctypes.c_void_p]
+            statuses += [host.lib.fmi2Reset(c)] + host.initialize(c) + [host.step(c, 0.0), host.x(c)[1]]
+        seen.append(statuses)
         host.free(c)
     return {"statuses": seen}
 

@@ -126,8 +126,10 @@ def test_failing_calls_then_free_in_rounds(probe):
     codes, report = host("fail", probe["plain"], RUNS)
     assert codes == [0], report
     # setInteger OK, the raising step fmi2Error, the next step refused with fmi2Error,
-    # a value read allowed after an error, setInteger refused again
-    assert report["statuses"] == [[0, 3, 3, 0, 3]] * (3 * RUNS)
+    # a value read allowed after an error, setInteger refused again; then (odd rounds)
+    # fmi2Reset ends the error state: a fresh slave (fail = 0) initialises and steps, x = h
+    plain, reset = [0, 3, 3, 0, 3], [0, 3, 3, 0, 3, 0, 0, 0, 0, 0, pytest.approx(0.1, abs=1e-15)]
+    assert report["statuses"] == [reset if k % 2 else plain for k in range(3 * RUNS)]
     messages = "\n".join(report["messages"])
     assert "3|fmi2DoStep failed: RuntimeError: forced failure at t = 0.0 (at probe_base.py" in messages
     assert "fmi2DoStep refused: an earlier call returned fmi2Error" in messages
@@ -179,6 +181,6 @@ def test_memcheck_finds_no_error_through_the_fmu_binary(probe, tmp_path):
                           timeout=1200)
     assert done.returncode == 0, done.stderr[-2000:]
     report = json.loads(done.stdout.splitlines()[-1])
-    assert report["fail"]["statuses"] == [[0, 3, 3, 0, 3]] * 3  # the calls really ran
+    assert [r[:5] for r in report["fail"]["statuses"]] == [[0, 3, 3, 0, 3]] * 3  # the calls really ran
     ours = [r for r in memcheck_errors(log.read_text()) if "/binaries/linux64/" in r]
     assert ours == []
