@@ -7,7 +7,7 @@
 ``enable = false`` freezes x.  Variables: parameters ``a``, ``b``, ``x0``,
 ``fail_at`` (a step starting at t >= fail_at >= 0 fails: the FMU logs
 "forced failure at t = ..." at error status and returns an error, or, with
-``fail_mode = 1``, raises so that pythonfmu reports fmi2Fatal) and
+``fail_mode = 1``, raises, which the FMU binary reports as fmi2Error) and
 ``fail_mode``; inputs ``u`` (Real), ``k`` (Integer), ``enable`` (Boolean);
 outputs ``x`` (Real), ``steps`` (Integer: steps taken, part of the FMU state,
 so a rollback shows) and ``positive`` (Boolean: x > 0).  It can get and set
@@ -98,6 +98,8 @@ def build_linear_fmu(out_path) -> Path:
     """Build the HemoCosimTestLinear FMU at ``out_path`` (state handling on)."""
     from pythonfmu import FmuBuilder
 
+    from ..fmu.native import install_native_binaries
+
     out_path = Path(out_path).resolve()
     out_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="hemo_cosim_test_") as tmp:
@@ -107,6 +109,7 @@ def build_linear_fmu(out_path) -> Path:
         try:
             built = FmuBuilder.build_FMU(script, dest=out_path, canGetAndSetFMUstate=True,
                                          canSerializeFMUstate=True)
+            install_native_binaries(built)
         finally:
             sys.path[:] = path_before
             sys.modules.pop(LINEAR_MODULE, None)
