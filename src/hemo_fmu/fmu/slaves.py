@@ -25,8 +25,13 @@ What every adapter does the same way (``UnitAdapter``):
   exception -> fmi2Fatal; no status in between is reachable from Python).
   The instance then refuses further steps, with the same message, until a
   state is restored with fmi2SetFMUstate;
-* FMU state = the unit's full snapshot (solver arrays included), pickled for
-  serialisation, so get/set state rolls back exactly;
+* FMU state = the unit's full snapshot (solver arrays included), so get/set
+  state rolls back exactly; serialised as data in the checked format of
+  ``state_format`` (never pickle), and a de-serialised state is only used
+  when its layout is the instance's own;
+* every Real variable declares its SI unit (``hemo_fmu.units``): the
+  generated slave class hands the model description pythonfmu writes to
+  ``UnitAdapter.model_description``, which adds the UnitDefinitions;
 * a message at instantiate names the unit and the package version (visible
   when the host instantiates with logging on).
 """
@@ -34,7 +39,6 @@ from __future__ import annotations
 
 import abc
 import json
-import pickle
 from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Real
@@ -44,6 +48,9 @@ from pythonfmu.enums import Fmi2Status
 from .. import __version__
 from ..lumped.heart import HeartParameters, LeftHeart
 from ..lumped.windkessel import Windkessel3, WindkesselParameters
+from ..units import si_unit
+from .model_description import declare_units
+from .state_format import StateFormatError, check_layout, decode_state, encode_state
 from .tree_unit import TreeUnit
 
 RESOURCE_DIR = "hemo_fmu"  # folder inside the FMU's resources/
@@ -56,14 +63,26 @@ _VARIABILITY = {"continuous": Fmi2Variability.continuous, "discrete": Fmi2Variab
                 "fixed": Fmi2Variability.fixed, "tunable": Fmi2Variability.tunable}
 
 
-def state_to_bytes(state) -> bytes:
-    """Serialise an FMU state (the slave's ``_fmu_state_to_bytes``)."""
-    return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+# what a host Python needs to run the FMUs (the FMU carries its own hemo_fmu code)
+HOST_REQUIREMENTS = ("numpy", "scipy", "numba")
+HOST_NEEDS = ("runs in the host's Python (3.11 or newer, embedded by the FMU binary) and needs "
+              f"{', '.join(HOST_REQUIREMENTS)} there: pip install {' '.join(HOST_REQUIREMENTS)}; "
+              "the FMU carries its own hemo_fmu code")
 
 
-def state_from_bytes(data: bytes):
-    """De-serialise an FMU state (the slave's ``_fmu_state_from_bytes``)."""
-    return pickle.loads(data)
+class DeserializedState(dict):
+    """A state read back from bytes: checked against the instance's layout before use."""
+
+
+def state_to_bytes(state, identity: str) -> bytes:
+    """Serialise an FMU state (the slave's ``_fmu_state_to_bytes``); ``identity``: the FMU's."""
+    return encode_state(state, identity)
+
+
+def state_from_bytes(data: bytes, identity: str):
+    """De-serialise an FMU state (the slave's ``_fmu_state_from_bytes``); StateFormatError with
+    the reason for bytes that are not a state of the FMU ``identity``."""
+    return DeserializedState(decode_state(data, identity))
 
 
 class UnitAdapter(abc.ABC):
@@ -79,7 +98,8 @@ class UnitAdapter(abc.ABC):
         slave.author = "hemo-fmu"
         slave.license = "Apache-2.0"
         slave.version = __version__
-        slave.description = self.description
+        slave.description = f"{self.description}; {HOST_NEEDS}"
+        self.units = {}  # variable name -> SI unit (for the model description)
         self._failure = None
         self._initialized = False
         self.start_time = 0.0
@@ -97,8 +117,12 @@ class UnitAdapter(abc.ABC):
 
     # ------------------------------------------------------------------ variables
     def _add(self, name, causality, variability, getter, setter=None, type="real",
-             description=None):
+             description=None, unit=None):
         cls = Boolean if type == "bool" else Real
+        if cls is Real:
+            if unit is None:
+                raise ValueError(f"variable {name!r} needs a unit (hemo_fmu.units)")
+            self.units[name] = si_unit(unit)
         if setter is not None and variability == "fixed":
             setter = self._fixed_setter(name, setter)
         kwargs = dict(causality=_CAUSALITY[causality], variability=_VARIABILITY[variability],
@@ -107,12 +131,16 @@ class UnitAdapter(abc.ABC):
             kwargs["initial"] = Fmi2Initial.exact
         self.slave.register_variable(cls(name, **kwargs), nested=False)
 
-    def _add_parameter(self, name, variability, params_of, description):
+    def _add_parameter(self, name, variability, params_of, description, unit):
         """A Real parameter mirrored on the field ``name`` of the dataclass ``params_of()``."""
         self._add(name, "parameter", variability,
                   getter=lambda: getattr(params_of(), name),
                   setter=lambda v: setattr(params_of(), name, float(v)),
-                  description=description)
+                  description=description, unit=unit)
+
+    def model_description(self, root):
+        """pythonfmu's modelDescription.xml element with the variables' units declared."""
+        return declare_units(root, self.units)
 
     def _fixed_setter(self, name, setter):
         """FMI forbids setting a fixed parameter after initialisation: log it, keep the value."""
@@ -157,9 +185,20 @@ class UnitAdapter(abc.ABC):
         return {"unit": self.snapshot(), "initialized": self._initialized}
 
     def set_fmu_state(self, state):
+        if isinstance(state, DeserializedState):
+            self._check_foreign_state(state)
         self.restore(state["unit"])
         self._initialized = state["initialized"]
         self._failure = None
+
+    def _check_foreign_state(self, state):
+        """Refuse (log, then raise) a de-serialised state whose layout is not this instance's."""
+        try:
+            check_layout(dict(state), self.get_fmu_state())
+        except StateFormatError as exc:
+            message = f"fmi2SetFMUstate refused the state: {exc}"
+            self.log(message, Fmi2Status.error)
+            raise StateFormatError(message) from None
 
     # ------------------------------------------------------------------ per unit
     def initialize(self):
@@ -202,11 +241,11 @@ class TreeAdapter(UnitAdapter):
             setter = None if var.kind == "output" else (lambda v, n=var.name: self.unit.set(n, v))
             self._add(var.fmi_name, var.kind, var.variability,
                       getter=(lambda n=var.name: self.unit.values[n]), setter=setter,
-                      type=var.type, description=f"{var.description} [{var.unit}]" if var.unit
-                      else var.description)
+                      type=var.type, description=var.description, unit=var.unit or None)
         ports = ", ".join(f"{p.name} ({p.mode})" for p in self.unit.ports) or "none"
         slave.description = (f"hemo-fmu {__version__}: 1D arterial tree {model.name!r} "
-                             f"({self.unit.sim.layout.n_cells} cells); external ports: {ports}")
+                             f"({self.unit.sim.layout.n_cells} cells); external ports: {ports}; "
+                             f"{HOST_NEEDS}")
         slave.default_experiment = DefaultExperiment(start_time=0.0, stop_time=model.run.period,
                                                      step_size=1.0e-3)
         self.log(f"{slave.description}; scenario from resources/{RESOURCE_DIR}/{SCENARIO_FILE}")
@@ -238,8 +277,8 @@ _HEART_PARAMS = (
     ("m2", "tunable", "1", "double-Hill relaxation exponent"),
     ("tau1", "tunable", "1", "double-Hill contraction time, fraction of T"),
     ("tau2", "tunable", "1", "double-Hill relaxation time, fraction of T"),
-    ("R_mv", "tunable", "Pa s m^-3", "mitral valve resistance (open)"),
-    ("R_av", "tunable", "Pa s m^-3", "aortic valve resistance (open), exported as aorta.R"),
+    ("R_mv", "tunable", "Pa.s/m3", "mitral valve resistance (open)"),
+    ("R_av", "tunable", "Pa.s/m3", "aortic valve resistance (open), exported as aorta.R"),
     ("dt_max", "tunable", "s", "largest internal sub-step"),
     ("V_lv0", "fixed", "m3", "initial left-ventricular volume"),
 )
@@ -255,36 +294,36 @@ class HeartAdapter(UnitAdapter):
         params = HeartParameters(**self.config.get("params", {}))
         self.heart = LeftHeart(params)
         for name, variability, unit, text in _HEART_PARAMS:
-            self._add_parameter(name, variability, lambda: self.heart.params, f"{text} [{unit}]")
+            self._add_parameter(name, variability, lambda: self.heart.params, text, unit)
         self._add("P_la", "input", "continuous", getter=lambda: self.heart.P_la,
                   setter=lambda v: setattr(self.heart, "P_la", float(v)),
-                  description="left-atrial pressure [Pa]")
+                  description="left-atrial pressure", unit="Pa")
         self._add("aorta.Q", "input", "continuous", getter=lambda: self.heart.Q_ao,
                   setter=lambda v: setattr(self.heart, "Q_ao", float(v)),
-                  description="step-mean aortic flow heart -> tree over the coming step [m3/s] "
-                              "(connect the tree inlet's Q)")
+                  description="step-mean aortic flow heart -> tree over the coming step "
+                              "(connect the tree inlet's Q)", unit="m3/s")
         self._add("aorta.P", "input", "continuous", getter=lambda: self.heart.P_ao,
                   setter=lambda v: setattr(self.heart, "P_ao", float(v)),
-                  description="aortic-root pressure [Pa] (connect the tree inlet's P)")
+                  description="aortic-root pressure (connect the tree inlet's P)", unit="Pa")
         self._add("aorta.P_src", "output", "continuous", getter=lambda: self.heart.P_lv,
-                  description="Thevenin source pressure = P_lv [Pa]")
+                  description="Thevenin source pressure = P_lv", unit="Pa")
         self._add("aorta.R", "output", "continuous", getter=lambda: self.heart.params.R_av,
-                  description="Thevenin resistance = aortic valve resistance [Pa s m^-3]")
+                  description="Thevenin resistance = aortic valve resistance", unit="Pa.s/m3")
         self._add("aorta.open", "output", "discrete", type="bool", getter=lambda: self.heart.open,
                   description="aortic valve open: P_lv > aorta.P")
         self._add("P_lv", "output", "continuous", getter=lambda: self.heart.P_lv,
-                  description="left-ventricular pressure [Pa]")
+                  description="left-ventricular pressure", unit="Pa")
         self._add("V_lv", "output", "continuous", getter=lambda: self.heart.V_lv,
-                  description="left-ventricular volume [m3]")
+                  description="left-ventricular volume", unit="m3")
         self._add("E_lv", "output", "continuous",
                   getter=lambda: self.heart.elastance(self.heart.t),
-                  description="left-ventricular elastance [Pa/m3]")
+                  description="left-ventricular elastance", unit="Pa/m3")
         self._add("Q_mv", "output", "continuous", getter=lambda: self.heart.state.Q_mv,
-                  description="step-mean mitral flow of the last step [m3/s]")
+                  description="step-mean mitral flow of the last step", unit="m3/s")
         self._add("V_mv", "output", "continuous", getter=lambda: self.heart.state.V_mv,
-                  description="volume through the mitral valve since the start [m3]")
+                  description="volume through the mitral valve since the start", unit="m3")
         self._add("V_ao", "output", "continuous", getter=lambda: self.heart.state.V_ao,
-                  description="volume ejected into the aorta since the start [m3]")
+                  description="volume ejected into the aorta since the start", unit="m3")
         slave.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10 * params.period,
                                                      step_size=1.0e-3)
         self.log(f"hemo-fmu {__version__}: left heart, period {params.period} s, "
@@ -317,32 +356,32 @@ class WindkesselAdapter(UnitAdapter):
         params = WindkesselParameters(**self.config.get("params", {}))
         self.wk = Windkessel3(params)
         for name, variability, unit, text in (
-                ("R1", "tunable", "Pa s m^-3", "proximal resistance, exported as inlet.R"),
-                ("R2", "tunable", "Pa s m^-3", "peripheral resistance"),
+                ("R1", "tunable", "Pa.s/m3", "proximal resistance, exported as inlet.R"),
+                ("R2", "tunable", "Pa.s/m3", "peripheral resistance"),
                 ("C", "tunable", "m3/Pa", "compliance"),
                 ("P_C0", "fixed", "Pa", "initial capacitor pressure")):
-            self._add_parameter(name, variability, lambda: self.wk.params, f"{text} [{unit}]")
+            self._add_parameter(name, variability, lambda: self.wk.params, text, unit)
         self._add("inlet.Q", "input", "continuous", getter=lambda: self.wk.Q,
                   setter=lambda v: setattr(self.wk, "Q", float(v)),
-                  description="step-mean inflow tree -> Windkessel over the coming step [m3/s] "
-                              "(connect the tree outlet's Q)")
+                  description="step-mean inflow tree -> Windkessel over the coming step "
+                              "(connect the tree outlet's Q)", unit="m3/s")
         self._add("P_out", "input", "continuous", getter=lambda: self.wk.P_out,
                   setter=lambda v: setattr(self.wk, "P_out", float(v)),
-                  description="venous (outflow) pressure [Pa]")
+                  description="venous (outflow) pressure", unit="Pa")
         self._add("inlet.P_src", "output", "continuous", getter=lambda: self.wk.P_C,
-                  description="Thevenin source pressure = capacitor pressure P_C [Pa]")
+                  description="Thevenin source pressure = capacitor pressure P_C", unit="Pa")
         self._add("inlet.R", "output", "continuous", getter=lambda: self.wk.params.R1,
-                  description="Thevenin resistance = R1 [Pa s m^-3]")
+                  description="Thevenin resistance = R1", unit="Pa.s/m3")
         self._add("P_C", "output", "continuous", getter=lambda: self.wk.P_C,
-                  description="capacitor pressure [Pa]")
+                  description="capacitor pressure", unit="Pa")
         self._add("P_in", "output", "continuous", getter=lambda: self.wk.P_in,
-                  description="inlet pressure P_C + R1 Q [Pa]")
+                  description="inlet pressure P_C + R1 Q", unit="Pa")
         self._add("Q_ven", "output", "continuous", getter=lambda: self.wk.state.Q_ven,
-                  description="step-mean venous outflow of the last step [m3/s]")
+                  description="step-mean venous outflow of the last step", unit="m3/s")
         self._add("V_ven", "output", "continuous", getter=lambda: self.wk.state.V_ven,
-                  description="volume passed to the venous side since the start [m3]")
+                  description="volume passed to the venous side since the start", unit="m3")
         self._add("V_in", "output", "continuous", getter=lambda: self.wk.state.V_in,
-                  description="volume received since the start [m3]")
+                  description="volume received since the start", unit="m3")
         slave.default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1.0e-3)
         self.log(f"hemo-fmu {__version__}: 3-element Windkessel R1 {params.R1:.4g}, "
                  f"R2 {params.R2:.4g} Pa s m^-3, C {params.C:.4g} m3/Pa")

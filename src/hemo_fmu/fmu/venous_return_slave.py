@@ -36,10 +36,28 @@ from .slaves import UnitAdapter
 IDENTIFIER = "HemoVenousReturn"
 DEFAULT_INLETS = 2
 
-_UNITS = {"E_sv": "Pa/m3", "R_tc": "Pa s m^-3", "E_es_rv": "Pa/m3", "P0_rv": "Pa",
-          "lambda_rv": "1/m3", "R_pv": "Pa s m^-3", "E_pa": "Pa/m3", "R_pul": "Pa s m^-3",
-          "E_pu": "Pa/m3", "period": "s", "m1": "1", "m2": "1", "tau1": "1", "tau2": "1",
-          "P_sv0": "Pa", "P_rv0": "Pa", "P_pa0": "Pa", "P_pu0": "Pa", "dt_max": "s"}
+# parameter -> (SI unit, description)
+_PARAMETERS = {
+    "E_sv": ("Pa/m3", "systemic venous elastance"),
+    "R_tc": ("Pa.s/m3", "tricuspid valve resistance (open)"),
+    "E_es_rv": ("Pa/m3", "right-ventricular end-systolic elastance"),
+    "P0_rv": ("Pa", "right-ventricular end-diastolic pressure scale"),
+    "lambda_rv": ("1/m3", "right-ventricular end-diastolic volume exponent"),
+    "R_pv": ("Pa.s/m3", "pulmonary valve resistance (open)"),
+    "E_pa": ("Pa/m3", "pulmonary arterial elastance"),
+    "R_pul": ("Pa.s/m3", "pulmonary vascular resistance"),
+    "E_pu": ("Pa/m3", "pulmonary venous elastance"),
+    "period": ("s", "cardiac period T (right-ventricular activation)"),
+    "m1": ("1", "double-Hill contraction exponent"),
+    "m2": ("1", "double-Hill relaxation exponent"),
+    "tau1": ("1", "double-Hill contraction time, fraction of T"),
+    "tau2": ("1", "double-Hill relaxation time, fraction of T"),
+    "P_sv0": ("Pa", "initial systemic venous pressure"),
+    "P_rv0": ("Pa", "initial right-ventricular pressure"),
+    "P_pa0": ("Pa", "initial pulmonary arterial pressure"),
+    "P_pu0": ("Pa", "initial pulmonary venous pressure"),
+    "dt_max": ("s", "largest internal sub-step"),
+}
 _FIXED = ("P_sv0", "P_rv0", "P_pa0", "P_pu0", "dt_max")
 
 
@@ -55,16 +73,17 @@ class VenousReturnAdapter(UnitAdapter):
         self.unit = VenousReturn(params, n_inlets=n)
         for f in fields(VenousReturnParameters):
             name = f.name
+            unit, text = _PARAMETERS[name]
             self._add_parameter(name, "fixed" if name in _FIXED else "tunable",
-                                lambda: self.unit.params, f"[{_UNITS[name]}]")
+                                lambda: self.unit.params, text, unit)
         for k in range(n):
             self._add(f"Q_in_{k + 1}", "input", "continuous",
                       getter=(lambda k_=k: self.unit.Q_in[k_]),
                       setter=(lambda v, k_=k: self.unit.Q_in.__setitem__(k_, float(v))),
-                      description="step-mean venous inflow of the coming step [m3/s]")
+                      description="step-mean venous inflow of the coming step", unit="m3/s")
         self._add("Q_mv", "input", "continuous", getter=lambda: self.unit.Q_mv,
                   setter=lambda v: setattr(self.unit, "Q_mv", float(v)),
-                  description="the heart's step-mean mitral flow over the coming step [m3/s]")
+                  description="the heart's step-mean mitral flow over the coming step", unit="m3/s")
         u = self.unit
         s = lambda: u.state  # noqa: E731
         for name, getter, text in (
@@ -82,7 +101,8 @@ class VenousReturnAdapter(UnitAdapter):
                 ("Q_tc", lambda: s().Q_tc, "step-mean tricuspid flow [m3/s]"),
                 ("Q_pv", lambda: s().Q_pv, "step-mean pulmonary-valve flow [m3/s]"),
                 ("Q_pul", lambda: s().Q_pul, "step-mean pulmonary flow [m3/s]")):
-            self._add(name, "output", "continuous", getter=getter, description=text)
+            text, unit = text[:-1].rsplit(" [", 1)
+            self._add(name, "output", "continuous", getter=getter, description=text, unit=unit)
         slave.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10 * params.period,
                                                      step_size=1.0e-3)
         self.log(f"hemo-fmu {__version__}: venous/pulmonary return with {n} inlet(s)")
@@ -117,7 +137,7 @@ def build_venous_return(out_path=None, n_inlets=DEFAULT_INLETS, **params) -> Pat
     out_path = Path(out_path) if out_path is not None else Path("fmus") / "venous_return.fmu"
     config = {"kind": "venous_return", "n_inlets": n_inlets, "params": params}
     return _build(IDENTIFIER, "VenousReturnAdapter", f"venous and pulmonary return ({n_inlets} inlets)",
-                  config, out_path, adapter_module="hemo_fmu.fmu.venous_return_slave")
+                  config, out_path, adapter_module="fmu.venous_return_slave")
 
 
 __all__ = ["VenousReturnAdapter", "build_venous_return", "IDENTIFIER", "DEFAULT_INLETS"]
