@@ -36,7 +36,7 @@ from ..scenario import load_scenario
 from .ssp import (Component, Connection, Connector, MasterSettings, Parameter, ParameterBinding,
                   System, write_ssd)
 
-# FMI variables of the units: name -> (SSP type, unit) (the FMUs declare no units, the .ssd does)
+# units of the connectors (the FMUs declare the same ones in their model descriptions)
 PA, FLOW, RES, VOL = "Pa", "m3/s", "Pa.s/m3", "m3"
 
 

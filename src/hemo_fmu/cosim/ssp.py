@@ -30,6 +30,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..units import BASE_UNITS
 from .errors import MasterSettingsError, MissingParameterSetError, SSDSyntaxError, TypeMismatchError
 
 NS_SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -483,22 +484,9 @@ def _read_default_experiment(root, system, ctx):
 
 
 # ---------------------------------------------------------------------- writing
-# SI units the toolkit's FMUs use, as SSP unit definitions (exponents of kg, m, s)
-UNIT_DEFINITIONS = {
-    "Pa": {"kg": 1, "m": -1, "s": -2},
-    "m3/s": {"m": 3, "s": -1},
-    "m3": {"m": 3},
-    "Pa s m^-3": {"kg": 1, "m": -4, "s": -1},
-    "Pa.s/m3": {"kg": 1, "m": -4, "s": -1},
-    "m3/Pa": {"kg": -1, "m": 4, "s": 2},
-    "Pa/m3": {"kg": 1, "m": -4, "s": -2},
-    "s": {"s": 1},
-    "m": {"m": 1},
-    "m2": {"m": 2},
-    "kg/m3": {"kg": 1, "m": -3},
-    "Pa s": {"kg": 1, "m": -1, "s": -1},
-    "1": {},
-}
+# SI units the toolkit's FMUs use, as SSP unit definitions (exponents of kg, m, s): the
+# FMUs' own table, plus an older spelling of the resistance unit that .ssd files may carry
+UNIT_DEFINITIONS = {**BASE_UNITS, "Pa s m^-3": BASE_UNITS["Pa.s/m3"]}
 
 
 def _fmt(value):
