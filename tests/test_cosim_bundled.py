@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -67,8 +68,12 @@ def _beat(t):
 
 
 # --------------------------------------------------------------------------- files
-def test_bundled_ssd_files_are_current(tmp_path):
-    """scenarios/<system>.ssd is what write_ssp writes (FMUs in ../fmus/)."""
+def test_bundled_ssd_files_are_current(fmu_dir, tmp_path):
+    """scenarios/<system>.ssd is what write_ssp writes (FMUs in ../fmus/; the start values of the
+    connected inputs are read from FMUs built from this code)."""
+    (tmp_path / "fmus").mkdir()
+    for fmu in fmu_dir.glob("*.fmu"):
+        shutil.copyfile(fmu, tmp_path / "fmus" / fmu.name)
     for name in BUNDLED_SYSTEMS:
         fresh = write_ssp(name, tmp_path / "scenarios" / f"{name}.ssd", fmu_dir=tmp_path / "fmus")
         repo = scenarios_dir() / f"{name}.ssd"

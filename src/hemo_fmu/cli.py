@@ -87,6 +87,14 @@ def cmd_build(args):
     return 0
 
 
+def cmd_doctor(args):
+    """Say whether a Python can host the FMU (what it lacks, and the pip command)."""
+    from .fmu.doctor import diagnose
+    ok, line = diagnose(args.fmu, args.python)
+    print(line, file=sys.stdout if ok else sys.stderr)
+    return 0 if ok else 1
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="hemo-fmu", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -102,6 +110,10 @@ def build_parser():
     build.add_argument("-o", "--output", help="FMU path (or directory with --all)")
     build.add_argument("--all", action="store_true", help="build the heart, Windkessel and bundled tree FMUs")
     build.set_defaults(func=cmd_build)
+    doctor = sub.add_parser("doctor", help="check that a Python (default this one) can host an FMU")
+    doctor.add_argument("fmu")
+    doctor.add_argument("--python", help="the host's Python executable")
+    doctor.set_defaults(func=cmd_doctor)
     from .cosim.cli import add_subcommands
     add_subcommands(sub)  # hemo-fmu cosim SYSTEM.ssd, hemo-fmu ssp NAME|--all
     from .study.cli import add_study_arguments, study_main

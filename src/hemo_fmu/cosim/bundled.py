@@ -27,14 +27,22 @@ them would break that balance).
 from __future__ import annotations
 
 import os
+import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..lumped.heart import HeartParameters
 from ..paths import fmus_dir, scenarios_dir
 from ..scenario import load_scenario
+from ..errors import ScenarioError
 from .ssp import (Component, Connection, Connector, MasterSettings, Parameter, ParameterBinding,
-                  System, write_ssd)
+                  System, write_ssd, write_ssv)
+
+# Every component's (single, inline) parameter binding is one ParameterSet of this name: libcosim
+# applies the first binding of each component whatever its name, Ecos applies the sets of the one
+# name given to its init (fmus/README.md, "Running the systems in other masters")
+PARAMETER_SET = "initial"
 
 # units of the connectors (the FMUs declare the same ones in their model descriptions)
 PA, FLOW, RES, VOL = "Pa", "m3/s", "Pa.s/m3", "m3"
@@ -202,7 +210,7 @@ def make_system(bs: BundledSystem, fmu_sources: dict, cycles=None, **master) -> 
         params = [Parameter("R1", "Real", wp["R1"], RES), Parameter("R2", "Real", wp["R2"], RES),
                   Parameter("C", "Real", wp["C"], "m3/Pa"), Parameter("P_C0", "Real", wp["P_C0"], PA)]
         wk_comps.append(Component(n, fmu_sources["windkessel"], wcon,
-                                  [ParameterBinding(params, name=n)],
+                                  [ParameterBinding(params, name=PARAMETER_SET)],
                                   description=f"3-element Windkessel at the tree port {p.name!r}"))
     tree_conn.append(Connector("V_vessels", "output", "Real", VOL))
     record = ["tree.V_vessels"]
@@ -229,7 +237,7 @@ def make_system(bs: BundledSystem, fmu_sources: dict, cycles=None, **master) -> 
     components.append(Component("tree", fmu_sources["tree"], tree_conn,
                                 description=f"1D arterial tree of scenarios/{bs.tree_scenario}"))
     components.append(Component("heart", fmu_sources["heart"], heart_conn,
-                                [ParameterBinding(heart_params, name="heart")],
+                                [ParameterBinding(heart_params, name=PARAMETER_SET)],
                                 description="left heart: time-varying elastance ventricle, valves"))
     components += wk_comps
     order = ["tree", "heart"] + [w.name for w in wk_comps]
@@ -242,7 +250,7 @@ def make_system(bs: BundledSystem, fmu_sources: dict, cycles=None, **master) -> 
         vparams = [Parameter("period", "Real", bs.period, "s")]
         vparams += [Parameter(k, "Real", float(v)) for k, v in bs.venous_params.items() if k != "period"]
         components.append(Component("venous", fmu_sources["venous"], vcon,
-                                    [ParameterBinding(vparams, name="venous")],
+                                    [ParameterBinding(vparams, name=PARAMETER_SET)],
                                     description="venous and pulmonary return (Smith et al. 2004)"))
         order.append("venous")
         record += ["venous.V_total", "venous.P_rv", "venous.P_pa", "venous.V_in", "venous.V_out"]
@@ -264,29 +272,114 @@ def write_ssp(system_name, out_path=None, fmu_dir=None, build=False, force_build
 
     FMU sources are written relative to the .ssd, pointing into ``fmu_dir`` (default the
     repository's fmus/).  ``build``: build the FMUs that are missing there first
-    (``force_build``: rebuild all).  ``cycles`` and ``master`` override the default experiment
-    length and the master settings (MasterSettings fields, e.g. step_size=5e-4,
-    algorithm="jacobi", iterate=True).
+    (``force_build``: rebuild all).  The start value of every connected input is bound to
+    its source's value after initialisation, read from those FMUs (so a master that does not
+    propagate outputs before the first step starts where ours does).  ``cycles`` and
+    ``master`` override the default experiment length and the master settings
+    (MasterSettings fields, e.g. step_size=5e-4, algorithm="jacobi", iterate=True).
     """
     bs = bundled_system(system_name)
     out_path = Path(out_path) if out_path is not None else scenarios_dir() / f"{bs.name}.ssd"
-    fmu_dir = Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
-    if build or force_build:
-        build_fmus(bs, fmu_dir, force=force_build)
-    rel = {}
-    out_dir = out_path.resolve().parent
-    for role, fname in fmu_files(bs).items():
-        target = (fmu_dir / fname).resolve()
-        rel[role] = Path(os.path.relpath(target, out_dir)).as_posix()
-    system = make_system(bs, rel, cycles=cycles, **master)
+    system, _ = _system_with_fmus(bs, out_path.resolve().parent, fmu_dir, build, force_build,
+                                  cycles, master)
     comment = (f"{bs.name}: {bs.description}.\n"
                f"Written by hemo_fmu.cosim.bundled.write_ssp (hemo-fmu ssp {bs.name}); do not edit by hand.\n"
                "The FMUs are build outputs (hemo-fmu build, all bundled FMUs) in the folder the sources\n"
                "point at; run the system with hemo-fmu cosim (README.md, Co-simulation).\n"
                "Master settings: the hemo:Master annotation of the DefaultExperiment (Gauss-Seidel\n"
                "in the order tree, heart, Windkessels, venous return); libcosim reads the\n"
-               "osp:FixedStepAlgorithm annotation and runs the same FMUs as Jacobi.")
+               "osp:FixedStepAlgorithm annotation and runs the same FMUs as Jacobi.\n"
+               f"Every component binds one parameter set named {PARAMETER_SET!r} (for Ecos: init it\n"
+               "with that name); connected inputs start at their sources' initial values.")
     return write_ssd(system, out_path, comment=comment)
+
+
+def write_ssp_archive(system_name, out_path=None, fmu_dir=None, build=False, cycles=None,
+                      **master) -> Path:
+    """Write the SSP 1.0 archive of a bundled system (default <fmu_dir>/<name>.ssp): the system
+    as SystemStructure.ssd, its FMUs in resources/, and resources/<name>.ssv, the same values as
+    one parameter set with names ``<component>.<variable>`` (for masters that take a parameter
+    set from their caller, e.g. fmpy's simulate_ssp).  Arguments as for ``write_ssp``."""
+    bs = bundled_system(system_name)
+    fmu_dir = Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
+    out_path = Path(out_path) if out_path is not None else fmu_dir / f"{bs.name}.ssp"
+    system, paths = _system_with_fmus(bs, None, fmu_dir, build, False, cycles, master)
+    flat = [Parameter(f"{c.name}.{p.name}", p.type, p.value, p.unit)
+            for c in system.components for p in c.parameter_values()]
+    with tempfile.TemporaryDirectory(prefix="hemo_fmu_ssp_") as tmp:
+        ssd = write_ssd(system, Path(tmp) / "SystemStructure.ssd",
+                        comment=f"{bs.name}: {bs.description}. Written by hemo-fmu ssp {bs.name}.")
+        ssv = Path(tmp) / f"{bs.name}.ssv"
+        write_ssv(ssv, PARAMETER_SET, flat)
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        partial = out_path.with_name(out_path.name + ".partial")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.write(ssd, "SystemStructure.ssd")
+            zf.write(ssv, f"resources/{bs.name}.ssv")
+            for role, path in paths.items():
+                zf.write(path, f"resources/{path.name}")
+        partial.replace(out_path)
+    return out_path
+
+
+def _system_with_fmus(bs, ssd_dir, fmu_dir, build, force_build, cycles, master):
+    """The System (sources relative to ``ssd_dir``, or ``resources/<file>`` inside an archive
+    when None) with the connected inputs' start values read from the FMUs; and the FMU paths."""
+    fmu_dir = Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
+    if build or force_build:
+        build_fmus(bs, fmu_dir, force=force_build)
+    paths = {role: (fmu_dir / fname).resolve() for role, fname in fmu_files(bs).items()}
+    missing = [str(p) for p in paths.values() if not p.is_file()]
+    if missing:
+        raise ScenarioError(missing[0], "file", "missing: the system's start values are read from "
+                            "its FMUs", "build them first (hemo-fmu build --all, or hemo-fmu ssp --build)")
+    sources = {role: (Path(os.path.relpath(p, ssd_dir)).as_posix() if ssd_dir is not None
+                      else f"resources/{p.name}") for role, p in paths.items()}
+    system = make_system(bs, sources, cycles=cycles, **master)
+    bind_input_start_values(system, {c.name: paths[_role(c.name)] for c in system.components})
+    return system, paths
+
+
+def _role(component_name):
+    return "windkessel" if component_name.startswith("wk_") else component_name
+
+
+def bind_input_start_values(system: System, fmu_paths: dict):
+    """Add to every component's parameter set the start value of each connected input: its
+    source's output after initialisation (instantiated with the bound values, repeated until
+    no start value changes, as a master propagates them)."""
+    from ..fmu.host import FmuInstance
+
+    starts = {}
+    for _ in range(len(system.components) + 1):
+        outputs = {}
+        for comp in system.components:
+            values = {p.name: p.value for p in comp.parameter_values()}
+            values.update({name: v for (c, name), v in starts.items() if c == comp.name})
+            inst = FmuInstance(fmu_paths[comp.name], comp.name, logging_on=False)
+            try:
+                inst.initialize(**values)
+                wanted = [c.start_connector for c in system.connections if c.start_element == comp.name]
+                outputs.update({(comp.name, n): v for n, v in zip(wanted, inst.get_list(wanted))})
+            finally:
+                inst.free()
+        new = {(c.end_element, c.end_connector): outputs[(c.start_element, c.start_connector)]
+               for c in system.connections}
+        if new == starts:
+            break
+        starts = new
+    for comp in system.components:
+        params = []
+        for (c, name), v in sorted(starts.items()):
+            if c != comp.name:
+                continue
+            con = comp.connector(name)
+            value = bool(v) if con.type == "Boolean" else float(v)
+            params.append(Parameter(name, con.type, value, con.unit))
+        if comp.bindings:
+            comp.bindings[0].parameters += params
+        else:
+            comp.bindings.append(ParameterBinding(params, name=PARAMETER_SET))
 
 
 def write_all(out_dir=None, fmu_dir=None, build=False) -> list:
@@ -296,5 +389,6 @@ def write_all(out_dir=None, fmu_dir=None, build=False) -> list:
 
 
 __all__ = ["BUNDLED_SYSTEMS", "BundledSystem", "bundled_system", "write_ssp", "write_all",
+           "write_ssp_archive", "bind_input_start_values", "PARAMETER_SET",
            "make_system", "build_fmus", "windkessel_values", "heart_parameters", "venous_parameters", "fmu_files", "wk_component_name", "scenarios_dir",
            "default_fmu_dir"]

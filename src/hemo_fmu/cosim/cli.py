@@ -5,7 +5,8 @@ Wiring (cli.build_parser): ``from .cosim.cli import add_subcommands; add_subcomm
 * ``hemo-fmu cosim SYSTEM.ssd --out DIR [--plot] [--quiet]``: run an SSP system;
 * ``hemo-fmu ssp NAME [-o OUT.ssd] [--fmu-dir DIR] [--build] [--cycles N] [--step H]
   [--algorithm jacobi|gauss-seidel] [--iterate] [--extrapolate]``: write the .ssd of a bundled
-  system (``--all``: every bundled system into scenarios/ or ``-o DIR``).
+  system (``--all``: every bundled system into scenarios/ or ``-o DIR``) and its .ssp archive
+  (the .ssd, the FMUs and one .ssv) beside the FMUs.
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ def cmd_cosim(args):
 
 def cmd_ssp(args):
     from ..errors import ScenarioError
-    from .bundled import BUNDLED_SYSTEMS, write_ssp
+    from .bundled import BUNDLED_SYSTEMS, write_ssp, write_ssp_archive
 
     master = {}
     if args.step is not None:
@@ -39,6 +40,7 @@ def cmd_ssp(args):
         for name in BUNDLED_SYSTEMS:
             out = (out_dir / f"{name}.ssd") if out_dir else None
             print(write_ssp(name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles, **master))
+            print(write_ssp_archive(name, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
         return 0
     if not args.name:
         raise ScenarioError("hemo-fmu ssp", "NAME", "missing",
@@ -48,6 +50,7 @@ def cmd_ssp(args):
                             f"use one of: {', '.join(BUNDLED_SYSTEMS)}")
     print(write_ssp(args.name, args.output, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles,
                     **master))
+    print(write_ssp_archive(args.name, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
     return 0
 
 
@@ -59,7 +62,7 @@ def add_subcommands(sub):
     co.add_argument("--plot", action="store_true", help="also write results.png")
     co.add_argument("--quiet", action="store_true", help="no progress bar")
     co.set_defaults(func=cmd_cosim)
-    ssp = sub.add_parser("ssp", help="write the SSP .ssd of a bundled co-simulation system")
+    ssp = sub.add_parser("ssp", help="write the SSP .ssd and .ssp archive of a bundled co-simulation system")
     ssp.add_argument("name", nargs="?", help="heart_aortic_bifurcation | heart_circle_of_willis | closed_loop")
     ssp.add_argument("-o", "--output", help="the .ssd path (a directory with --all); default scenarios/")
     ssp.add_argument("--all", action="store_true", help="every bundled system")

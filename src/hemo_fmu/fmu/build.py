@@ -77,21 +77,33 @@ _MISSING = {missing!r}
 
 def _code(name):
     """A module of this FMU's hemo_fmu copy; ImportError naming what the host lacks."""
-    missing = [p for p in _REQUIRES if importlib.util.find_spec(p) is None]
+    missing = [p for p in _REQUIRES if not _importable(p)]
     if missing:
         raise ImportError(_MISSING.format(fmu="{identifier}", python=sys.prefix,
                                           missing=", ".join(missing), pip=" ".join(missing)))
     if _HERE not in sys.path:
         sys.path.insert(0, _HERE)
+    _share_packages()
     module = importlib.import_module(name)
-    # the copy may have been imported from another FMU's (possibly deleted) folder: let its
-    # packages find their submodules in this FMU's copy too
+    _share_packages()
+    return module
+
+
+def _importable(package):
+    try:
+        return importlib.util.find_spec(package) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def _share_packages():
+    """The copy may have been imported from another FMU's folder, which its host may have
+    deleted since: let the copy's packages find their modules in this FMU's folder too."""
     for loaded, mod in list(sys.modules.items()):
         if (loaded == _CODE or loaded.startswith(_CODE + ".")) and hasattr(mod, "__path__"):
             mine = os.path.join(_HERE, *loaded.split("."))
             if mine not in mod.__path__:
                 mod.__path__.append(mine)
-    return module
 
 
 class {identifier}(Fmi2Slave):

@@ -10,8 +10,10 @@ measured facts of pythonfmu 0.7.0 shape this:
   second instance of the same FMU in one process segfaults the host at
   fmi2Instantiate; the direct subclass with forwarding methods does not;
 * a numba function with ``cache=True`` defined in the slave module itself
-  (loaded from the FMU's resources) segfaults the host at instantiate, so all
-  code, the compiled kernels included, stays in the installed package.
+  segfaults the host at instantiate, so the slave module holds no code: all
+  of it, the compiled kernels included, lives in the package, of which each
+  FMU carries and imports its own copy (see build.py; the copy's kernels are
+  cached as hemo_fmu.numba_cache says).
 
 What every adapter does the same way (``UnitAdapter``):
 
@@ -32,8 +34,9 @@ What every adapter does the same way (``UnitAdapter``):
 * every Real variable declares its SI unit (``hemo_fmu.units``): the
   generated slave class hands the model description pythonfmu writes to
   ``UnitAdapter.model_description``, which adds the UnitDefinitions;
-* a message at instantiate names the unit and the package version (visible
-  when the host instantiates with logging on).
+* a message at instantiate names the unit and the version of the code it runs
+  (the FMU's own copy of this package; visible when the host instantiates with
+  logging on).
 """
 from __future__ import annotations
 
@@ -107,10 +110,6 @@ class UnitAdapter(abc.ABC):
         self.resource_dir = resources / RESOURCE_DIR if resources else None
         config = self.resource_dir / CONFIG_FILE if self.resource_dir else None
         self.config = json.loads(config.read_text()) if config and config.is_file() else {}
-        built_with = self.config.get("hemo_fmu_version")
-        if built_with and built_with != __version__:
-            self.log(f"built with hemo-fmu {built_with}, running with the installed {__version__}",
-                     Fmi2Status.warning)
 
     def log(self, message, status=Fmi2Status.ok):
         self.slave.log(message, status)

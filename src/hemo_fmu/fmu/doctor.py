@@ -1,0 +1,73 @@
+"""``hemo-fmu doctor FMU``: can a given Python host this FMU?  The same line fmi2Instantiate logs.
+
+The FMU runs inside its host's Python; it carries its own hemo_fmu code but needs
+the third-party packages its ``unit.json`` lists (``host_requirements``).  The
+check runs in the Python given (default: this one), as the FMU's slave does.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+from ..errors import HemoError
+from .build import MISSING_PACKAGES
+from .slaves import CONFIG_FILE, HOST_REQUIREMENTS, RESOURCE_DIR
+
+_CHECK = """
+import importlib.util, json, sys
+def ok(p):
+    try:
+        return importlib.util.find_spec(p) is not None
+    except (ImportError, ValueError):
+        return False
+print(json.dumps({"prefix": sys.prefix, "version": list(sys.version_info[:2]),
+                  "missing": [p for p in sys.argv[1:] if not ok(p)]}))
+"""
+
+
+def _fmu_needs(path: Path):
+    """(model identifier, required packages) of an FMU file; HemoError if it is not one."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            root = ET.fromstring(zf.read("modelDescription.xml"))
+            names = set(zf.namelist())
+            config_name = f"resources/{RESOURCE_DIR}/{CONFIG_FILE}"
+            config = json.loads(zf.read(config_name)) if config_name in names else {}
+    except (OSError, zipfile.BadZipFile, KeyError, ET.ParseError, json.JSONDecodeError) as exc:
+        raise HemoError(f"{path}: not a readable FMU ({exc}). Fix: give the path of a .fmu file "
+                        "built by hemo-fmu build") from None
+    cs = root.find("CoSimulation")
+    identifier = cs.get("modelIdentifier") if cs is not None else path.stem
+    return identifier, list(config.get("host_requirements", HOST_REQUIREMENTS))
+
+
+def diagnose(fmu_path, python=None) -> tuple[bool, str]:
+    """(True, what was found) when ``python`` (default this interpreter) can host the FMU,
+    else (False, the line fmi2Instantiate fails with)."""
+    path = Path(fmu_path)
+    identifier, requires = _fmu_needs(path)
+    python = str(python or sys.executable)
+    try:
+        out = subprocess.run([python, "-c", _CHECK, *requires], capture_output=True, text=True,
+                             timeout=120, check=True)
+        found = json.loads(out.stdout.strip().splitlines()[-1])
+    except (OSError, subprocess.SubprocessError, ValueError, IndexError) as exc:
+        raise HemoError(f"--python {python}: cannot run it ({exc}). Fix: give the path of the "
+                        "host's Python executable") from None
+    if found["missing"]:
+        missing = found["missing"]
+        return False, MISSING_PACKAGES.format(fmu=identifier, python=found["prefix"],
+                                              missing=", ".join(missing), pip=" ".join(missing))
+    version = ".".join(map(str, found["version"]))
+    if tuple(found["version"]) < (3, 11):
+        return False, (f"{identifier}: the host's Python ({found['prefix']}) is {version}; the FMU "
+                       "needs Python 3.11 or newer. Fix: host it with Python 3.11+")
+    return True, (f"{identifier}: the host's Python ({found['prefix']}, {version}) has "
+                  f"{', '.join(requires)}: it can run this FMU")
+
+
+__all__ = ["diagnose"]
