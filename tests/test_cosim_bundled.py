@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import shutil
+import zipfile
 
 import numpy as np
 import pytest
@@ -127,7 +128,11 @@ def test_command_line_writes_and_runs_a_system(fmu_dir, work, capsys):
     ssd = work / "cli.ssd"
     assert main(["ssp", "heart_aortic_bifurcation", "-o", str(ssd), "--fmu-dir", str(fmu_dir), "--cycles", "1",
                  "--step", "5e-3"]) == 0
-    assert capsys.readouterr().out.strip() == str(ssd)
+    archive = fmu_dir / "heart_aortic_bifurcation.ssp"
+    assert capsys.readouterr().out.split() == [str(ssd), str(archive)]
+    with zipfile.ZipFile(archive) as zf:  # the SSP archive beside the FMUs: system, FMUs, values
+        assert {"SystemStructure.ssd", "resources/heart_aortic_bifurcation.ssv", "resources/heart.fmu",
+                "resources/windkessel.fmu", "resources/fmu_aortic_bifurcation.fmu"} == set(zf.namelist())
     text = ssd.read_text()
     assert 'stepSize="0.005"' in text and 'stopTime="0.8"' in text
     out = work / "cli_out"
