@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
+import zipfile
 
 import numpy as np
 import pytest
@@ -67,8 +69,12 @@ def _beat(t):
 
 
 # --------------------------------------------------------------------------- files
-def test_bundled_ssd_files_are_current(tmp_path):
-    """scenarios/<system>.ssd is what write_ssp writes (FMUs in ../fmus/)."""
+def test_bundled_ssd_files_are_current(fmu_dir, tmp_path):
+    """scenarios/<system>.ssd is what write_ssp writes (FMUs in ../fmus/; the start values of the
+    connected inputs are read from FMUs built from this code)."""
+    (tmp_path / "fmus").mkdir()
+    for fmu in fmu_dir.glob("*.fmu"):
+        shutil.copyfile(fmu, tmp_path / "fmus" / fmu.name)
     for name in BUNDLED_SYSTEMS:
         fresh = write_ssp(name, tmp_path / "scenarios" / f"{name}.ssd", fmu_dir=tmp_path / "fmus")
         repo = scenarios_dir() / f"{name}.ssd"
@@ -122,7 +128,11 @@ def test_command_line_writes_and_runs_a_system(fmu_dir, work, capsys):
     ssd = work / "cli.ssd"
     assert main(["ssp", "heart_aortic_bifurcation", "-o", str(ssd), "--fmu-dir", str(fmu_dir), "--cycles", "1",
                  "--step", "5e-3"]) == 0
-    assert capsys.readouterr().out.strip() == str(ssd)
+    archive = fmu_dir / "heart_aortic_bifurcation.ssp"
+    assert capsys.readouterr().out.split() == [str(ssd), str(archive)]
+    with zipfile.ZipFile(archive) as zf:  # the SSP archive beside the FMUs: system, FMUs, values
+        assert {"SystemStructure.ssd", "resources/heart_aortic_bifurcation.ssv", "resources/heart.fmu",
+                "resources/windkessel.fmu", "resources/fmu_aortic_bifurcation.fmu"} == set(zf.namelist())
     text = ssd.read_text()
     assert 'stepSize="0.005"' in text and 'stopTime="0.8"' in text
     out = work / "cli_out"
