@@ -109,19 +109,39 @@ def test_parameters_are_listed_with_units(fmus):
     assert all(row[3] in ("s", "Pa/m3", "m3", "1", "Pa.s/m3") for row in rows), rows
 
 
-def test_no_build_machine_path_inside_the_fmu(fmus):
+def _build_machine_paths(fmus):
     import hemo_fmu
 
     needles = {str(fmus["dir"]), str(fmus["scenario"].parent), str(Path(hemo_fmu.__file__).parents[2]),
                sys.prefix, os.getcwd(), str(Path.home())}
-    needles = {n.encode() for n in needles if len(n) > 1}
+    return {n.encode() for n in needles if len(n) > 1}
+
+
+def test_no_build_machine_path_inside_the_fmu(fmus):
+    """Only the record of the build Python (for hosts without Python) names this machine."""
+    needles = _build_machine_paths(fmus)
     for which in WHICH:
         with zipfile.ZipFile(fmus[which]) as zf:
             for item in zf.infolist():
+                if item.filename == "resources/python_runtime.txt":
+                    continue
                 data = zf.read(item)
                 found = [n for n in needles if n in data]
                 assert not found, f"{which}: {item.filename} holds {found}"
     with zipfile.ZipFile(fmus["aorta_test"]) as zf:
         unit = json.loads(zf.read("resources/hemo_fmu/unit.json"))
+        assert b"libpython=" in zf.read("resources/python_runtime.txt")
     assert unit["scenario_file"] == "aorta_test.toml"
     assert unit["scenario_sha256"] == hashlib.sha256(fmus["scenario"].read_bytes()).hexdigest()
+
+
+def test_a_portable_fmu_holds_no_path_of_the_build_machine(fmus, tmp_path):
+    from hemo_fmu.fmu.build import build_windkessel
+
+    path = build_windkessel(tmp_path / "wk_portable.fmu", portable=True)
+    needles = _build_machine_paths(fmus) | {str(tmp_path).encode()}
+    with zipfile.ZipFile(path) as zf:
+        assert "resources/python_runtime.txt" not in zf.namelist()
+        for item in zf.infolist():
+            found = [n for n in needles if n in zf.read(item)]
+            assert not found, f"{item.filename} holds {found}"

@@ -167,13 +167,14 @@ def bundled_tree_scenarios(scenarios_dir=None) -> list[Path]:
     return found
 
 
-def build_fmu(scenario_path, out_path=None, *, name=None) -> Path:
+def build_fmu(scenario_path, out_path=None, *, name=None, portable=False) -> Path:
     """Package a network scenario as a tree FMU; return the .fmu path.
 
     ``out_path`` defaults to fmus/<scenario stem>.fmu; ``name`` (default: the
     scenario's name) sets the model identifier ``HemoTree_<name>``.  Raises
     ScenarioError for a scenario that cannot be read and ValueError for one
-    that cannot be an FMU (e.g. a reflective port marked external).
+    that cannot be an FMU (e.g. a reflective port marked external).  ``portable`` leaves
+    out the record of the build machine's Python (see native.install_native_binaries).
     """
     scenario_path = Path(scenario_path).resolve()
     model = load_scenario(scenario_path)
@@ -192,26 +193,26 @@ def build_fmu(scenario_path, out_path=None, *, name=None) -> Path:
               "scenario_sha256": hashlib.sha256(scenario_path.read_bytes()).hexdigest(),
               "external_ports": [p.name for p in unit.ports]}
     return _build(identifier, "TreeAdapter", f"1D arterial tree {model.name!r}", config, out_path,
-                  scenario=data, files=files)
+                  scenario=data, files=files, portable=portable)
 
 
-def build_heart(out_path=None, **params) -> Path:
+def build_heart(out_path=None, portable=False, **params) -> Path:
     """The heart FMU (LeftHeart); keyword arguments override HeartParameters defaults (SI)."""
     HeartParameters(**params).check()
     out_path = Path(out_path) if out_path is not None else DEFAULT_OUT_DIR / "heart.fmu"
     return _build(HEART_IDENTIFIER, "HeartAdapter", "left heart (time-varying elastance)",
-                  {"kind": "heart", "params": params}, out_path)
+                  {"kind": "heart", "params": params}, out_path, portable=portable)
 
 
-def build_windkessel(out_path=None, **params) -> Path:
+def build_windkessel(out_path=None, portable=False, **params) -> Path:
     """The Windkessel FMU (Windkessel3); keyword arguments override WindkesselParameters (SI)."""
     WindkesselParameters(**params).check()
     out_path = Path(out_path) if out_path is not None else DEFAULT_OUT_DIR / "windkessel.fmu"
     return _build(WINDKESSEL_IDENTIFIER, "WindkesselAdapter", "3-element Windkessel",
-                  {"kind": "windkessel", "params": params}, out_path)
+                  {"kind": "windkessel", "params": params}, out_path, portable=portable)
 
 
-def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None) -> list[Path]:
+def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None, portable=False) -> list[Path]:
     """Build heart.fmu, windkessel.fmu, venous_return.fmu and one tree FMU per scenario into out_dir.
 
     ``scenarios`` defaults to ``bundled_tree_scenarios()`` (the repository's
@@ -219,11 +220,12 @@ def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None) -> list[Path]:
     """
     from .venous_return_slave import build_venous_return
     out_dir = Path(out_dir)
-    paths = [build_heart(out_dir / "heart.fmu"), build_windkessel(out_dir / "windkessel.fmu"),
-             build_venous_return(out_dir / "venous_return.fmu", n_inlets=2)]
+    paths = [build_heart(out_dir / "heart.fmu", portable=portable),
+             build_windkessel(out_dir / "windkessel.fmu", portable=portable),
+             build_venous_return(out_dir / "venous_return.fmu", n_inlets=2, portable=portable)]
     for scenario in (bundled_tree_scenarios() if scenarios is None else scenarios):
         scenario = Path(scenario)
-        paths.append(build_fmu(scenario, out_dir / f"{scenario.stem}.fmu"))
+        paths.append(build_fmu(scenario, out_dir / f"{scenario.stem}.fmu", portable=portable))
     return paths
 
 
@@ -280,7 +282,7 @@ def _copy_package_code(dest_parent: Path) -> str:
 
 
 def _build(identifier, adapter, what, config, out_path, scenario=None, files=(),
-           adapter_module="fmu.slaves") -> Path:
+           adapter_module="fmu.slaves", portable=False) -> Path:
     """Package a thin slave script forwarding to ``adapter_module.adapter`` (a module of the
     package, relative to it) as an FMU that carries the package's code."""
     from pythonfmu import FmuBuilder
@@ -321,7 +323,7 @@ def _build(identifier, adapter, what, config, out_path, scenario=None, files=(),
         try:
             built = FmuBuilder.build_FMU(script, dest=out_path, project_files=[res, code_dir / code],
                                          canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-            install_native_binaries(built)
+            install_native_binaries(built, record_python=not portable)
         finally:
             # pythonfmu leaves the script folder on sys.path and the modules imported (the
             # script and, imported at build time from the temporary folder, the code copy)

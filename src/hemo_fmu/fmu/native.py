@@ -23,9 +23,16 @@ RUNTIME_FILE = "resources/python_runtime.txt"
 MAX_SITES = 4  # the C side reads at most four site directories
 
 
-def install_native_binaries(fmu_path) -> Path:
+def install_native_binaries(fmu_path, record_python=True) -> Path:
     """Rewrite the FMU at ``fmu_path`` (written by hemo-fmu a moment ago) with this
-    project's linux64 binary and the build Python's record; return the path."""
+    project's linux64 binary and, unless ``record_python`` is false, the build Python's
+    record; return the path.
+
+    The record holds the build machine's paths (libpython, its home, the site folders):
+    it is what lets a host without Python on that machine run the FMU with nothing set.
+    A portable FMU (``record_python=False``: no path of the build machine inside) needs
+    HEMO_FMU_LIBPYTHON and PYTHONPATH in such a host; Python hosts need neither.
+    """
     fmu_path = Path(fmu_path)
     library = NATIVE_LIBRARY.read_bytes()
     with zipfile.ZipFile(fmu_path) as old:
@@ -39,7 +46,8 @@ def install_native_binaries(fmu_path) -> Path:
                     if not _replaced(info.filename):
                         new.writestr(info, old.read(info))
                 new.writestr(_entry(target, 0o755), library)
-                new.writestr(_entry(RUNTIME_FILE, 0o644), build_python_record())
+                if record_python:
+                    new.writestr(_entry(RUNTIME_FILE, 0o644), build_python_record())
             os.replace(tmp, fmu_path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)

@@ -125,7 +125,7 @@ class VenousReturnAdapter(UnitAdapter):
         self.unit.set_state(snapshot)
 
 
-def build_venous_return(out_path=None, n_inlets=DEFAULT_INLETS, **params) -> Path:
+def build_venous_return(out_path=None, n_inlets=DEFAULT_INLETS, portable=False, **params) -> Path:
     """Build the venous-return FMU (default fmus/venous_return.fmu) with ``n_inlets`` inflows;
     keyword arguments override VenousReturnParameters defaults (SI)."""
     from .build import _build
@@ -137,7 +137,7 @@ def build_venous_return(out_path=None, n_inlets=DEFAULT_INLETS, **params) -> Pat
     out_path = Path(out_path) if out_path is not None else Path("fmus") / "venous_return.fmu"
     config = {"kind": "venous_return", "n_inlets": n_inlets, "params": params}
     return _build(IDENTIFIER, "VenousReturnAdapter", f"venous and pulmonary return ({n_inlets} inlets)",
-                  config, out_path, adapter_module="fmu.venous_return_slave")
+                  config, out_path, adapter_module="fmu.venous_return_slave", portable=portable)
 
 
 __all__ = ["VenousReturnAdapter", "build_venous_return", "IDENTIFIER", "DEFAULT_INLETS"]
