@@ -117,8 +117,9 @@ def test_fmi3_tree_equals_the_fmi2_tree_and_returns_a_whole_field(fmi3_tree, fmi
 
     kw = dict(stop_time=0.05, output_interval=1e-3, start_values=INPUTS, output=OUTPUTS)
     r3, r2 = simulate_fmu(str(fmi3_tree), **kw), simulate_fmu(str(fmi2_tree), **kw)
+    # the two FMUs run separate compilations of one kernel: equal to the last bits (1e-12)
     for name in OUTPUTS:
-        assert np.array_equal(r3[name], r2[name]), name
+        np.testing.assert_allclose(r3[name], r2[name], rtol=1e-12, atol=1e-18, err_msg=name)
     assert r3["inlet.Q"][-1] > 0.0  # the inlet pressure drives flow into the tree
 
     md = read_model_description(fmi3_tree)

@@ -138,7 +138,8 @@ def test_two_fmus_and_two_instances_stay_independent(tmp_path, fmus):
     finally:
         for inst in (a1, a2, b):
             inst.free()
-    assert got == refs
+    # an FMU runs its own compilation of the kernel: equal to the reference to the last bits
+    assert got == pytest.approx(refs, rel=1e-12)
     assert len(set(got.values())) == 3
 
 

@@ -116,4 +116,5 @@ def test_ecos_survives_an_fmu_whose_python_packages_are_missing(ecos, system_fol
     assert done.returncode >= 0, f"ecos died of signal {-done.returncode}"
     output = done.stdout + done.stderr
     assert "fmi2Instantiate failed" in output
-    assert "No module named" in output or "no Python runtime" in output
+    # no Python found, or one without the FMU's packages (numpy, scipy, numba: "lacks ...")
+    assert any(m in output for m in ("No module named", "no Python runtime", " lacks "))

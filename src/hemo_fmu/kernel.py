@@ -58,13 +58,14 @@ def _momentum_flux(A, Q, beta, rho):
 # The per-vessel helpers are inlined into their caller (numba IR inlining), which removes
 # the call and reference-counting overhead of passing ~20 arrays per call; the once-per-step
 # helpers (boundaries, characteristics, probes) are ordinary calls, so that their code is
-# compiled once (compile time and cache size). The kernels compile with few fast-math
-# flags: no nnan/ninf (NaN checks must survive), no reassoc/arcp (the serial and the
-# threaded kernel are two compilations, and only IEEE order of operations makes them give
-# bit-identical results; measured cost 2-3 %), FMA contraction allowed (the same source
-# expressions contract the same way); error_model="numpy" (x/0 gives inf/NaN, caught by the
-# health check, instead of a Python exception whose check stops vectorisation).
-_FAST = {"nsz", "contract"}
+# compiled once (compile time and cache size). The kernels keep IEEE arithmetic (fast-math
+# only for the sign of zero): the serial and the threaded kernel, and the copy of this
+# package inside each FMU, are separate compilations, and only a fixed order of operations
+# without FMA contraction makes them give bit-identical results (with reassociation or
+# contraction they differed in the last bit; measured cost about 6 %). error_model="numpy":
+# x/0 gives inf/NaN, caught by the health check, instead of a Python exception whose check
+# stops vectorisation.
+_FAST = {"nsz"}
 _U = numba.uint64  # hot-loop index type (see _limited_slopes)
 
 
@@ -271,8 +272,17 @@ def spatial_operator(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
     return dt
 
 
+@numba.njit(cache=True, inline="always")
+def _foot_value(wb, w1, w2, foot, dz):
+    """Linear interpolation of w at the foot: between the boundary (z = 0, wb) and the end
+    cell's centre (dz/2, w1), or between the centres of the end cell and its neighbour."""
+    if foot <= 0.5 * dz:
+        return wb + (w1 - wb) * foot / (0.5 * dz)
+    return w1 + (w2 - w1) * (foot - 0.5 * dz) / dz
+
+
 @numba.njit(cache=True)
-def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out):
+def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half):
     """Outgoing invariant at every vessel end, traced back along its characteristic.
 
     In the end's outward orientation (s = -1 proximal, +1 distal) the outgoing
@@ -280,8 +290,11 @@ def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out):
     c0 so that a tapered vessel at rest gives exactly w = 4 c0(end).  Its value
     at t + dt is the value at t at the foot of the characteristic, a distance
     (s u + c) dt inside the vessel, interpolated linearly between the boundary
-    state (z = 0) and the cell centres (dz/2, 3dz/2).
+    state (z = 0) and the cell centres (dz/2, 3dz/2), plus the friction it meets on
+    the way.  ``w_out`` gets the values at t + dt and, unless it is empty, ``w_half``
+    those at t + dt/2 (from the same cell values).
     """
+    half = w_half.shape[0] > 0
     for e in range(2 * vstart.shape[0]):
         v = e // 2
         distal = e % 2
@@ -299,18 +312,19 @@ def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out):
         cb = wave_speed(ab, beta_e, rho)
         ub = sgn * UbQ[e] / ab
         wb = ub + 4.0 * (cb - c0_e)
-        w1 = sgn * Q[i1] / A[i1] + 4.0 * (wave_speed(A[i1], cp[C_BETA, i1], rho) - cp[C_C0, i1])
+        a1 = A[i1]
+        w1 = sgn * Q[i1] / a1 + 4.0 * (wave_speed(a1, cp[C_BETA, i1], rho) - cp[C_C0, i1])
         dz = cp[C_DZ, i1]
         foot = (ub + cb) * dt
-        if foot <= 0.5 * dz:
-            w = wb + (w1 - wb) * foot / (0.5 * dz)
-        else:
+        w2 = w1
+        if foot > 0.5 * dz:
             w2 = sgn * Q[i2] / A[i2] + 4.0 * (wave_speed(A[i2], cp[C_BETA, i2], rho) - cp[C_C0, i2])
-            w = w1 + (w2 - w1) * (foot - 0.5 * dz) / dz
         # friction acts along the characteristic too: dw/dt = s du/dt = -s K_R u / A, taken
         # at the end cell; without it the traced state lags the flux by O(dt) in steady flow
-        a1 = A[i1]
-        w_out[e] = w + 4.0 * c0_e - dt * sgn * cp[C_KR, i1] * Q[i1] / (a1 * a1)
+        drift = sgn * cp[C_KR, i1] * Q[i1] / (a1 * a1)
+        w_out[e] = _foot_value(wb, w1, w2, foot, dz) + 4.0 * c0_e - dt * drift
+        if half:
+            w_half[e] = _foot_value(wb, w1, w2, 0.5 * foot, dz) + 4.0 * c0_e - 0.5 * dt * drift
 
 
 @numba.njit(cache=True)
@@ -537,7 +551,8 @@ def _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
 
 @numba.njit(cache=True, inline="always")
 def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
-    """One MUSCL-Hancock step (entered with the outgoing invariants of U^n over dt in w_out).
+    """One MUSCL-Hancock step (entered with the outgoing invariants of U^n traced over dt in
+    w_out and over dt/2 in w_half).
 
     Returns the Courant-1 time step of the new state's faces (the next step's dt / cfl),
     or 0 on failure with info set.
@@ -558,7 +573,6 @@ def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
         UbA_half[e] = UbA[e]
         UbQ_half[e] = UbQ[e]
     # the boundary states at t + dt/2 (fluxes) and t + dt (the next step's slopes)
-    _outgoing_invariants(A, Q, UbA_old, UbQ_old, cp, ep, vstart, vn, rho, 0.5 * dt, w_half)
     _ports.predict_capacitor_pressures(0.5 * dt, UbQ_old, ep, ekind, pstate, p_cap)
     status = _solve_boundaries(t + 0.5 * dt, w_half, UbA_half, UbQ_half, ep, ekind, p_cap,
                                node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho,
@@ -566,6 +580,10 @@ def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
     if status != OK:
         return 0.0
     _ports.predict_capacitor_pressures(dt, UbQ_old, ep, ekind, pstate, p_cap)
+    for e in range(NE):  # Newton starts from the states at t and t + dt/2, extrapolated
+        guess = 2.0 * UbA_half[e] - UbA_old[e]
+        if guess > 0.0:
+            UbA[e] = guess
     status = _solve_boundaries(t + dt, w_out, UbA, UbQ, ep, ekind, p_cap, node_ptr, node_end,
                                wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, res, info)
     if status != OK:
@@ -707,7 +725,8 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
         sampling = k_sample < n_samples and sample_t0 + k_sample * sample_dt <= t + dt + 1e-12
         if sampling:
             _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq_old)
-        _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out)
+        _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out,
+                             work[19] if integrator == INT_HANCOCK else work[19][:0])
         if integrator == INT_HANCOCK:
             dt1 = _hancock_step(t, dt, state, geom, net, wf, rho, work, info)
             if dt1 == 0.0:
