@@ -1,21 +1,58 @@
-"""`hemo-fmu run | build | cosim | ssp | study`: a thin shell over the Python API.
+"""hemo-fmu: pulse waves in arterial networks (1D blood flow), FMI 2.0 FMUs and co-simulation.
 
-Every user error (HemoError) is printed as one clear line on stderr with exit
-code 2; nothing is left in the output directory.
+Every error is one line on stderr, ``hemo-fmu: error: <where>: <what>. Fix: <how>``;
+the exit code says how it ended (the same for every subcommand):
+
+  0    done
+  1    a run that failed (the solver, an FMU, a study's samples left undone), or one that
+       did not converge where --require-converged asked it to
+  2    bad input (a scenario, system, study file, option or output path); nothing was run
+  130  interrupted (Ctrl-C or SIGTERM); what was complete is on disk
 """
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import signal
 import sys
+import threading
+import time
 from pathlib import Path
 
-from .errors import HemoError, ScenarioError
+from .errors import HemoError, ScenarioError, SimulationError
+
+EXIT_DONE, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+EXAMPLES = {
+    "run": """examples:
+  hemo-fmu run cca --out results/cca --plot          # a bundled scenario, by name
+  hemo-fmu run my_tree.toml --out results/tree --cycles 20
+  hemo-fmu run scenarios/data/boileau2015_cca/cca.yaml --out results/cca_openbf""",
+    "build": """examples:
+  hemo-fmu build --all                               # every bundled FMU into ./fmus
+  hemo-fmu build --all -o my_fmus
+  hemo-fmu build fmu_aortic_bifurcation -o fmus/ibif_tree.fmu""",
+    "cosim": """examples:
+  hemo-fmu build --all && hemo-fmu cosim scenarios/heart_aortic_bifurcation.ssd --out results/ibif --plot""",
+    "ssp": """examples:
+  hemo-fmu ssp heart_aortic_bifurcation -o my_system.ssd --step 5e-4
+  hemo-fmu ssp --all -o systems/ --build""",
+    "study": """examples:
+  hemo-fmu study study_cca --out results/study_cca --plot   # a bundled study, by name
+  hemo-fmu study my_study.toml --out results/s --workers 2 --max-samples 10""",
+    "scenarios": """examples:
+  hemo-fmu scenarios                                 # name, kind and file of each bundled input""",
+}
 
 
-def load_model(path):
+def load_model(path, command="run"):
     """A Model from a TOML scenario or an openBF YAML model, chosen by the file suffix."""
+    from .filetypes import require_kind
     path = Path(path)
+    accepted = ("scenario", "openbf") if command == "run" else ("scenario",)
+    what = "a TOML scenario or an openBF YAML model" if command == "run" else "a TOML scenario"
+    require_kind(path, f"hemo-fmu {command}", accepted, what)
     if path.suffix.lower() in (".yaml", ".yml"):
         from .openbf import load_openbf
         return load_openbf(path)
@@ -26,21 +63,38 @@ def load_model(path):
     return load_scenario(path)
 
 
-class ProgressBar:
-    """A one-line progress bar on stderr (a plain line per update when not a terminal)."""
+def _clock(seconds):
+    if not math.isfinite(seconds):
+        return "?"
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
 
-    def __init__(self, label, stream=sys.stderr, width=30):
-        self.label, self.stream, self.width = label, stream, width
+
+class ProgressBar:
+    """A one-line progress bar on stderr (a plain line per update when not a terminal), with
+    the elapsed time and an estimate of the rest.  For a periodic run the estimate is an upper
+    bound (the run stops as soon as it converges)."""
+
+    def __init__(self, label, stream=sys.stderr, width=30, bound=False):
+        self.label, self.stream, self.width, self.bound = label, stream, width, bound
         self.tty = stream.isatty()
+        self.t0 = time.perf_counter()
+        self._last_plain = -math.inf
 
     def __call__(self, done, total, diff):
+        elapsed = time.perf_counter() - self.t0
+        left = elapsed / done * (total - done) if done else math.nan
         filled = int(self.width * done / total)
         bar = "#" * filled + "." * (self.width - filled)
         extra = "" if diff is None else f"  cycle-to-cycle {diff:.3g} mmHg"
-        line = f"{self.label} [{bar}] {done}/{total}{extra}"
+        estimate = "" if done >= total else \
+            f", {'at most ' if self.bound else ''}{_clock(left)} left"
+        line = f"{self.label} [{bar}] {done}/{total}{extra}  {_clock(elapsed)} elapsed{estimate}"
         if self.tty:
-            self.stream.write("\r" + line + ("\n" if done == total else ""))
-        else:
+            self.stream.write("\r" + line + " " * 4 + ("\n" if done == total else ""))
+        elif done == total or elapsed - self._last_plain >= 5.0 or done == 1:
+            # not a terminal (a log file): one line every 5 s at most
+            self._last_plain = elapsed
             self.stream.write(line + "\n")
         self.stream.flush()
 
@@ -49,65 +103,140 @@ class ProgressBar:
             self.stream.write("\n")
 
 
+def solver_is_cached() -> bool:
+    """Does numba's on-disk cache hold the compiled kernel (a run after the first)?"""
+    from . import kernel
+    custom = os.environ.get("NUMBA_CACHE_DIR")
+    folder = Path(custom) if custom else Path(kernel.__file__).parent / "__pycache__"
+    pattern = "**/kernel.*.nbi" if custom else "kernel.*.nbi"
+    return folder.is_dir() and any(folder.glob(pattern))
+
+
+def announce_compile(stream=sys.stderr):
+    """Say so before the solver is compiled (the first run after installing: about a minute)."""
+    if not solver_is_cached():
+        print("hemo-fmu: compiling the solver (first run only, about a minute)...", file=stream, flush=True)
+
+
 def cmd_run(args):
+    from .cost import check_run_cost
+    from .outputs import check_output_dir
+    from .paths import resolve_input
     from .results import write_results
     from .simulation import Simulation
-    model = load_model(args.scenario)
+    out = check_output_dir(args.out, "run")
+    scenario = resolve_input(args.scenario, (".toml", ".yaml", ".yml"))
+    model = load_model(scenario)
     if args.cycles is not None:
         if args.cycles < 1:
-            raise ScenarioError(args.scenario, "--cycles", f"{args.cycles} is not >= 1", "give a positive number of cycles")
+            raise ScenarioError(scenario, "--cycles", f"{args.cycles} is not >= 1", "give a positive number of cycles")
         model.run.max_cycles = args.cycles
-    sim = Simulation(model, record_vessel=model.plot_vessel if args.plot else None)
-    progress = None if args.quiet else ProgressBar(model.name)
+    estimate = check_run_cost(model, scenario)
+    try:
+        sim = Simulation(model, record_vessel=model.plot_vessel if args.plot else None)
+    except SimulationError as exc:
+        exc.bad_input = True  # a setting the scenario gives (e.g. run.cfl), found before the run
+        raise
+    if not args.quiet:
+        announce_compile()
+        print(f"{model.name}: {estimate}", file=sys.stderr, flush=True)
+    progress = None if args.quiet else ProgressBar(model.name, bound=model.run.end_time is None)
     result = sim.run(progress=progress)
-    if progress and progress.tty:
+    if progress and progress.tty and not result.interrupted:
         progress.close()
-    out = write_results(result, model, args.scenario, args.out, plot=args.plot)
+    out = write_results(result, model, scenario, out, plot=args.plot, title=model.name)
+    if result.interrupted:
+        what = (f"{result.cycles} cycles done, the last complete one written" if result.periodic
+                else f"{result.window:.3g} s of {model.run.end_time:g} s written")
+        print(f"hemo-fmu: interrupted: {what} to {out} (summary.json status \"interrupted\")",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     if result.periodic:
         state = "converged" if result.converged else "NOT converged"
         diff = result.cycle_difference_mmHg
         print(f"{model.name}: {result.cycles} cycles, {state} "
               f"(cycle-to-cycle {diff if diff is not None else float('nan'):.3g} mmHg), "
               f"{result.wall_time:.2f} s wall; results in {out}")
+        if not result.converged and args.require_converged:
+            print(f"hemo-fmu: error: {scenario}: run.max_cycles: not periodic after {result.cycles} "
+                  "cycles. Fix: raise run.max_cycles (or --cycles) or run.tolerance", file=sys.stderr)
+            return EXIT_FAILED
     else:
         print(f"{model.name}: {result.window:.3g} s simulated in {result.wall_time:.2f} s wall; results in {out}")
-    return 0
+    return EXIT_DONE
 
 
 def cmd_build(args):
     from .fmu.build import build_all, build_fmu
+    from .outputs import check_output_file, is_hemo_fmu_fmu
+    from .paths import resolve_input
     if args.all:
+        if args.scenario:
+            raise ScenarioError("hemo-fmu build", "--all", f"given together with {args.scenario!r}",
+                                "give a scenario or --all, not both")
         for path in build_all(args.output or "fmus"):
             print(path)
-        return 0
+        return EXIT_DONE
     if not args.scenario:
         raise ScenarioError("hemo-fmu build", "SCENARIO", "missing", "give a scenario file or --all")
-    out = args.output or str(Path("fmus") / (Path(args.scenario).stem + ".fmu"))
-    print(build_fmu(args.scenario, out))
-    return 0
+    scenario = resolve_input(args.scenario)
+    load_model(scenario, "build")  # the wrong kind of file is named before anything is built
+    out = args.output or str(Path("fmus") / (Path(scenario).stem + ".fmu"))
+    check_output_file(out, ".fmu", is_hemo_fmu_fmu)
+    print(build_fmu(scenario, out))
+    return EXIT_DONE
+
+
+def cmd_scenarios(args):
+    from .filetypes import DESCRIPTIONS, file_kind
+    from .paths import bundled_files, bundled_scenarios_dir
+    print(f"bundled inputs in {bundled_scenarios_dir()} (run one by name: hemo-fmu run cca --out DIR)")
+    for p in bundled_files():
+        kind = file_kind(p)
+        print(f"  {p.stem:<28} {DESCRIPTIONS.get(kind, kind).split(' (')[0]:<22} {p.name}")
+    return EXIT_DONE
+
+
+def _add(sub, name, help, **kw):
+    return sub.add_parser(name, help=help, description=help, epilog=EXAMPLES.get(name),
+                          formatter_class=argparse.RawDescriptionHelpFormatter, **kw)
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(prog="hemo-fmu", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="run a scenario (TOML or openBF YAML) to a periodic state")
-    run.add_argument("scenario")
-    run.add_argument("--out", required=True, help="output directory (replaced when the run succeeds)")
+    from . import __version__
+    top_examples = "examples:\n" + "\n".join(
+        line for k in ("run", "build", "cosim", "study") for line in EXAMPLES[k].splitlines()[1:2])
+    parser = argparse.ArgumentParser(
+        prog="hemo-fmu", description=__doc__, epilog=top_examples + "\n\n`hemo-fmu COMMAND --help` "
+        "shows each command's options and examples.", formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"hemo-fmu {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    run = _add(sub, "run", "run a scenario (TOML or openBF YAML, a path or a bundled name) to a "
+               "periodic state, or for a fixed time")
+    run.add_argument("scenario", help="scenario file, or the name of a bundled one (hemo-fmu scenarios)")
+    run.add_argument("--out", required=True, metavar="DIR",
+                     help="output directory: new, empty, or a previous `run` result (replaced when "
+                          "the new one is complete); anything else is refused")
     run.add_argument("--cycles", type=int, help="maximum number of cardiac cycles")
     run.add_argument("--plot", action="store_true", help="also write PNG figures")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--quiet", action="store_true", help="no progress lines")
+    run.add_argument("--require-converged", action="store_true",
+                     help="exit 1 when the run ends without reaching a periodic state")
     run.set_defaults(func=cmd_run)
-    build = sub.add_parser("build", help="package a scenario (or all bundled models) as FMI 2.0 co-simulation FMUs")
-    build.add_argument("scenario", nargs="?")
-    build.add_argument("-o", "--output", help="FMU path (or directory with --all)")
-    build.add_argument("--all", action="store_true", help="build the heart, Windkessel and bundled tree FMUs")
+    build = _add(sub, "build", "package a scenario (or all bundled models) as FMI 2.0 co-simulation FMUs")
+    build.add_argument("scenario", nargs="?", help="scenario file or bundled name")
+    build.add_argument("-o", "--output", help="FMU path (or directory with --all, default ./fmus)")
+    build.add_argument("--all", action="store_true", help="build the heart, Windkessel, venous "
+                       "return and bundled tree FMUs (all of them or none)")
     build.set_defaults(func=cmd_build)
     from .cosim.cli import add_subcommands
-    add_subcommands(sub)  # hemo-fmu cosim SYSTEM.ssd, hemo-fmu ssp NAME|--all
+    add_subcommands(sub, _add)  # hemo-fmu cosim SYSTEM.ssd, hemo-fmu ssp NAME|--all
     from .study.cli import add_study_arguments, study_main
-    study = sub.add_parser("study", help="run a parameter study (sweep, cohort, Sobol) on Dask")
+    study = _add(sub, "study", "run a parameter study (sweep, cohort, Sobol) on Dask")
     add_study_arguments(study)
     study.set_defaults(func=study_main)
+    scen = _add(sub, "scenarios", "list the bundled scenarios, studies and systems")
+    scen.set_defaults(func=cmd_scenarios)
     return parser
 
 
@@ -127,16 +256,41 @@ def console_main():
     return code
 
 
+def _sigterm_as_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def exit_code(exc: HemoError) -> int:
+    """1 for a run that failed while running, 2 for bad input found before it."""
+    from .cosim.errors import CosimError
+    from .study.execute import StudyRunError
+    if isinstance(exc, (SimulationError, CosimError, StudyRunError)) and not getattr(exc, "bad_input", False):
+        return EXIT_FAILED
+    return EXIT_BAD_INPUT
+
+
+def error_line(exc) -> str:
+    return f"hemo-fmu: error: {exc}"
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
+    previous = signal.getsignal(signal.SIGTERM)
+    if previous in (signal.SIG_DFL, None) and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _sigterm_as_interrupt)  # SIGTERM ends a run like Ctrl-C
+    else:
+        previous = "kept"
     try:
         return args.func(args)
     except HemoError as exc:
-        print(f"hemo-fmu: error: {exc}", file=sys.stderr)
-        return 2
+        print(error_line(exc), file=sys.stderr)
+        return exit_code(exc)
     except KeyboardInterrupt:
-        print("hemo-fmu: interrupted", file=sys.stderr)
-        return 130
+        print("hemo-fmu: interrupted; nothing complete to keep", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        if previous != "kept":
+            signal.signal(signal.SIGTERM, previous or signal.SIG_DFL)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,8 @@
 """PNG figures of a run: probe waveforms and space-time maps (the review's single-vessel figure)."""
 from __future__ import annotations
 
+import itertools
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -8,24 +10,63 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from .physics import MMHG  # noqa: E402
 
+# more lines than this in one axes cannot be told apart: plot a chosen subset instead
+MAX_PLOTTED_LINES = 8
+LINE_STYLES = ("-", "--", "-.", ":")
 
-def plot_probes(result, path):
-    """P [mmHg] and Q [mL/s] at every probe over the reported window."""
-    fig, (ax_p, ax_q) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for k, name in enumerate(result.probe_names):
-        ax_p.plot(result.times, result.samples[:, k, 0] / MMHG, label=name)
-        ax_q.plot(result.times, result.samples[:, k, 1] * 1e6, label=name)
+
+def line_styles(n):
+    """n (colour, line style) pairs, all distinct: 10 tab10 colours x 4 dash patterns."""
+    colours = plt.get_cmap("tab10").colors
+    pairs = [(c, s) for s, c in itertools.product(LINE_STYLES, colours)]
+    return [pairs[k % len(pairs)] for k in range(n)]
+
+
+def choose_probes(names, chosen=None, limit=MAX_PLOTTED_LINES):
+    """The probes to draw: ``chosen`` ([output] plot_probes) if given, all of them up to
+    ``limit``, else ``limit`` spread evenly over the list (first and last included)."""
+    if chosen:
+        return [n for n in chosen if n in names]
+    if len(names) <= limit:
+        return list(names)
+    step = (len(names) - 1) / (limit - 1)
+    return [names[round(k * step)] for k in range(limit)]
+
+
+def run_title(result, name=None):
+    """'<scenario>: last cycle (cycle 12)' / '..., NOT converged' / '<scenario>: whole run'."""
+    head = f"{name}: " if name else ""
+    if getattr(result, "interrupted", False):
+        return head + f"interrupted after {result.cycles} cycles (last complete one shown)"
+    if not result.periodic:
+        return head + "whole run"
+    state = "" if result.converged else ", NOT converged"
+    return head + f"last cycle (cycle {result.cycles}{state})"
+
+
+def plot_probes(result, path, title=None, chosen=None):
+    """P [mmHg] and Q [mL/s] at the probes (a readable subset of many) over the window."""
+    names = choose_probes(result.probe_names, chosen)
+    fig, (ax_p, ax_q) = plt.subplots(2, 1, figsize=(9.5, 6), sharex=True)
+    for name, (colour, style) in zip(names, line_styles(len(names))):
+        k = result.probe_names.index(name)
+        kw = dict(color=colour, linestyle=style, label=name)
+        ax_p.plot(result.times, result.samples[:, k, 0] / MMHG, **kw)
+        ax_q.plot(result.times, result.samples[:, k, 1] * 1e6, **kw)
     ax_p.set_ylabel("P [mmHg]")
     ax_q.set_ylabel("Q [mL/s]")
     ax_q.set_xlabel("t [s]")
-    ax_p.legend(fontsize="small", ncol=4)
-    ax_p.set_title("last cycle" if result.periodic else "whole run")
+    shown = "" if len(names) == len(result.probe_names) else \
+        f"{len(names)} of {len(result.probe_names)} probes"
+    ax_p.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), title=shown or None,
+                title_fontsize="small")
+    ax_p.set_title(run_title(result, title))
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 
 
-def plot_space_time(fields, path):
+def plot_space_time(fields, path, title=None):
     """Maps of A [cm^2], P [mmHg], Q [mL/s] over z [cm] and t [s] along one vessel."""
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharey=True)
     extent = [fields["z"][0] * 100, fields["z"][-1] * 100, fields["t"][0], fields["t"][-1]]
@@ -37,6 +78,8 @@ def plot_space_time(fields, path):
         ax.set_xlabel("z [cm]")
         ax.set_title(f"{label.split(' ')[0]} in {fields['vessel']}")
     axes[0].set_ylabel("t [s]")
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

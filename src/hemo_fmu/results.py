@@ -1,19 +1,18 @@
 """Write a run's results: probes.csv, summary.json (and the PNGs through plots.py).
 
 Everything is written into a sibling temporary directory that replaces DIR
-only once complete, so a failed run never leaves a half-written DIR that
-looks like a result.
+only once complete (an atomic swap, see hemo_fmu.outputs), so a failed or killed
+run never leaves a half-written DIR that looks like a result, and the previous
+result survives until the new one is in place.
 """
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from .outputs import clean_leftovers, new_partial, swap_in
 from .physics import MMHG
 from .simulation import RunResult
 
@@ -48,6 +47,9 @@ def summary(result: RunResult, model, scenario_path) -> dict:
         "mode": "periodic" if result.periodic else "transient",
         "cycles_run": result.cycles,
         "converged": bool(result.converged),
+        # "interrupted": Ctrl-C or SIGTERM stopped the run; the files hold what was complete
+        "status": "interrupted" if getattr(result, "interrupted", False) else "complete",
+        "complete": not getattr(result, "interrupted", False),
         "cycle_difference_mmHg": result.cycle_difference_mmHg,
         "tolerance_mmHg": model.run.tolerance_mmHg if result.periodic else None,
         "wall_time_s": result.wall_time,
@@ -62,25 +64,30 @@ def summary(result: RunResult, model, scenario_path) -> dict:
     }
 
 
-def write_results(result: RunResult, model, scenario_path, out_dir, plot=False) -> Path:
+def write_results(result: RunResult, model, scenario_path, out_dir, plot=False, title=None) -> Path:
+    """Write the result into ``out_dir`` (checked beforehand with outputs.check_output_dir)."""
     out_dir = Path(out_dir)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
+    clean_leftovers(out_dir)
+    tmp = new_partial(out_dir, "run")
     try:
         header, table = probe_table(result, model.write_results or QUANTITIES)
-        np.savetxt(tmp / "probes.csv", table, delimiter=",", header=",".join(header),
-                   comments="", fmt="%.10g")
+        with open(tmp / "probes.csv", "w") as fh:
+            np.savetxt(fh, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
         with open(tmp / "summary.json", "w") as fh:
             json.dump(summary(result, model, scenario_path), fh, indent=2)
         if plot:
             from .plots import plot_probes, plot_space_time
-            plot_probes(result, tmp / "probes.png")
+            plot_probes(result, tmp / "probes.png", title=title, chosen=model_plot_probes(model))
             if result.fields:
-                plot_space_time(result.fields, tmp / "space_time.png")
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        os.replace(tmp, out_dir)
+                plot_space_time(result.fields, tmp / "space_time.png", title=title)
+        swap_in(tmp, out_dir)
     except BaseException:
+        import shutil
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out_dir
+
+
+def model_plot_probes(model):
+    """The probes the model asks to plot ([output] plot_probes), or None for the default."""
+    return getattr(model, "plot_probes", None)

@@ -31,6 +31,11 @@ from .physics import MMHG
 CFL_LIMIT = 0.25
 DEFAULT_CFL = 0.25
 MAX_STEPS_PER_CALL = 50_000_000
+# memory budget of a recorded space-time field (run --plot): at most FIELD_ROWS time rows are
+# kept, and one kernel call records at most FIELD_CHUNK values per quantity (2 x 8 B each),
+# so the field never holds more than 2 x 8 B x cells x FIELD_ROWS + 2 x 8 B x FIELD_CHUNK
+FIELD_ROWS = 2000
+FIELD_CHUNK = 4_000_000
 
 _STATE_ARRAYS = ("A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock", "vol", "pstate")
 
@@ -51,6 +56,7 @@ class RunResult:
     n_cells: int
     periodic: bool
     fields: dict = field(default_factory=dict)
+    interrupted: bool = False  # Ctrl-C / SIGTERM: the result holds what was complete
 
     def probe(self, name, quantity="P"):
         k = self.probe_names.index(name)
@@ -255,17 +261,33 @@ class Simulation:
         wall0, steps0 = _time.perf_counter(), self.steps
         # samples on the output grid that lie within the run (end_time need not be on it)
         n = int(np.floor(ctl.end_time / ctl.output_dt * (1.0 + 1e-12)))
-        chunks = np.array_split(np.arange(n + 1), min(20, n + 1))
-        parts, fields = [], []
-        for done, idx in enumerate(chunks, 1):
-            t_end = ctl.end_time if done == len(chunks) else idx[-1] * ctl.output_dt
-            parts.append(self.advance(t_end, idx[0] * ctl.output_dt, ctl.output_dt, len(idx)))
-            fields.append(self._last_fields)
-            if progress:
-                progress(done, len(chunks), None)
+        # the recorded field is kept at most FIELD_ROWS rows (every k-th sample): a long run
+        # at a fine output_dt would otherwise hold n x cells doubles (24 GB measured)
+        keep = max(1, -(-(n + 1) // FIELD_ROWS))
+        n_chunks = max(min(20, n + 1), -(-(n + 1) * max(1, self._field_cells.shape[0]) // FIELD_CHUNK))
+        chunks = np.array_split(np.arange(n + 1), min(n_chunks, n + 1))
+        parts, fields, done_idx, interrupted = [], [], [], False
+        try:
+            for done, idx in enumerate(chunks, 1):
+                t_end = ctl.end_time if done == len(chunks) else idx[-1] * ctl.output_dt
+                part = self.advance(t_end, idx[0] * ctl.output_dt, ctl.output_dt, len(idx))
+                rows = (idx % keep) == 0
+                parts.append(part)
+                fields.append(tuple(f[rows] if f.shape[0] else f for f in self._last_fields))
+                done_idx.append(idx)
+                if progress:
+                    progress(done, len(chunks), None)
+        except KeyboardInterrupt:
+            if not parts:
+                raise
+            interrupted = True
         self._last_fields = tuple(np.vstack([f[k] for f in fields]) for k in range(2))
-        times = np.arange(n + 1) * ctl.output_dt
-        return self._result(times, np.vstack(parts), 1, True, None, wall0, steps0, self.steps - steps0)
+        idx = np.concatenate(done_idx)
+        self._field_times = idx[idx % keep == 0] * ctl.output_dt
+        result = self._result(idx * ctl.output_dt, np.vstack(parts), 1, True, None, wall0, steps0,
+                              self.steps - steps0)
+        result.interrupted = interrupted
+        return result
 
     def _run_periodic(self, max_cycles, progress):
         ctl = self.model.run
@@ -273,19 +295,30 @@ class Simulation:
         T = ctl.period
         ns = max(2, int(round(T / ctl.output_dt)))
         prev, diff, converged = None, None, False
-        for cycle in range(1, max_cycles + 1):
-            t0, s0 = self.t, self.steps
-            samples = self.advance(t0 + T, t0, T / ns, ns + 1)
-            pressure_mmHg = samples[:ns, :, 0] / MMHG  # probes and every vessel midpoint
-            if prev is not None:
-                rmse = np.sqrt(np.mean((pressure_mmHg - prev) ** 2, axis=0))
-                diff = float(np.max(rmse))
-                converged = diff < ctl.tolerance_mmHg
-            prev = pressure_mmHg
-            if progress:
-                progress(cycle, max_cycles, diff)
-            if converged:
-                break
+        last = None  # the last complete cycle: (t0, samples, cycle, converged, diff, steps, fields)
+        try:
+            for cycle in range(1, max_cycles + 1):
+                t0, s0 = self.t, self.steps
+                samples = self.advance(t0 + T, t0, T / ns, ns + 1)
+                pressure_mmHg = samples[:ns, :, 0] / MMHG  # probes and every vessel midpoint
+                if prev is not None:
+                    rmse = np.sqrt(np.mean((pressure_mmHg - prev) ** 2, axis=0))
+                    diff = float(np.max(rmse))
+                    converged = diff < ctl.tolerance_mmHg
+                prev = pressure_mmHg
+                last = (t0, samples, cycle, converged, diff, self.steps - s0, self._last_fields)
+                if progress:
+                    progress(cycle, max_cycles, diff)
+                if converged:
+                    break
+        except KeyboardInterrupt:
+            if last is None:
+                raise
+            t0, samples, cycle, converged, diff, steps_window, self._last_fields = last
+            result = self._result(t0 + np.arange(ns + 1) * (T / ns), samples, cycle, converged, diff,
+                                  wall0, steps0, steps_window)
+            result.interrupted = True
+            return result
         times = t0 + np.arange(ns + 1) * (T / ns)
         return self._result(times, samples, cycle, converged, diff, wall0, steps0, self.steps - s0)
 
@@ -297,7 +330,9 @@ class Simulation:
         z = self.layout.z_cells[self._field_cells]
         cp = self.layout.cp[:, self._field_cells]
         Pf = cp[K.C_P0] + cp[K.C_BETA] * (np.sqrt(fieldA) - cp[K.C_SQRTA0])
-        return {"vessel": v.name, "z": z, "t": times[:fieldA.shape[0]], "A": fieldA, "Q": fieldQ, "P": Pf}
+        t = getattr(self, "_field_times", None)
+        t = times[:fieldA.shape[0]] if t is None or len(t) != fieldA.shape[0] else t
+        return {"vessel": v.name, "z": z, "t": t, "A": fieldA, "Q": fieldQ, "P": Pf}
 
     def _result(self, times, samples, cycles, converged, diff, wall0, steps0, steps_window):
         n_user = len(self.probe_names)

@@ -13,10 +13,26 @@ from pathlib import Path
 
 
 def cmd_cosim(args):
-    from .run import print_report, run_cosim
-    result = run_cosim(args.system, args.out, plot=args.plot, progress=not args.quiet)
-    print_report(result)
+    import sys
+
+    from ..filetypes import require_kind
+    from ..outputs import check_output_dir
+    from .errors import FMUFailure
+    from .run import CosimInterrupted, print_report, run_cosim
+    check_output_dir(args.out, "cosim")
+    require_kind(args.system, "hemo-fmu cosim", ("ssp",), "an SSP system (.ssd)")
     from .. import cli
+    try:
+        result = run_cosim(args.system, args.out, plot=args.plot, progress=not args.quiet)
+    except CosimInterrupted as exc:
+        cli.FMUS_HOSTED = True
+        print(f"hemo-fmu: interrupted at t = {exc.end_time:.6g} s; the results so far are in "
+              f"{exc.out_dir} (summary.json status \"interrupted\")", file=sys.stderr)
+        return 130
+    except FMUFailure:
+        cli.FMUS_HOSTED = True
+        raise
+    print_report(result)
     cli.FMUS_HOSTED = True  # the console entry point then skips interpreter finalisation
     return 0
 
@@ -34,10 +50,18 @@ def cmd_ssp(args):
         master["iterate"] = True
     if args.extrapolate:
         master["extrapolation"] = "linear"
+    from ..outputs import OutputError, check_output_file, is_hemo_fmu_ssd
+    from ..paths import scenarios_dir
+
+    def target(path):  # an existing .ssd is replaced only if hemo-fmu wrote it
+        return check_output_file(path, ".ssd", is_hemo_fmu_ssd, option="-o")
+
     if args.all:
-        out_dir = Path(args.output) if args.output else None
-        for name in BUNDLED_SYSTEMS:
-            out = (out_dir / f"{name}.ssd") if out_dir else None
+        out_dir = Path(args.output) if args.output else scenarios_dir()
+        if out_dir.exists() and not out_dir.is_dir():
+            raise OutputError(out_dir, "is a file, not a directory", "give a directory for --all", "-o")
+        outs = [target(out_dir / f"{name}.ssd") for name in BUNDLED_SYSTEMS]
+        for name, out in zip(BUNDLED_SYSTEMS, outs):
             print(write_ssp(name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles, **master))
         return 0
     if not args.name:
@@ -46,20 +70,25 @@ def cmd_ssp(args):
     if args.name not in BUNDLED_SYSTEMS:
         raise ScenarioError("hemo-fmu ssp", "NAME", f"{args.name!r} is not a bundled system",
                             f"use one of: {', '.join(BUNDLED_SYSTEMS)}")
-    print(write_ssp(args.name, args.output, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles,
+    out = target(args.output if args.output else scenarios_dir() / f"{args.name}.ssd")
+    print(write_ssp(args.name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles,
                     **master))
     return 0
 
 
-def add_subcommands(sub):
-    """Add ``cosim`` and ``ssp`` to an argparse subparsers object."""
-    co = sub.add_parser("cosim", help="run an SSP 1.0 co-simulation system (.ssd) of FMUs")
+def add_subcommands(sub, add=None):
+    """Add ``cosim`` and ``ssp`` to an argparse subparsers object (``add(sub, name, help)``
+    makes each parser, with its examples; default ``sub.add_parser``)."""
+    add = add or (lambda sub, name, help: sub.add_parser(name, help=help))
+    co = add(sub, "cosim", "run an SSP 1.0 co-simulation system (.ssd) of FMUs")
     co.add_argument("system", help="the system's .ssd file")
-    co.add_argument("--out", required=True, help="output directory (results.csv, summary.json)")
+    co.add_argument("--out", required=True, metavar="DIR",
+                    help="output directory (results.csv, summary.json): new, empty, or a previous "
+                         "`cosim` result (replaced); anything else is refused")
     co.add_argument("--plot", action="store_true", help="also write results.png")
     co.add_argument("--quiet", action="store_true", help="no progress bar")
     co.set_defaults(func=cmd_cosim)
-    ssp = sub.add_parser("ssp", help="write the SSP .ssd of a bundled co-simulation system")
+    ssp = add(sub, "ssp", "write the SSP .ssd of a bundled co-simulation system")
     ssp.add_argument("name", nargs="?", help="heart_aortic_bifurcation | heart_circle_of_willis | closed_loop")
     ssp.add_argument("-o", "--output", help="the .ssd path (a directory with --all); default scenarios/")
     ssp.add_argument("--all", action="store_true", help="every bundled system")

@@ -5,16 +5,19 @@ touched when validation fails):
 
 * ``results.csv``: ``t`` [s] and every connected output (plus the master's
   ``Record`` extras), one column each named ``<component>.<variable>``, in
-  the FMUs' units (SI), full double precision.  Rows are appended every 30 s
-  of wall time while the run goes and at its end (also when it fails), so a
-  run that stops keeps what it computed.
+  the FMUs' units (SI), full double precision.  The header is written first and
+  rows are appended as they come, flushed at least every second of wall time
+  and every 1000 rows, so a run that stops (or is killed) keeps what it computed.
 * ``summary.json``: what ran (system, settings, FMUs), whether it completed
   (``complete``; ``status`` = running | complete | failed | interrupted,
   ``error`` with the component, time and FMU log of a failure), wall times
   (initialization, loop, inside fmi2DoStep per component, and the master's
   share of the loop), iteration counts, and per-signal min/max/mean (over the
   last ``period`` when the master settings give one).  It is written before
-  the first step (status "running") and rewritten at the end.
+  the first step (status "running", the run's ``pid`` and a ``heartbeat``
+  time rewritten every 5 s) and rewritten at the end; a summary still
+  "running" whose pid is gone belongs to a killed run.  Ctrl-C or SIGTERM ends
+  the run at the next output point with status "interrupted".
 * ``fmu_logs/<component>.log``: the messages each FMU logged (only if any).
 * ``results.png`` with ``plot=True``: pressures [mmHg] and flows [mL/s].
 """
@@ -22,7 +25,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import signal
 import sys
+import threading
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +41,10 @@ from .validate import ValidatedSystem, load_system
 
 MMHG = 133.322387415
 RESULT_FILES = ("results.csv", "summary.json", "results.png")
+# the in-memory copy of the results (summary statistics, plot, the returned table) never
+# exceeds this; results.csv holds every row regardless
+MEMORY_BUDGET = 256e6  # bytes
+HEARTBEAT_EVERY = 5.0  # s of wall time between rewrites of summary.json while running
 
 
 @dataclass
@@ -62,37 +72,57 @@ class CosimResult:
 
 
 class _Writer:
-    """Keeps every output row in memory (the master's buffers copied as they are) and appends
-    them to results.csv every ``flush_every`` seconds of wall time and at the end."""
+    """Streams every output row to results.csv (header first; flushed at least every
+    ``flush_every`` s of wall time and every ``flush_rows`` rows) and keeps a copy in memory
+    for the summary, the plot and the returned result, within ``memory_budget`` bytes: when the
+    copy is full, every second kept row is dropped and from then on only every second
+    incoming row is kept (results.csv always has every row)."""
 
-    def __init__(self, out_dir, columns, n_rows, n_real, n_int, flush_every=30.0):
+    def __init__(self, out_dir, columns, n_rows, n_real, n_int, flush_every=1.0, flush_rows=1000,
+                 memory_budget=MEMORY_BUDGET, heartbeat=None):
         self.columns = columns
         self.n_real, self.n_int = n_real, n_int
-        self.t = np.full(n_rows, np.nan)
-        self.r = np.full((n_rows, max(n_real, 1)), np.nan)
-        self.i = np.zeros((n_rows, max(n_int, 1)), dtype=np.int32)
-        self.n = 0
-        self.flushed = 0
+        row_bytes = 8 * (1 + max(n_real, 1)) + 4 * max(n_int, 1)
+        capacity = max(16, min(n_rows, int(memory_budget // row_bytes)))
+        self.t = np.full(capacity, np.nan)
+        self.r = np.full((capacity, max(n_real, 1)), np.nan)
+        self.i = np.zeros((capacity, max(n_int, 1)), dtype=np.int32)
+        self.n = 0  # rows kept in memory
+        self.keep_every = 1  # in-memory decimation factor (1: every row)
+        self.seen = 0  # rows received
         self.fh = None
-        self.flush_every = flush_every
+        self.flush_every, self.flush_rows = flush_every, flush_rows
+        self.pending = []  # rows not yet written to results.csv
+        self.heartbeat = heartbeat
         self._last = _time.perf_counter()
         self.t_write = 0.0  # wall time spent formatting and writing rows
         if out_dir is not None:
             self.fh = open(out_dir / "results.csv", "w")
             self.fh.write(",".join(columns) + "\n")
+            self.fh.flush()
 
     def row(self, t, y_real, y_int):
+        if INTERRUPT.requested:
+            raise KeyboardInterrupt  # raised here, in the master, never inside an FMU's code
+        if self.fh is not None:
+            self.pending.append(np.concatenate(([t], y_real[:self.n_real], y_int[:self.n_int])))
+            if len(self.pending) >= self.flush_rows or _time.perf_counter() - self._last >= self.flush_every:
+                self.flush()
+        seen, self.seen = self.seen, self.seen + 1
+        if seen % self.keep_every:
+            return
+        if self.n == self.t.shape[0]:  # the memory budget is reached: halve the kept rows
+            half = slice(0, self.n, 2)
+            k = len(range(*half.indices(self.n)))
+            self.t[:k], self.r[:k], self.i[:k] = self.t[half], self.r[half], self.i[half]
+            self.n, self.keep_every = k, self.keep_every * 2
+            if seen % self.keep_every:
+                return
         k = self.n
-        if k >= self.t.shape[0]:
-            self.t = np.concatenate([self.t, np.full_like(self.t, np.nan)])
-            self.r = np.vstack([self.r, np.full_like(self.r, np.nan)])
-            self.i = np.vstack([self.i, np.zeros_like(self.i)])
         self.t[k] = t
         self.r[k] = y_real
         self.i[k] = y_int
         self.n = k + 1
-        if self.fh is not None and not k & 1023 and _time.perf_counter() - self._last > self.flush_every:
-            self.flush()
 
     @property
     def data(self) -> np.ndarray:
@@ -109,10 +139,12 @@ class _Writer:
         if self.fh is None:
             return
         w0 = _time.perf_counter()
-        if self.n > self.flushed:
-            np.savetxt(self.fh, self.data[self.flushed:self.n], delimiter=",", fmt="%.17g")
-            self.flushed = self.n
+        if self.pending:
+            np.savetxt(self.fh, np.vstack(self.pending), delimiter=",", fmt="%.17g")
+            self.pending = []
         self.fh.flush()
+        if self.heartbeat is not None:
+            self.heartbeat()
         self._last = _time.perf_counter()
         self.t_write += self._last - w0
 
@@ -121,6 +153,45 @@ class _Writer:
         if self.fh is not None:
             self.fh.close()
             self.fh = None
+
+
+class _InterruptFlag:
+    """SIGINT/SIGTERM during a co-simulation only set this flag; the master's recorder raises
+    KeyboardInterrupt at the next output point.  A KeyboardInterrupt raised asynchronously
+    could land inside an FMU's Python code (pythonfmu runs it in this interpreter) and come
+    back as an FMU failure."""
+
+    def __init__(self):
+        self.requested = False
+        self._saved = None
+
+    def _handler(self, signum, frame):
+        if self.requested:  # a second Ctrl-C: stop now
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self):
+        self.requested = False
+        if threading.current_thread() is threading.main_thread():
+            self._saved = {s: signal.signal(s, self._handler) for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc):
+        for s, h in (self._saved or {}).items():
+            signal.signal(s, h)
+        self._saved = None
+        return False
+
+
+INTERRUPT = _InterruptFlag()
+
+
+class CosimInterrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM stopped the co-simulation; the results so far are written."""
+
+    def __init__(self, out_dir, end_time):
+        super().__init__(f"interrupted at t = {end_time:.6g} s")
+        self.out_dir, self.end_time = out_dir, end_time
 
 
 def _progress_bar(label):
@@ -140,6 +211,8 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSys
     (``complete: false``) are written.  ``progress``: True for a progress bar on stderr,
     False for none, or a callable ``progress(done, total, None)``.
     """
+    from ..outputs import check_output_dir, make_dir
+    out = check_output_dir(out_dir, "cosim") if out_dir is not None else None
     vsys = system if system is not None else load_system(ssd_path)
     s = vsys.system
     master = Master(vsys)
@@ -152,10 +225,8 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSys
     n_steps = int(round((s.stop_time - s.start_time) / s.master.step_size))
     every = 1 if s.master.output_interval is None else int(round(s.master.output_interval / s.master.step_size))
     n_rows = n_steps // every + 2
-    out = None
-    if out_dir is not None:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+    if out is not None:
+        make_dir(out, "cosim")
         for name in RESULT_FILES:
             (out / name).unlink(missing_ok=True)
         logs_dir = out / "fmu_logs"
@@ -168,20 +239,31 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSys
         bar = progress
     else:
         bar = None
-    writer = _Writer(out, columns, n_rows, len(sig_r), len(sig_i))
     summary = _summary_head(vsys, ssd_path, master, columns)
+    beat = {"last": _time.perf_counter()}
+
+    def heartbeat():  # summary.json tells a live run (recent heartbeat, pid alive) from a dead one
+        now = _time.perf_counter()
+        if now - beat["last"] >= HEARTBEAT_EVERY:
+            beat["last"] = now
+            summary["heartbeat"] = _time.strftime("%Y-%m-%dT%H:%M:%S%z")
+            summary["end_time_s"] = master.t
+            _write_summary(out, summary)
+
+    writer = _Writer(out, columns, n_rows, len(sig_r), len(sig_i), heartbeat=heartbeat)
     _write_summary(out, summary)
     error = None
     status = "failed"
     try:
-        master.instantiate()
-        summary["wall_time_s"]["initialization"] = master.stats.wall_init
-        master.run(writer.row, progress=bar)
+        with INTERRUPT:
+            master.instantiate()
+            summary["wall_time_s"]["initialization"] = master.stats.wall_init
+            master.run(writer.row, progress=bar)
         status = "complete"
     except FMUFailure as exc:
         error = exc
-    except KeyboardInterrupt as exc:
-        error = exc
+    except KeyboardInterrupt:
+        error = CosimInterrupted(out, s.start_time + master.stats.steps * s.master.step_size)
         status = "interrupted"
     except CosimError as exc:
         error = exc
@@ -195,6 +277,8 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSys
     data = writer.data
     _finish_summary(summary, vsys, master, data, columns, sig_r + sig_i, status, error,
                     writer.t_write, t_write_in_loop)
+    summary["rows_written"] = writer.seen
+    summary["in_memory_every_nth_row"] = writer.keep_every
     result = CosimResult(columns=columns, data=data, summary=summary, out_dir=out, logs=logs)
     if out is not None:
         _write_logs(out, logs)
@@ -212,8 +296,12 @@ def _summary_head(vsys, ssd_path, master, columns):
     return {
         "system": s.name,
         "ssd": str(ssd_path) if ssd_path is not None else None,
+        # "running" until the last write; a "running" summary whose pid is gone (or whose
+        # heartbeat is older than a few seconds) belongs to a run that was killed
         "status": "running",
         "complete": False,
+        "pid": os.getpid(),
+        "heartbeat": _time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "error": None,
         "start_time_s": s.start_time,
         "stop_time_s": s.stop_time,
@@ -243,11 +331,12 @@ def _finish_summary(summary, vsys, master, data, columns, signals, status, error
                     t_write_in_loop=0.0):
     st = master.stats
     s, ms = vsys.system, vsys.system.master
-    # results.csv is flushed every 30 s of wall time during the loop: that I/O is reported
+    # results.csv is flushed every second of wall time during the loop: that I/O is reported
     # separately, not as the master's per-step cost
     loop = st.wall_loop - t_write_in_loop
     summary["status"] = status
     summary["complete"] = status == "complete"
+    summary["pid"] = None
     summary["steps"] = st.steps
     summary["end_time_s"] = s.start_time + st.steps * ms.step_size
     if error is not None:

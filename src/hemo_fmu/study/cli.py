@@ -14,13 +14,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..errors import HemoError
+from ..errors import HemoError, ScenarioError
 
 
 def add_study_arguments(parser):
-    parser.add_argument("study", help="study file (TOML)")
+    parser.add_argument("study", help="study file (TOML), or the name of a bundled one")
     parser.add_argument("--out", required=True, metavar="DIR",
-                        help="results directory; rerunning with the same DIR resumes the study")
+                        help="results directory: new, empty, or this study's earlier results "
+                             "(rerunning with the same DIR resumes the study); anything else is refused")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N", default=None,
                        help="start a local Dask cluster of N worker processes (default: one per core; "
@@ -35,23 +36,30 @@ def add_study_arguments(parser):
 
 
 def study_main(args) -> int:
-    """Run the study of parsed ``args``; returns the exit code (0 when every sample has a result,
-    also when some failed; 1 on an error of the study; 2 when samples remain; 130 on Ctrl-C)."""
+    """Run the study of parsed ``args``; returns the exit code: 0 when every sample has a
+    result (also when some failed), 1 when samples remain to run (--max-samples, lost
+    workers) or the cluster failed, 2 on bad input (study file, options, --out), 130 when
+    interrupted.  Every error is one line on stderr."""
+    from ..cli import EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, error_line, exit_code
+    from ..filetypes import require_kind
+    from ..paths import resolve_input
     from .execute import run_study
-    if args.workers is not None and args.workers < 0:
-        print("hemo-fmu study: --workers must be >= 0", file=sys.stderr)
-        return 1
     try:
-        table = run_study(args.study, args.out, workers=args.workers, scheduler=args.scheduler,
+        if args.workers is not None and args.workers < 0:
+            raise ScenarioError("hemo-fmu study", "--workers", f"{args.workers} is negative",
+                                "give 0 (no Dask) or a number of worker processes")
+        study = resolve_input(args.study)
+        require_kind(study, "hemo-fmu study", ("study",), "a study file (a TOML file with a [study] table)")
+        table = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler,
                           plot=args.plot, progress=args.progress, max_samples=args.max_samples)
     except KeyboardInterrupt:
-        print(f"\nhemo-fmu study: interrupted; finished samples are kept in {args.out}: "
+        print(f"\nhemo-fmu: interrupted; finished samples are kept in {args.out}: "
               "run the same command again to resume", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except HemoError as exc:
-        print(f"hemo-fmu study: {exc}", file=sys.stderr)
-        return 1
-    return 0 if table.complete else 2
+        print(error_line(exc), file=sys.stderr)
+        return exit_code(exc)
+    return EXIT_DONE if table.complete else EXIT_FAILED
 
 
 def main(argv=None) -> int:

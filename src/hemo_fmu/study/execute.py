@@ -287,10 +287,13 @@ def run_study(path, out, workers=None, scheduler=None, plot=False, progress=True
     if workers is not None and scheduler is not None:
         raise StudyRunError("give workers or scheduler, not both. Fix: --workers N starts a local "
                             "cluster, --scheduler ADDRESS uses a running one")
+    from ..outputs import check_output_dir, make_dir
+    check_output_dir(out, "study")
     study = load_study(path)
     runner = make_runner(study)
     design = make_design(study)
     columns = table_columns(study, runner, design)
+    make_dir(out, "study")
     store = ResultStore(out)
     store.lock(study.source)
     try:

@@ -1,0 +1,92 @@
+"""What a run will cost, estimated before it starts; absurd runs are refused with the estimate.
+
+The estimate uses the rest state: the time step is the CFL step at rest, cfl * min(dz / c0)
+(the flow makes the real step a little smaller), so the number of steps is a lower bound.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import ScenarioError
+from .physics import wave_speed
+
+# Beyond these a run is refused up front (they are far above every bundled scenario:
+# sherwin55 has ~6e3 cells and ~1e9 cell-steps to a periodic state).
+MAX_CELLS = 1_000_000  # ~25 state arrays x 8 B: 200 MB of working state
+MAX_CELL_STEPS = 1.0e12  # hours of CPU at the kernel's speed
+MAX_RESULT_BYTES = 2.0e9  # probe samples held in memory and written to probes.csv
+# measured on this machine's shared cores for the cca scenario: wall time per cell and step
+SECONDS_PER_CELL_STEP = 2.0e-8
+
+
+def _bytes(n):
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+def _duration(seconds):
+    if seconds >= 86400:
+        return f"{seconds / 86400:.3g} days"
+    if seconds >= 3600:
+        return f"{seconds / 3600:.3g} h"
+    if seconds >= 60:
+        return f"{seconds / 60:.3g} min"
+    return f"{seconds:.2g} s"
+
+
+def total_cells(model) -> int:
+    return int(sum(v.n_cells for v in model.vessels))
+
+
+def check_model_size(model, source):
+    """Refuse a network whose cells would not fit a sane memory budget (before allocating)."""
+    n = total_cells(model)
+    if n > MAX_CELLS:
+        worst = max(model.vessels, key=lambda v: v.n_cells)
+        raise ScenarioError(source, "vessels", f"the network needs {n:.3g} cells ({_bytes(n * 25 * 8)} of "
+                            f"working state; vessel {worst.name!r} alone {worst.n_cells:.3g}), above the "
+                            f"limit of {MAX_CELLS:.0e}", "give a larger cell_size (or fewer cells)")
+    return n
+
+
+def rest_time_step(model) -> float:
+    """CFL time step [s] at rest: cfl * min over vessels of dz / c0."""
+    dt = math.inf
+    for v in model.vessels:
+        z = np.linspace(0.0, v.length, 5)
+        c = max(wave_speed(float(a), float(b), model.blood.rho) for a, b in zip(v.A0(z), v.beta(z)))
+        dt = min(dt, model.run.cfl * (v.length / v.n_cells) / c)
+    return dt
+
+
+def check_run_cost(model, source) -> str:
+    """Refuse a run beyond reason (cells x steps, bytes of samples); else its estimate as text."""
+    n = check_model_size(model, source)
+    ctl = model.run
+    transient = ctl.end_time is not None
+    duration = ctl.end_time if transient else ctl.max_cycles * ctl.period
+    field = "run.end_time" if transient else "run.max_cycles"
+    dt = rest_time_step(model)
+    steps = duration / dt if dt > 0 else math.inf
+    work = n * steps
+    seconds = work * SECONDS_PER_CELL_STEP
+    if not math.isfinite(work) or work > MAX_CELL_STEPS:
+        raise ScenarioError(source, field, f"the run needs about {work:.2g} cell-steps ({n} cells x "
+                            f"{steps:.2g} steps of {dt:.2g} s), about {_duration(seconds)} of CPU",
+                            "shorten the run, coarsen the cells, or check E/beta (a very stiff wall "
+                            "makes the time step tiny)")
+    window = ctl.end_time if transient else ctl.period
+    n_samples = window / ctl.output_dt + 1
+    n_series = len(model.probes) + len(model.vessels)  # probes and the vessel midpoints
+    result_bytes = n_samples * n_series * 4 * 8
+    if result_bytes > MAX_RESULT_BYTES:
+        raise ScenarioError(source, "run.output_dt", f"the run would hold {n_samples:.3g} samples x "
+                            f"{n_series} series = {_bytes(result_bytes)} in memory (limit "
+                            f"{_bytes(MAX_RESULT_BYTES)})", "raise output_dt (or shorten the run)")
+    bound = "" if transient else f"at most {ctl.max_cycles} cycles, "
+    return (f"{n} cells, {bound}~{steps:.3g} steps of {dt:.2g} s; estimated "
+            f"{'' if transient else 'at most '}{_duration(seconds)}")
