@@ -80,10 +80,16 @@ class ProgressBar:
         self.tty = stream.isatty()
         self.t0 = time.perf_counter()
         self._last_plain = -math.inf
+        self._first = None  # (done, elapsed) at the first update: the first cycle includes
+        # loading (or compiling) the solver, so the rate is measured from there on
 
     def __call__(self, done, total, diff):
         elapsed = time.perf_counter() - self.t0
-        left = elapsed / done * (total - done) if done else math.nan
+        if self._first is None:
+            self._first = (done, elapsed)
+        d0, e0 = self._first
+        rate = (elapsed - e0) / (done - d0) if done > d0 else (elapsed / done if done else math.nan)
+        left = rate * (total - done)
         filled = int(self.width * done / total)
         bar = "#" * filled + "." * (self.width - filled)
         extra = "" if diff is None else f"  cycle-to-cycle {diff:.3g} mmHg"

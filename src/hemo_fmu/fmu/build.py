@@ -18,6 +18,7 @@ import datetime as _dt
 import hashlib
 import importlib
 import json
+import os
 import re
 import shutil
 import sys
@@ -156,17 +157,34 @@ def build_windkessel(out_path=None, **params) -> Path:
 def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None) -> list[Path]:
     """Build heart.fmu, windkessel.fmu, venous_return.fmu and one tree FMU per scenario into out_dir.
 
-    ``scenarios`` defaults to ``bundled_tree_scenarios()`` (the repository's
-    scenarios with external ports); each tree FMU is named after its file.
+    ``scenarios`` defaults to ``bundled_tree_scenarios()`` (the bundled scenarios with
+    external ports); each tree FMU is named after its file.  All of them or none: they are
+    built in a temporary folder beside out_dir and moved in only when every one is built;
+    an existing file of the same name is replaced only if hemo-fmu built it.
     """
+    from ..outputs import OutputError, atomic_move, check_output_file, is_hemo_fmu_fmu
     from .venous_return_slave import build_venous_return
     out_dir = Path(out_dir)
-    paths = [build_heart(out_dir / "heart.fmu"), build_windkessel(out_dir / "windkessel.fmu"),
-             build_venous_return(out_dir / "venous_return.fmu", n_inlets=2)]
-    for scenario in (bundled_tree_scenarios() if scenarios is None else scenarios):
-        scenario = Path(scenario)
-        paths.append(build_fmu(scenario, out_dir / f"{scenario.stem}.fmu"))
-    return paths
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputError(out_dir, "is a file, not a directory", "give a directory for the FMUs", "-o")
+    trees = [Path(p) for p in (bundled_tree_scenarios() if scenarios is None else scenarios)]
+    names = ["heart.fmu", "windkessel.fmu", "venous_return.fmu"] + [f"{p.stem}.fmu" for p in trees]
+    for name in names:
+        check_output_file(out_dir / name, ".fmu", is_hemo_fmu_fmu)
+    out_dir.absolute().parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.absolute().parent))
+    try:
+        build_heart(staging / "heart.fmu")
+        build_windkessel(staging / "windkessel.fmu")
+        build_venous_return(staging / "venous_return.fmu", n_inlets=2)
+        for scenario in trees:
+            build_fmu(scenario, staging / f"{scenario.stem}.fmu")
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for name in names:
+            atomic_move(staging / name, out_dir / name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return [out_dir / name for name in names]
 
 
 # ---------------------------------------------------------------------- internals
@@ -202,6 +220,7 @@ def _build(identifier, adapter, what, config, out_path, scenario=None, files=(),
     """Package a thin slave script forwarding to ``adapter_module.adapter`` as an FMU."""
     from pythonfmu import FmuBuilder
 
+    from ..outputs import atomic_move, umask_mode
     out_path = Path(out_path).resolve()
     out_path.parent.mkdir(parents=True, exist_ok=True)
     config = dict(config, hemo_fmu_version=__version__,
@@ -231,14 +250,17 @@ def _build(identifier, adapter, what, config, out_path, scenario=None, files=(),
                                          adapter_module=adapter_module, identifier=identifier))
         path_before = list(sys.path)
         try:
-            built = FmuBuilder.build_FMU(script, dest=out_path, project_files=[res],
+            # built under a temporary name, then renamed: a kill never leaves a truncated FMU
+            built = FmuBuilder.build_FMU(script, dest=tmp / "built" / out_path.name, project_files=[res],
                                          canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         finally:
             # pythonfmu leaves the script folder on sys.path and the module imported
             sys.path[:] = path_before
             sys.modules.pop(module, None)
             importlib.invalidate_caches()
-    return Path(built)
+        os.chmod(built, umask_mode(0o666))
+        atomic_move(Path(built), out_path)
+    return out_path
 
 
 __all__ = ["build_fmu", "build_heart", "build_windkessel", "build_all", "bundled_tree_scenarios",

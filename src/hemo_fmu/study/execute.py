@@ -24,7 +24,9 @@ import asyncio
 import logging
 import math
 import os
+import signal
 import sys
+import threading
 import time
 import uuid
 
@@ -192,6 +194,20 @@ def default_workers():
         return os.cpu_count() or 1
 
 
+class _sigint_ignored:
+    """SIGINT ignored inside the block (main thread only), then the previous handler again."""
+
+    def __enter__(self):
+        self.saved = None
+        if threading.current_thread() is threading.main_thread():
+            self.saved = signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def __exit__(self, *exc):
+        if self.saved is not None:
+            signal.signal(signal.SIGINT, self.saved)
+        return False
+
+
 def open_client(workers=None, scheduler=None):
     """(client, cluster): a LocalCluster of ``workers`` processes, or a client of ``scheduler``."""
     from distributed import Client, LocalCluster
@@ -203,8 +219,14 @@ def open_client(workers=None, scheduler=None):
                                 "the address (tcp://host:port) and that `dask scheduler` runs there, "
                                 "or omit --scheduler to start a local cluster") from None
     n = workers or default_workers()
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           env=dict(WORKER_ENV), silence_logs=logging.ERROR)
+    # The worker processes ignore SIGINT (the disposition is inherited when they start): a
+    # Ctrl-C in the terminal reaches the whole process group, and only this driver should
+    # act on it, by cancelling the tasks and closing the cluster; workers that caught it
+    # themselves would print a traceback each.  Their logging is silenced for the same
+    # reason (a sample's own failure is caught in run_one and recorded, not logged).
+    with _sigint_ignored():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               env=dict(WORKER_ENV), silence_logs=logging.CRITICAL + 10)
     try:
         return Client(cluster), cluster
     except BaseException:
