@@ -23,6 +23,7 @@ def test_invariants_inverse_is_exact(A, beta, frac):
     assert math.isclose(Q2, Q, rel_tol=1e-9, abs_tol=1e-12 * c * A)
 
 
+@settings(deadline=None)  # compiled code: the first call loads (or compiles) it, ~1 s
 @given(areas, betas)
 def test_compiled_inverse_matches_errata_formula(A, beta):
     # ERRATA item 1: A = (W1 - W2)^4 / 1024 (rho/beta)^2 (the printed /4 form is off by 4)

@@ -34,7 +34,8 @@ EXAMPLES = {
   hemo-fmu build --all -o my_fmus
   hemo-fmu build fmu_aortic_bifurcation -o fmus/ibif_tree.fmu""",
     "cosim": """examples:
-  hemo-fmu build --all && hemo-fmu cosim scenarios/heart_aortic_bifurcation.ssd --out results/ibif --plot""",
+  hemo-fmu cosim scenarios/heart_aortic_bifurcation.ssd --out results/ibif --plot
+                                      # (from the checkout, after `hemo-fmu build --all`)""",
     "ssp": """examples:
   hemo-fmu ssp heart_aortic_bifurcation -o my_system.ssd --step 5e-4
   hemo-fmu ssp --all -o systems/ --build""",

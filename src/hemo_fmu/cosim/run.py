@@ -102,8 +102,11 @@ class _Writer:
             self.fh.flush()
 
     def row(self, t, y_real, y_int):
-        if INTERRUPT.requested:
+        self._keep(t, y_real, y_int)
+        if INTERRUPT.requested:  # after the row is kept: the results end at the last step done
             raise KeyboardInterrupt  # raised here, in the master, never inside an FMU's code
+
+    def _keep(self, t, y_real, y_int):
         if self.fh is not None:
             self.pending.append(np.concatenate(([t], y_real[:self.n_real], y_int[:self.n_int])))
             if len(self.pending) >= self.flush_rows or _time.perf_counter() - self._last >= self.flush_every:

@@ -1,0 +1,195 @@
+"""hemo-fmu never deletes or overwrites what it did not write, and refuses before any work.
+
+Each case hands a subcommand an output path holding a user's data and checks the exit code
+(2), the named error, and that the user's file is byte-for-byte still there.
+"""
+from __future__ import annotations
+
+import json
+import os
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hemo_fmu import outputs
+from hemo_fmu.cli import main
+from hemo_fmu.outputs import MARKER, OutputError, check_output_dir, clean_leftovers, new_partial, swap_in
+
+REPO = Path(__file__).resolve().parents[1]
+CCA = REPO / "scenarios" / "cca.toml"
+USER_TEXT = "my notes, not a result\n"
+
+
+def _user_file(folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    f = folder / "notes.txt"
+    f.write_text(USER_TEXT)
+    return f
+
+
+def _cli(args, cwd):
+    return subprocess.run([sys.executable, "-m", "hemo_fmu", *args], capture_output=True, text=True,
+                          timeout=300, cwd=str(cwd))
+
+
+def test_out_dot_in_a_git_checkout_is_refused_and_nothing_is_touched(tmp_path):
+    checkout = tmp_path / "checkout"
+    checkout.mkdir()
+    subprocess.run(["git", "init", "-q", str(checkout)], check=True)
+    mine = _user_file(checkout)
+    before = sorted(p.name for p in checkout.rglob("*"))
+    proc = _cli(["run", str(CCA), "--out", ".", "--quiet"], checkout)
+    assert proc.returncode == 2, proc.stderr
+    assert "--out .: is the working directory" in proc.stderr and "Fix:" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert mine.read_text() == USER_TEXT
+    assert sorted(p.name for p in checkout.rglob("*")) == before  # .git and all untouched
+    assert not any(p.name.startswith(".") and "partial" in p.name for p in tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("command", ["run", "cosim", "study"])
+def test_every_subcommand_refuses_a_folder_with_a_users_file(tmp_path, command, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    mine = _user_file(tmp_path / "data")
+    inputs = {"run": str(CCA), "cosim": str(REPO / "scenarios" / "heart_aortic_bifurcation.ssd"),
+              "study": str(REPO / "scenarios" / "study_cca.toml")}
+    assert main([command, inputs[command], "--out", "data"]) == 2
+    assert mine.read_text() == USER_TEXT and sorted(os.listdir("data")) == ["notes.txt"]
+
+
+@pytest.mark.parametrize("where", ["file", "home", "checkout", "parent_of_cwd"])
+def test_run_refuses_dangerous_places(tmp_path, monkeypatch, where, capsys):
+    home = tmp_path / "home"
+    home.mkdir()
+    monkeypatch.setenv("HOME", str(home))
+    work = home / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    mine = _user_file(work)
+    target = {"file": str(mine), "home": "~", "parent_of_cwd": "..", "checkout": str(tmp_path / "co")}[where]
+    if where == "checkout":
+        (tmp_path / "co" / ".git").mkdir(parents=True)
+    assert main(["run", str(CCA), "--out", target, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hemo-fmu: error: --out ") and "Fix:" in err
+    assert mine.read_text() == USER_TEXT
+
+
+def test_a_previous_result_is_replaced_with_umask_permissions(tmp_path, monkeypatch):
+    out = tmp_path / "res"
+    old_mask = os.umask(0o022)
+    try:
+        assert main(["run", str(CCA), "--out", str(out), "--quiet", "--cycles", "2"]) == 0
+        first = json.loads((out / "summary.json").read_text())
+        assert main(["run", str(CCA), "--out", str(out), "--quiet", "--cycles", "3"]) == 0
+    finally:
+        os.umask(old_mask)
+    assert json.loads((out / "summary.json").read_text())["cycles_run"] == 3 != first["cycles_run"]
+    assert stat.S_IMODE(out.stat().st_mode) == 0o755  # not mkdtemp's 0700
+    assert json.loads((out / MARKER).read_text())["kind"] == "run"
+    assert [p.name for p in tmp_path.iterdir()] == ["res"]  # no partial or old folder left
+
+
+def test_a_result_of_another_kind_is_refused(tmp_path):
+    out = tmp_path / "r"
+    outputs.make_dir(out, "cosim")
+    with pytest.raises(OutputError, match="holds a `hemo-fmu cosim` result, not a `hemo-fmu run` result"):
+        check_output_dir(out, "run")
+
+
+def test_a_kill_between_the_two_renames_keeps_the_old_result(tmp_path, monkeypatch):
+    out = tmp_path / "res"
+    outputs.make_dir(out, "run")
+    (out / "summary.json").write_text("old")
+    new = new_partial(out, "run")
+    (new / "summary.json").write_text("new")
+    real_replace = os.replace
+    calls = []
+
+    def killed_after_first_rename(src, dst):
+        calls.append(dst)
+        if len(calls) == 2:
+            raise KeyboardInterrupt  # the process dies here: old renamed aside, new not yet in
+        real_replace(src, dst)
+
+    monkeypatch.setattr(outputs.os, "replace", killed_after_first_rename)
+    with pytest.raises(KeyboardInterrupt):
+        swap_in(new, out)
+    monkeypatch.setattr(outputs.os, "replace", real_replace)
+    assert not out.exists()
+    lines = clean_leftovers(out)  # what the next run into the same place does first
+    assert (out / "summary.json").read_text() == "old"
+    assert any("restored" in line for line in lines)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
+
+
+def test_leftovers_without_our_marker_are_never_removed(tmp_path):
+    out = tmp_path / "res"
+    foreign = tmp_path / ".res.partial-mine"
+    mine = _user_file(foreign)
+    ours = new_partial(out, "run")
+    clean_leftovers(out)
+    assert mine.read_text() == USER_TEXT and not ours.exists()
+
+
+def test_build_refuses_to_overwrite_a_file_it_did_not_write(tmp_path, capsys):
+    target = tmp_path / "heart.fmu"
+    target.write_text(USER_TEXT)
+    assert main(["build", str(CCA), "-o", str(target)]) == 2
+    assert "was not written by hemo-fmu" in capsys.readouterr().err
+    assert target.read_text() == USER_TEXT
+    folder = tmp_path / "fmus"
+    _user_file(folder)
+    (folder / "windkessel.fmu").write_text(USER_TEXT)
+    assert main(["build", "--all", "-o", str(folder)]) == 2
+    assert (folder / "windkessel.fmu").read_text() == USER_TEXT
+    assert sorted(os.listdir(folder)) == ["notes.txt", "windkessel.fmu"]  # none built: all or none
+
+
+def test_ssp_refuses_to_overwrite_a_file_it_did_not_write(tmp_path, capsys):
+    target = tmp_path / "system.ssd"
+    target.write_text(USER_TEXT)
+    assert main(["ssp", "heart_aortic_bifurcation", "-o", str(target)]) == 2
+    assert "was not written by hemo-fmu" in capsys.readouterr().err
+    assert target.read_text() == USER_TEXT
+
+
+@pytest.mark.parametrize("command,path,says", [
+    ("build", "scenarios/data/boileau2015_cca/cca.yaml", "this is an openBF YAML model; `hemo-fmu build` takes a TOML scenario"),
+    ("cosim", "scenarios/cca.toml", "this is a TOML scenario"),
+    ("study", "scenarios/cca.toml", "this is a TOML scenario"),
+    ("run", "scenarios/heart_aortic_bifurcation.ssd", "this is an SSP system"),
+    ("run", "scenarios/study_cca.toml", "this is a study file"),
+])
+def test_the_wrong_file_type_is_named_as_such(tmp_path, command, path, says, capsys):
+    args = [command, str(REPO / path)] + ([] if command == "build" else ["--out", str(tmp_path / "o")])
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert says in err and "Fix:" in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_bundled_scenario_runs_by_name_from_any_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "cca", "--out", "r", "--quiet", "--cycles", "2"]) == 0
+    assert json.loads(Path("r/summary.json").read_text())["name"] == "cca"
+
+
+def test_scenarios_lists_the_bundled_files(capsys):
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    for name in ("cca", "sherwin55", "study_cca", "heart_aortic_bifurcation"):
+        assert f"  {name} " in out
+
+
+def test_version_and_help_with_examples(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.startswith("hemo-fmu ")
+    for command in ("run", "build", "cosim", "ssp", "study", "scenarios"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        assert f"examples:\n  hemo-fmu {command}" in capsys.readouterr().out, command
