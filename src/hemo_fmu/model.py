@@ -108,6 +108,7 @@ class Model:
     source: Path | None = None
     plot_vessel: str | None = None
     write_results: list | None = None  # quantities to write (openBF's write_results); None = all
+    plot_probes: list | None = None  # probes drawn in probes.png ([output] plot_probes); None = a spread
 
     def vessel(self, name):
         for v in self.vessels:

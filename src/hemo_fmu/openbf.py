@@ -93,7 +93,7 @@ from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls, Vessel,
                     Waveform)
 from .physics import characteristic_impedance
-from .scenario import _check_ends, _check_vessel_values, _Reader, read_waveform_table
+from .scenario import _check_ends, _check_vessel_values, _Reader, check_names, read_waveform_table
 from .simulation import DEFAULT_CFL
 
 _TOP_KEYS = {"project_name", "inlet_file", "write_results", "blood", "solver", "network"}
@@ -192,8 +192,27 @@ def _loader():
             pass
 
         Loader.add_implicit_resolver("tag:yaml.org,2002:float", _YAML12_FLOAT, list("-+0123456789."))
+        Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping_without_duplicates)
         _LOADER = Loader
     return _LOADER
+
+
+class DuplicateKeyError(Exception):
+    """A YAML mapping that gives one key twice (PyYAML would silently keep the last)."""
+
+    def __init__(self, key, line):
+        super().__init__(key, line)
+        self.key, self.line = key, line
+
+
+def _mapping_without_duplicates(loader, node):
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        if key in seen:
+            raise DuplicateKeyError(key, key_node.start_mark.line + 1)
+        seen.add(key)
+    return loader.construct_mapping(node, deep=True)
 
 
 def read_yaml(path):
@@ -204,7 +223,13 @@ def read_yaml(path):
     if not path.is_file():
         raise ScenarioError(str(path), "file", "does not exist", "give the path of an openBF .yaml model")
     try:
-        return yaml.load(path.read_text(), Loader=_loader())
+        return yaml.load(path.read_text(encoding="utf-8"), Loader=_loader())
+    except DuplicateKeyError as exc:
+        raise ScenarioError(str(path), f"line {exc.line}", f"key {exc.key!r} is given twice in one mapping",
+                            "keep one of them (YAML readers disagree about which one counts)") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(str(path), "file", f"is not UTF-8 text (offset {exc.start})",
+                            "save the file as UTF-8") from None
     except yaml.YAMLError as exc:
         raise ScenarioError(str(path), "file", f"is not valid YAML ({exc})", "fix the YAML syntax") from None
 
@@ -425,4 +450,5 @@ def load_openbf(path) -> Model:
                   probes=probes, run=run, source=path, plot_vessel=vessels[0].name,
                   write_results=list(write_results))
     _check_ends(source, model)
+    check_names(source, model)
     return model

@@ -157,6 +157,14 @@ def _read_vessel(source, table, k, blood):
     return Vessel(name=name, length=length, n_cells=n, A0=A0, beta=beta, gamma=gamma, p0=p0)
 
 
+def _check_table_period(r, t, period):
+    """A table holds one period: its last time is the period, or one sample short of it."""
+    step = float(np.max(np.diff(t))) if len(t) > 1 else 0.0
+    if period < float(t[-1]) * (1 - 1e-9) or period - float(t[-1]) > 1.5 * step + 1e-12:
+        r.fail("period", f"{period:g} s does not match the table, whose times run from {t[0]:g} to "
+               f"{t[-1]:g} s", f"give period = {t[-1]:g} (or leave it out), or a table of one whole period")
+
+
 def load_waveform(source, spec, field, base_dir):
     """A waveform from its TOML spec: {file=...}, {kind="half_sine", ...} or {constant=...}."""
     if not isinstance(spec, dict):
@@ -170,6 +178,7 @@ def load_waveform(source, spec, field, base_dir):
         lookup = r.string("lookup", default="sorted", choices=("sorted", "openbf"))
         t, v = read_waveform_table(path, source, f"{field}.file", openbf_lookup=lookup == "openbf")
         period = r.number("period", default=float(t[-1]), positive=True, unit="s")
+        _check_table_period(r, t, period)
         return Waveform("table", times=t, values=v, period=period, scale=scale, source=str(path))
     if r.has("constant"):
         return Waveform("constant", amplitude=r.number("constant"), scale=scale)
@@ -296,7 +305,7 @@ def _read_run(source, table):
         ctl.period = r.number("period", positive=True, unit="s")
     key = "max_cycles" if r.has("max_cycles") else "cycles"
     n = r.table.get(key, 20)
-    if not isinstance(n, int) or n < 1:
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         r.fail(key, f"{n!r} is not a positive integer", "give the maximum number of cycles, e.g. 20")
     ctl.max_cycles = n
     return ctl
@@ -396,9 +405,62 @@ def read_toml(path, what="scenario", error=ScenarioError) -> dict:
     if not path.is_file():
         raise error(str(path), "file", "does not exist", f"give the path of a {what} .toml file")
     try:
-        return tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise error(str(path), "file", f"is not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
+                    f"{exc.start})", "save the file as UTF-8 (TOML files are UTF-8)") from None
     except tomllib.TOMLDecodeError as exc:
         raise error(str(path), "file", f"is not valid TOML ({exc})", "fix the TOML syntax") from None
+
+
+def table_array(top, data, key):
+    """``data[key]`` as a list of tables ([[key]]), or a named error (``ports = 5``)."""
+    value = data.get(key, [])
+    if not isinstance(value, list) or not all(isinstance(t, dict) for t in value):
+        top.fail(key, f"{value!r} is not an array of tables", f"write each entry as a [[{key}]] table")
+    return value
+
+
+# Names reach file paths (the scenario name), CSV headers ("<probe>:P") and the "vessel:end"
+# syntax, so they are restricted: no control characters (a newline), no quotes, commas,
+# slashes or backslashes, no blanks at either end; vessel and probe names take no ":" either.
+_UNSAFE_NAME_CHARS = set(',"\'/\\') | {chr(c) for c in range(32)} | {chr(127)}
+
+
+def check_name(source, field, name, colon=True):
+    """Raise a named ScenarioError when ``name`` cannot safely be a name (see above)."""
+    bad = sorted({c for c in name if c in _UNSAFE_NAME_CHARS or (not colon and c == ":")})
+    if not name.strip() or name != name.strip() or bad or name in (".", ".."):
+        what = "is empty" if not name.strip() else (
+            f"contains {', '.join(repr(c) for c in bad)}" if bad else "is not a usable name")
+        extra = "" if colon else " or colons"
+        raise ScenarioError(source, field, f"{name!r} {what}",
+                            f"use letters, digits, spaces, '-', '_', '.' (no commas, quotes, slashes{extra})")
+
+
+def check_names(source, model):
+    """Every name of ``model`` is safe (check_name) and unique within its kind."""
+    check_name(source, "scenario.name", model.name, colon=False)
+    for what, items, colon in (("vessels", model.vessels, False), ("ports", model.ports, True),
+                               ("probes", model.probes, False), ("junctions", model.junctions, True)):
+        for k, item in enumerate(items):
+            check_name(source, f"{what}[{k}].name", item.name, colon)
+        _unique(source, what, [item.name for item in items])
+
+
+def _read_plot_probes(out, probe_names):
+    """[output] plot_probes: the probes probes.png draws (a readable few of many)."""
+    if not out.has("plot_probes"):
+        return None
+    names = out.table["plot_probes"]
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        out.fail("plot_probes", f"{names!r} is not a list of probe names", 'write e.g. plot_probes = ["v1", "v9"]')
+    for n in names:
+        if n not in probe_names:
+            out.fail("plot_probes", f"unknown probe {n!r}", f"use probes of the scenario: {', '.join(probe_names[:10])}")
+    if len(set(names)) != len(names):
+        out.fail("plot_probes", "names a probe twice", "list each probe once")
+    return list(names)
 
 
 def load_scenario(path) -> Model:
@@ -416,12 +478,15 @@ def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
     blood_r = _Reader(source, data.get("blood", {}), "blood", {"rho", "mu"})
     blood = Blood(rho=blood_r.number("rho", default=1060.0, positive=True, unit="kg/m^3"),
                   mu=blood_r.number("mu", default=4.0e-3, nonnegative=True, unit="Pa s"))
+    for key in ("vessels", "ports", "junctions", "probes"):
+        table_array(top, data, key)
     vessel_tables = data.get("vessels", [])
     if not vessel_tables:
         top.fail("vessels", "no vessels", "add at least one [[vessels]] table")
     vessels = {}
     for k, table in enumerate(vessel_tables):
         v = _read_vessel(source, table, k, blood)
+        check_name(source, f"vessels[{k}].name", v.name, colon=False)
         if v.name in vessels:
             raise ScenarioError(source, f"vessels[{k}].name", f"{v.name!r} is used twice", "give each vessel a unique name")
         _check_vessel_values(source, k, v)
@@ -433,14 +498,16 @@ def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
     probes = [_read_probe(source, t, k, vessels) for k, t in enumerate(data.get("probes", []))]
     _unique(source, "probes", [p.name for p in probes])
     run = _read_run(source, data.get("run", {}))
-    out = _Reader(source, data.get("output", {}), "output", {"plot_vessel"})
+    out = _Reader(source, data.get("output", {}), "output", {"plot_vessel", "plot_probes"})
     plot_vessel = out.string("plot_vessel", default=next(iter(vessels)))
     if plot_vessel not in vessels:
         out.fail("plot_vessel", f"unknown vessel {plot_vessel!r}", f"use one of: {', '.join(vessels)}")
+    plot_probes = _read_plot_probes(out, [p.name for p in probes])
     model = Model(name=head.string("name", default=Path(source).stem), blood=blood,
                   vessels=list(vessels.values()), ports=ports, junctions=junctions, probes=probes,
-                  run=run, source=Path(source), plot_vessel=plot_vessel)
+                  run=run, source=Path(source), plot_vessel=plot_vessel, plot_probes=plot_probes)
     _check_ends(source, model)
+    check_names(source, model)
     return model
 
 

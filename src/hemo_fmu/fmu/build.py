@@ -220,8 +220,8 @@ def _build(identifier, adapter, what, config, out_path, scenario=None, files=(),
     """Package a thin slave script forwarding to ``adapter_module.adapter`` as an FMU."""
     from pythonfmu import FmuBuilder
 
-    from ..outputs import atomic_move, umask_mode
-    out_path = Path(out_path).resolve()
+    from ..outputs import atomic_move, check_output_file, is_hemo_fmu_fmu, umask_mode
+    out_path = check_output_file(out_path, ".fmu", is_hemo_fmu_fmu, option="FMU path").resolve()
     out_path.parent.mkdir(parents=True, exist_ok=True)
     config = dict(config, hemo_fmu_version=__version__,
                   built=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
