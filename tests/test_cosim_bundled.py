@@ -288,6 +288,7 @@ def test_closed_loop_keeps_its_blood_volume(fmu_dir, work):
     assert 100 < P2.max() < 160 and 60 < P2.min() < 100
 
 
+@pytest.mark.slow
 def test_closed_loop_50_beats_constant_volume_and_periodic(fmu_dir, work):
     """Over the 50 beats of the bundled experiment: volume constant to 1e-12 relative, and the
     last beats periodic (beat-to-beat RMS of the aortic pressure < 0.05 mmHg, mean pressure

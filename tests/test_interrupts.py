@@ -12,6 +12,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -81,13 +82,13 @@ def long_system(tmp_path_factory):
     """The linear oscillator test system run for far longer than any test waits."""
     folder = tmp_path_factory.mktemp("long_cosim")
     fmu = build_linear_fmu(folder / "linear.fmu")
-    return write_ssd(oscillator_system(fmu, step=0.01, stop_time=1.0e5), folder / "long.ssd")
+    return write_ssd(oscillator_system(fmu, step=0.01, stop_time=2.0e4), folder / "long.ssd")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_cosim_is_interrupted_not_failed(tmp_path, long_system, sig):
     proc = _start(["cosim", str(long_system), "--out", "co"], tmp_path)
-    _wait_for(proc, "/10000000")  # the first progress line
+    _wait_for(proc, "/2000000 ")  # the first progress line
     code, out, err = _finish(proc, sig, group=sig == signal.SIGINT)
     assert code == 130, err
     assert "Traceback" not in err and "failed" not in err
@@ -99,14 +100,15 @@ def test_cosim_is_interrupted_not_failed(tmp_path, long_system, sig):
     assert float(rows[-1].split(",")[0]) == pytest.approx(summary["end_time_s"])
 
 
+@pytest.mark.slow
 def test_a_killed_cosim_leaves_its_rows_and_a_dead_running_summary(tmp_path, long_system):
     proc = _start(["cosim", str(long_system), "--out", "co"], tmp_path)
-    _wait_for(proc, "/10000000")
+    _wait_for(proc, "/2000000 ")
     csv = tmp_path / "co" / "results.csv"
-    for _ in range(400):  # rows reach the file within a second of wall time; wait for them
-        _wait_for(proc, "/10000000")
+    for _ in range(600):  # rows reach the file within a second of wall time; wait for them
         if len(csv.read_text().splitlines()) > 1:
             break
+        time.sleep(0.1)
     proc.kill()
     proc.communicate(timeout=60)
     rows = csv.read_text().splitlines()

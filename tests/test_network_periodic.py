@@ -19,6 +19,7 @@ from hemo_fmu import Simulation, load_scenario
 from hemo_fmu.physics import MMHG
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+pytestmark = pytest.mark.slow  # two full network runs, about a minute and a half together
 
 
 @pytest.fixture(scope="module")

@@ -124,6 +124,7 @@ def test_resume_after_a_sample_limit(tmp_path, client):
     assert _strip(full) == _strip(ref) and _strip(read_table(tmp_path / "out")) == _strip(ref)
 
 
+@pytest.mark.slow
 def test_resume_after_the_study_process_is_killed(tmp_path, client):
     values = [0.9, 0.95, 1.0, 1.05, 1.1, 1.15]
     params = [{"name": "stiffness", "type": "E", "values": values}]
@@ -173,14 +174,15 @@ def test_cli_hook_exit_codes_and_outputs(tmp_path, capsys):
     path = _study(tmp_path, "cli", GRID, run='cell_size = 4.0e-3\nmax_cycles = 1\n')
     out = tmp_path / "out"
     argv = ["study", str(path), "--out", str(out), "--workers", "0", "--no-progress"]
-    assert study_main(parser.parse_args(argv + ["--max-samples", "1"])) == 2  # samples remain
+    assert study_main(parser.parse_args(argv + ["--max-samples", "1"])) == 1  # samples remain
     assert study_main(parser.parse_args(argv + ["--plot"])) == 0
     assert len(read_table(out)) == 4
     assert {p.name for p in out.glob("*.png")} == {"hist_inlet.png", "hist_mid.png", "hist_outlet.png", "hist_pwv.png"}
     bad = tmp_path / "bad.toml"
     bad.write_text(path.read_text().replace('type = "E"', 'type = "Young"'))
-    assert study_main(parser.parse_args(["study", str(bad), "--out", str(tmp_path / "o2")])) == 1
-    assert "parameters[0].type" in capsys.readouterr().err
+    assert study_main(parser.parse_args(["study", str(bad), "--out", str(tmp_path / "o2")])) == 2  # bad input
+    err = capsys.readouterr().err
+    assert err.startswith("hemo-fmu: error: ") and "parameters[0].type" in err
     with pytest.raises(SystemExit):  # --workers and --scheduler exclude each other
         parser.parse_args(argv + ["--scheduler", "tcp://127.0.0.1:1"])
 

@@ -120,6 +120,7 @@ def test_bad_ssp_parameters_are_named(tmp_path, ssd):
             make_runner(load_study(path))
 
 
+@pytest.mark.slow
 def test_two_worker_local_cluster(tmp_path, ssd):
     params = [{"name": "emax", "type": "heart.E_max", "values": [0.9, 1.1]}]
     path = _study(tmp_path, ssd, "ssp_dask", params, run="max_cycles = 1\n")

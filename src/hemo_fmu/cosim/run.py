@@ -218,6 +218,9 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSys
     out = check_output_dir(out_dir, "cosim") if out_dir is not None else None
     vsys = system if system is not None else load_system(ssd_path)
     s = vsys.system
+    estimate = check_experiment(vsys, ssd_path)
+    if progress is True and not quiet:
+        print(f"{s.name}: {estimate}", file=sys.stderr, flush=True)
     master = Master(vsys)
     # recorded columns: reals first, then integers/booleans, in the order of the master's buffers
     sig_r = sorted((g for g in master.signals if g.type == "Real"), key=lambda g: g.index)
@@ -292,6 +295,34 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSys
     if error is not None:
         raise error
     return result
+
+
+# Beyond this many macro steps a co-simulation is refused up front: at the ~100 us per FMU
+# and step measured for the bundled FMUs, 1e8 steps of 3 FMUs are about 8 hours.
+MAX_MACRO_STEPS = 1e8
+SECONDS_PER_FMU_STEP = 1.0e-4
+
+
+def check_experiment(vsys, ssd_path) -> str:
+    """Refuse an experiment beyond reason (a negative start, too many steps); else its
+    estimate as text."""
+    from .errors import MasterSettingsError
+    s = vsys.system
+    where = str(ssd_path) if ssd_path is not None else s.name
+    if s.start_time < 0:
+        raise MasterSettingsError(where, "DefaultExperiment startTime", f"{s.start_time:g} s is negative",
+                                  "start at 0 s or later")
+    n_steps = (s.stop_time - s.start_time) / s.master.step_size
+    seconds = n_steps * len(s.components) * SECONDS_PER_FMU_STEP
+    hours = seconds / 3600
+    if not math.isfinite(n_steps) or n_steps > MAX_MACRO_STEPS:
+        raise MasterSettingsError(
+            where, "DefaultExperiment stopTime", f"{s.stop_time:g} s at a step of {s.master.step_size:g} s "
+            f"is {n_steps:.3g} macro steps, about {hours:.3g} h for {len(s.components)} FMUs (limit "
+            f"{MAX_MACRO_STEPS:.0e} steps)", "lower stopTime or raise the step size")
+    when = f"{seconds / 60:.3g} min" if seconds >= 60 else f"{seconds:.2g} s"
+    return (f"{n_steps:.0f} macro steps of {s.master.step_size:g} s, {len(s.components)} FMUs; "
+            f"estimated {when}")
 
 
 def _summary_head(vsys, ssd_path, master, columns):

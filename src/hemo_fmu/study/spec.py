@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..scenario import _Reader as _TableReader
-from ..scenario import read_toml
+from ..scenario import read_toml, table_array
 
 DESIGNS = ("grid", "list", "random", "lhs", "sobol")
 #: Scale factors of vessel properties ("beta" and "E" are one thing: beta is linear in E).
@@ -307,7 +307,9 @@ def load_study(path) -> Study:
 
 
 def study_from_dict(data, source="<study>", base_dir=".") -> Study:
-    _Reader(source, data, "", _TOP_KEYS)
+    top = _Reader(source, data, "", _TOP_KEYS)
+    for key in ("parameters", "pwv"):
+        table_array(top, data, key)
     head = _Reader(source, data.get("study", {}), "study", _STUDY_KEYS)
     base_name = head.string("base")
     base = (Path(base_dir) / base_name).resolve()
