@@ -76,7 +76,8 @@ class ProgressBar:
     the elapsed time and an estimate of the rest.  For a periodic run the estimate is an upper
     bound (the run stops as soon as it converges)."""
 
-    def __init__(self, label, stream=sys.stderr, width=30, bound=False):
+    def __init__(self, label, stream=None, width=30, bound=False):
+        stream = stream or sys.stderr
         self.label, self.stream, self.width, self.bound = label, stream, width, bound
         self.tty = stream.isatty()
         self.t0 = time.perf_counter()
@@ -119,8 +120,9 @@ def solver_is_cached() -> bool:
     return folder.is_dir() and any(folder.glob(pattern))
 
 
-def announce_compile(stream=sys.stderr):
+def announce_compile(stream=None):
     """Say so before the solver is compiled (the first run after installing: about a minute)."""
+    stream = stream or sys.stderr
     if not solver_is_cached():
         print("hemo-fmu: compiling the solver (first run only, about a minute)...", file=stream, flush=True)
 
