@@ -139,7 +139,6 @@ def test_cosim_step_overhead_is_recorded(fmus, capsys):
     t0 = time.perf_counter()
     run_in_process(fmus["scenario"], T=0.4, h=1.0e-3)
     t_in = time.perf_counter() - t0
-    with capsys.disabled():
-        print(f"\n[per macro step] 3 FMUs via fmpy: {t_fmu / 400 * 1e6:.0f} us, in-process: "
-              f"{t_in / 400 * 1e6:.0f} us")
+    print(f"\n[per macro step] 3 FMUs via fmpy: {t_fmu / 400 * 1e6:.0f} us, in-process: "
+          f"{t_in / 400 * 1e6:.0f} us")  # shown with pytest -s; the suite prints nothing stray
     assert t_fmu > 0 and t_in > 0

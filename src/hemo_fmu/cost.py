@@ -53,14 +53,21 @@ def check_model_size(model, source):
     return n
 
 
-def rest_time_step(model) -> float:
-    """CFL time step [s] at rest: cfl * min over vessels of dz / c0."""
-    dt = math.inf
-    for v in model.vessels:
+def rest_time_step(model):
+    """(CFL time step [s] at rest, the vessel that sets it, its wave speed c0 [m/s]):
+    cfl * min over vessels of dz / c0."""
+    best = (math.inf, None, 0.0)
+    for k, v in enumerate(model.vessels):
         z = np.linspace(0.0, v.length, 5)
         c = max(wave_speed(float(a), float(b), model.blood.rho) for a, b in zip(v.A0(z), v.beta(z)))
-        dt = min(dt, model.run.cfl * (v.length / v.n_cells) / c)
-    return dt
+        dt = model.run.cfl * (v.length / v.n_cells) / c
+        if dt < best[0]:
+            best = (dt, k, c)
+    return best
+
+
+# a wave speed above this (m/s) is no artery (aorta ~5-10 m/s); it makes the time step tiny
+MAX_WAVE_SPEED = 1.0e3
 
 
 def check_run_cost(model, source) -> str:
@@ -70,7 +77,11 @@ def check_run_cost(model, source) -> str:
     transient = ctl.end_time is not None
     duration = ctl.end_time if transient else ctl.max_cycles * ctl.period
     field = "run.end_time" if transient else "run.max_cycles"
-    dt = rest_time_step(model)
+    dt, k, c0 = rest_time_step(model)
+    if not math.isfinite(c0) or c0 > MAX_WAVE_SPEED:
+        raise ScenarioError(source, f"vessels[{k}]", f"vessel {model.vessels[k].name!r} has a wave speed "
+                            f"c0 = {c0:.3g} m/s at rest (arteries: 3-15 m/s), so the time step would be "
+                            f"{dt:.2g} s", "check E, h or beta (and their units: Pa, m, Pa/m)")
     steps = duration / dt if dt > 0 else math.inf
     work = n * steps
     seconds = work * SECONDS_PER_CELL_STEP
