@@ -90,12 +90,12 @@ class ProgressBar:
         if self._first is None:
             self._first = (done, elapsed)
         d0, e0 = self._first
-        rate = (elapsed - e0) / (done - d0) if done > d0 else (elapsed / done if done else math.nan)
-        left = rate * (total - done)
+        # no estimate from the first update alone: it includes loading the solver
+        left = (elapsed - e0) / (done - d0) * (total - done) if done > d0 else math.nan
         filled = int(self.width * done / total)
         bar = "#" * filled + "." * (self.width - filled)
         extra = "" if diff is None else f"  cycle-to-cycle {diff:.3g} mmHg"
-        estimate = "" if done >= total else \
+        estimate = "" if done >= total or not math.isfinite(left) else \
             f", {'at most ' if self.bound else ''}{_clock(left)} left"
         line = f"{self.label} [{bar}] {done}/{total}{extra}  {_clock(elapsed)} elapsed{estimate}"
         if self.tty:
@@ -257,7 +257,12 @@ FMUS_HOSTED = False
 
 def console_main():
     """Entry point of the ``hemo-fmu`` script and of ``python -m hemo_fmu``."""
-    code = main()
+    try:
+        code = main()
+    except BrokenPipeError:  # `hemo-fmu scenarios | head`: the reader left, nothing is wrong
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        code = 0
     if FMUS_HOSTED:
         sys.stdout.flush()
         sys.stderr.flush()

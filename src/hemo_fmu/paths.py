@@ -55,6 +55,15 @@ def scenarios_dir() -> Path:
     return bundled_scenarios_dir()
 
 
+def systems_dir() -> Path:
+    """Where ``hemo-fmu ssp`` writes by default: the checkout's scenarios/, else the working
+    directory (never into the installed package)."""
+    try:
+        return project_root() / "scenarios"
+    except HemoError:
+        return Path.cwd()
+
+
 def fmus_dir() -> Path:
     try:
         return project_root() / "fmus"
@@ -72,18 +81,19 @@ def bundled_files() -> list[Path]:
 
 
 def resolve_input(arg, suffixes=(".toml",)) -> Path:
-    """A path as given, or a bundled file by name (``cca`` -> .../scenarios/cca.toml).
+    """A path as given, or a bundled file by name (``cca`` -> scenarios/cca.toml).
 
     A name is looked up only when no such file exists here, so a user's own ``cca.toml``
-    in the working directory always wins over the bundled one."""
+    in the working directory always wins; then the checkout's scenarios/ (when working in
+    one: an edited scenario is what runs), then the copy installed with the package."""
     p = Path(arg)
     if p.exists() or os.sep in str(arg) or "/" in str(arg):
         return p
-    folder = bundled_scenarios_dir()
-    candidates = [folder / str(arg)] + [folder / f"{arg}{s}" for s in suffixes]
-    for c in candidates:
-        if c.is_file():
-            return c
+    folders = [scenarios_dir(), bundled_scenarios_dir()]
+    for folder in folders:
+        for c in [folder / str(arg)] + [folder / f"{arg}{s}" for s in suffixes]:
+            if c.is_file():
+                return c
     names = ", ".join(q.stem for q in bundled_files() if q.suffix in suffixes)
     raise ScenarioError(arg, "file", "does not exist here and is not the name of a bundled file",
                         f"give a path, or one of the bundled names ({names}); "

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..lumped.heart import HeartParameters
-from ..paths import fmus_dir, scenarios_dir
+from ..paths import fmus_dir, scenarios_dir, systems_dir
 from ..scenario import load_scenario
 from .ssp import (Component, Connection, Connector, MasterSettings, Parameter, ParameterBinding,
                   System, write_ssd)
@@ -269,7 +269,7 @@ def write_ssp(system_name, out_path=None, fmu_dir=None, build=False, force_build
     algorithm="jacobi", iterate=True).
     """
     bs = bundled_system(system_name)
-    out_path = Path(out_path) if out_path is not None else scenarios_dir() / f"{bs.name}.ssd"
+    out_path = Path(out_path) if out_path is not None else systems_dir() / f"{bs.name}.ssd"
     fmu_dir = Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
     if build or force_build:
         build_fmus(bs, fmu_dir, force=force_build)
@@ -291,7 +291,7 @@ def write_ssp(system_name, out_path=None, fmu_dir=None, build=False, force_build
 
 def write_all(out_dir=None, fmu_dir=None, build=False) -> list:
     """Write every bundled system's .ssd (default into scenarios/)."""
-    out_dir = Path(out_dir) if out_dir is not None else scenarios_dir()
+    out_dir = Path(out_dir) if out_dir is not None else systems_dir()
     return [write_ssp(n, out_dir / f"{n}.ssd", fmu_dir=fmu_dir, build=build) for n in BUNDLED_SYSTEMS]
 
 

@@ -51,13 +51,13 @@ def cmd_ssp(args):
     if args.extrapolate:
         master["extrapolation"] = "linear"
     from ..outputs import OutputError, check_output_file, is_hemo_fmu_ssd
-    from ..paths import scenarios_dir
+    from ..paths import systems_dir
 
     def target(path):  # an existing .ssd is replaced only if hemo-fmu wrote it
         return check_output_file(path, ".ssd", is_hemo_fmu_ssd, option="-o")
 
     if args.all:
-        out_dir = Path(args.output) if args.output else scenarios_dir()
+        out_dir = Path(args.output) if args.output else systems_dir()
         if out_dir.exists() and not out_dir.is_dir():
             raise OutputError(out_dir, "is a file, not a directory", "give a directory for --all", "-o")
         outs = [target(out_dir / f"{name}.ssd") for name in BUNDLED_SYSTEMS]
@@ -70,7 +70,7 @@ def cmd_ssp(args):
     if args.name not in BUNDLED_SYSTEMS:
         raise ScenarioError("hemo-fmu ssp", "NAME", f"{args.name!r} is not a bundled system",
                             f"use one of: {', '.join(BUNDLED_SYSTEMS)}")
-    out = target(args.output if args.output else scenarios_dir() / f"{args.name}.ssd")
+    out = target(args.output if args.output else systems_dir() / f"{args.name}.ssd")
     print(write_ssp(args.name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles,
                     **master))
     return 0
