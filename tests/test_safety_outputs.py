@@ -193,3 +193,28 @@ def test_version_and_help_with_examples(capsys):
         with pytest.raises(SystemExit):
             main([command, "--help"])
         assert f"examples:\n  hemo-fmu {command}" in capsys.readouterr().out, command
+
+
+@pytest.mark.parametrize("command", [["build", "--all", "-o", "."], ["ssp", "--all", "-o", "."]])
+def test_collections_of_files_are_not_written_into_the_working_directory(tmp_path, monkeypatch, command, capsys):
+    monkeypatch.chdir(tmp_path)
+    _user_file(tmp_path)
+    assert main(command) == 2
+    assert "is the working directory" in capsys.readouterr().err
+    assert sorted(os.listdir(tmp_path)) == ["notes.txt"]
+
+
+def test_results_of_earlier_versions_without_a_marker_are_recognised(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    for name in ("probes.csv", "summary.json", "probes.png"):
+        (run / name).write_text("x")
+    assert check_output_dir(run, "run") == run
+    study = tmp_path / "study"
+    (study / "samples").mkdir(parents=True)
+    for name in ("study.json", "samples.csv", "hist_mid.png"):
+        (study / name).write_text("x")
+    assert check_output_dir(study, "study") == study
+    (run / "thesis.tex").write_text("mine")
+    with pytest.raises(OutputError, match="thesis.tex"):
+        check_output_dir(run, "run")

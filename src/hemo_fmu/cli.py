@@ -183,6 +183,9 @@ def cmd_build(args):
         if args.scenario:
             raise ScenarioError("hemo-fmu build", "--all", f"given together with {args.scenario!r}",
                                 "give a scenario or --all, not both")
+        from .outputs import check_collection_dir
+        if args.output:
+            check_collection_dir(args.output)
         for path in build_all(args.output or "fmus"):
             print(path)
         return EXIT_DONE

@@ -55,6 +55,16 @@ def umask_mode(mode=0o777) -> int:
     return mode & ~mask
 
 
+def _earlier_result(kind, entries) -> bool:
+    """Do these file names make a ``kind`` result of a hemo-fmu from before the marker file?"""
+    known = KNOWN_FILES[kind]
+    if not known:
+        return False
+    if kind == "study":  # its --plot PNGs are named after the features
+        return {"study.json", "samples"} <= entries and all(e in known or e.endswith(".png") for e in entries)
+    return "summary.json" in entries and entries <= known
+
+
 def _marker_kind(folder: Path):
     try:
         return json.loads((folder / MARKER).read_text()).get("kind")
@@ -116,11 +126,25 @@ def check_output_dir(path, kind: str, option="--out") -> Path:
             raise OutputError(path, f"holds a {KIND_WORDS.get(found, found)}, not a {KIND_WORDS[kind]}",
                               "give another directory for this result", option)
         entries = {e.name for e in p.iterdir()}
-        if entries and not (KNOWN_FILES[kind] and entries <= KNOWN_FILES[kind]):
+        if entries and not _earlier_result(kind, entries):
             shown = ", ".join(sorted(entries)[:3]) + (", ..." if len(entries) > 3 else "")
             raise OutputError(path, f"exists and holds files hemo-fmu did not write ({shown})",
                               "give a new or empty directory (hemo-fmu never deletes what it did "
                               "not write)", option)
+    return p
+
+
+def check_collection_dir(path, option="-o") -> Path:
+    """A folder that receives named files (``build --all -o``, ``ssp --all -o``): never the
+    working directory, home, a checkout or a file.  Other files in it are left alone, and
+    a file of the same name is replaced only if hemo-fmu wrote it (check_output_file)."""
+    p = Path(path).expanduser()
+    why = _forbidden_place(p)
+    if why:
+        raise OutputError(path, f"{why}; hemo-fmu would mix its files with yours",
+                          f"give a folder of its own, e.g. {option} fmus", option)
+    if p.exists() and not p.is_dir():
+        raise OutputError(path, "is a file, not a directory", "give a directory (it is created)", option)
     return p
 
 

@@ -50,14 +50,14 @@ def cmd_ssp(args):
         master["iterate"] = True
     if args.extrapolate:
         master["extrapolation"] = "linear"
-    from ..outputs import OutputError, check_output_file, is_hemo_fmu_ssd
+    from ..outputs import OutputError, check_collection_dir, check_output_file, is_hemo_fmu_ssd
     from ..paths import systems_dir
 
     def target(path):  # an existing .ssd is replaced only if hemo-fmu wrote it
         return check_output_file(path, ".ssd", is_hemo_fmu_ssd, option="-o")
 
     if args.all:
-        out_dir = Path(args.output) if args.output else systems_dir()
+        out_dir = check_collection_dir(args.output) if args.output else systems_dir()
         if out_dir.exists() and not out_dir.is_dir():
             raise OutputError(out_dir, "is a file, not a directory", "give a directory for --all", "-o")
         outs = [target(out_dir / f"{name}.ssd") for name in BUNDLED_SYSTEMS]
