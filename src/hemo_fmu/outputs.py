@@ -127,7 +127,8 @@ def check_output_dir(path, kind: str, option="--out") -> Path:
                               "give another directory for this result", option)
         entries = {e.name for e in p.iterdir()}
         if entries and not _earlier_result(kind, entries):
-            shown = ", ".join(sorted(entries)[:3]) + (", ..." if len(entries) > 3 else "")
+            foreign = sorted(e for e in entries if e not in KNOWN_FILES[kind]) or sorted(entries)
+            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
             raise OutputError(path, f"exists and holds files hemo-fmu did not write ({shown})",
                               "give a new or empty directory (hemo-fmu never deletes what it did "
                               "not write)", option)
