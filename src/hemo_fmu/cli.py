@@ -1,6 +1,6 @@
 """hemo-fmu: pulse waves in arterial networks (1D blood flow), FMI 2.0 FMUs and co-simulation.
 
-Every error is one line on stderr, ``hemo-fmu: error: <where>: <what>. Fix: <how>``;
+Every error is one line on stderr, "hemo-fmu: error: <where>: <what>. Fix: <how>";
 the exit code says how it ended (the same for every subcommand):
 
   0    done
@@ -129,7 +129,7 @@ def announce_compile(stream=None):
 
 def cmd_run(args):
     from .cost import check_run_cost
-    from .outputs import check_output_dir
+    from .outputs import check_output_dir, clean_leftovers
     from .paths import resolve_input
     from .results import write_results
     from .simulation import Simulation
@@ -146,6 +146,8 @@ def cmd_run(args):
     except SimulationError as exc:
         exc.bad_input = True  # a setting the scenario gives (e.g. run.cfl), found before the run
         raise
+    # what a killed run left beside DIR (our marker only): cleaned now, said in one line
+    clean_leftovers(out, report=lambda line: print(f"hemo-fmu: {line}", file=sys.stderr))
     if not args.quiet:
         announce_compile()
         print(f"{model.name}: {estimate}", file=sys.stderr, flush=True)
