@@ -152,7 +152,10 @@ def cmd_run(args):
         announce_compile()
         print(f"{model.name}: {estimate}", file=sys.stderr, flush=True)
     progress = None if args.quiet else ProgressBar(model.name, bound=model.run.end_time is None)
-    result = sim.run(progress=progress)
+    try:
+        result = sim.run(progress=progress)
+    except SimulationError as exc:  # the line names the scenario, as every error does
+        raise SimulationError(f"{scenario}: {exc}", exc.time) from None
     if progress and progress.tty and not result.interrupted:
         progress.close()
     out = write_results(result, model, scenario, out, plot=args.plot, title=model.name)

@@ -8,11 +8,12 @@ result survives until the new one is in place.
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
 
-from .outputs import clean_leftovers, new_partial, swap_in
+from .outputs import check_output_dir, clean_leftovers, new_partial, swap_in
 from .physics import MMHG
 from .simulation import RunResult
 
@@ -65,8 +66,9 @@ def summary(result: RunResult, model, scenario_path) -> dict:
 
 
 def write_results(result: RunResult, model, scenario_path, out_dir, plot=False, title=None) -> Path:
-    """Write the result into ``out_dir`` (checked beforehand with outputs.check_output_dir)."""
-    out_dir = Path(out_dir)
+    """Write the result into ``out_dir`` (refused, touching nothing, unless hemo-fmu may write
+    there: outputs.check_output_dir; the CLI checks before the run, this checks again)."""
+    out_dir = check_output_dir(out_dir, "run")
     clean_leftovers(out_dir)
     tmp = new_partial(out_dir, "run")
     try:
@@ -77,17 +79,11 @@ def write_results(result: RunResult, model, scenario_path, out_dir, plot=False, 
             json.dump(summary(result, model, scenario_path), fh, indent=2)
         if plot:
             from .plots import plot_probes, plot_space_time
-            plot_probes(result, tmp / "probes.png", title=title, chosen=model_plot_probes(model))
+            plot_probes(result, tmp / "probes.png", title=title, chosen=model.plot_probes)
             if result.fields:
                 plot_space_time(result.fields, tmp / "space_time.png", title=title)
         swap_in(tmp, out_dir)
-    except BaseException:
-        import shutil
+    except BaseException:  # a failed or interrupted write leaves no half-written folder
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out_dir
-
-
-def model_plot_probes(model):
-    """The probes the model asks to plot ([output] plot_probes), or None for the default."""
-    return getattr(model, "plot_probes", None)

@@ -211,6 +211,12 @@ class Simulation:
         self._last_fields = (fieldA, fieldQ)
         return samples
 
+    def _speeds(self, i) -> str:
+        """'u = .. m/s, c = .. m/s, rho = .. kg/m^3' in cell i: which of them made u >= c."""
+        cp, A, rho = self.layout.cp, self.A[i], self.model.blood.rho
+        c = np.sqrt(cp[K.C_BETA, i] * np.sqrt(abs(A)) / (2.0 * rho)) if A > 0 else float("nan")
+        return f"u = {self.Q[i] / A if A > 0 else float('nan'):.3g} m/s, c = {c:.3g} m/s, rho = {rho:g} kg/m^3"
+
     def _error(self, status) -> SimulationError:
         lay, info, t = self.layout, self._info, self.t
         names = list(lay.vessel_index)
@@ -224,9 +230,9 @@ class Simulation:
                     "Fix: lower run.cfl, refine the cells, or check that the inflow and port "
                     "parameters are physiological (a vessel is collapsing).", t)
             return SimulationError(
-                f"the flow became supersonic (|u| >= c) in {where} at t = {t:.6g} s. Fix: the "
-                "vessel is too compliant for this inflow: raise beta (or E, h), widen the vessel "
-                "or lower the inflow.", t)
+                f"the flow became supersonic (|u| >= c) in {where} at t = {t:.6g} s "
+                f"({self._speeds(i)}). Fix: lower the inflow, or raise the wave speed c: raise "
+                "beta (or E, h) or widen the vessel; check blood.rho (c ~ 1/sqrt(rho)).", t)
         if status == K.ERR_PORT:
             e = int(info[0])
             port = next((n for n, pe in lay.port_end.items() if pe == e), lay.end_label(e))
