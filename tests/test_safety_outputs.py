@@ -218,3 +218,32 @@ def test_results_of_earlier_versions_without_a_marker_are_recognised(tmp_path):
     (run / "thesis.tex").write_text("mine")
     with pytest.raises(OutputError, match="thesis.tex"):
         check_output_dir(run, "run")
+
+
+def test_build_all_writes_every_fmu_into_fmus_of_any_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["build", "--all"]) == 0
+    assert sorted(os.listdir(tmp_path)) == ["fmus"]  # no staging folder left beside it
+    assert sorted(os.listdir(tmp_path / "fmus")) == sorted(
+        ["heart.fmu", "windkessel.fmu", "venous_return.fmu", "fmu_aortic_bifurcation.fmu",
+         "fmu_circle_of_willis.fmu"])
+    assert all(outputs.is_hemo_fmu_fmu(p) for p in (tmp_path / "fmus").iterdir())
+
+
+@pytest.mark.slow
+def test_the_wheel_carries_the_bundled_scenarios(tmp_path):
+    """What `pip install .` installs: the scenarios and their data files are package data."""
+    import zipfile
+    files = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True,
+                           check=True).stdout.split()
+    src = tmp_path / "src_copy"
+    for name in files:
+        (src / name).parent.mkdir(parents=True, exist_ok=True)
+        (src / name).write_bytes((REPO / name).read_bytes())
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path / "dist"),
+                    str(src)], check=True, capture_output=True, timeout=600)
+    wheel = next((tmp_path / "dist").glob("hemo_fmu-*.whl"))
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for rel in ("cca.toml", "sherwin55.toml", "study_cca.toml", "heart_aortic_bifurcation.ssd",
+                "data/boileau2015_cca/cca_inlet.dat", "data/alastruey2007_circle_of_willis/circle_of_willis.yaml"):
+        assert f"hemo_fmu/scenarios/{rel}" in names, rel
