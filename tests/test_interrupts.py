@@ -143,3 +143,33 @@ distribution = {{ kind = "uniform", low = 0.8, high = 1.25 }}
     assert [line for line in err.splitlines() if "interrupted" in line] == [
         "hemo-fmu: interrupted; finished samples are kept in st: run the same command again to resume"]
     assert len(list((tmp_path / "st" / "samples").glob("*.npz"))) >= 1
+
+
+def test_a_killed_run_leaves_the_previous_result_untouched(tmp_path):
+    from hemo_fmu.cli import main
+    previous = tmp_path / "res"
+    assert main(["run", str(CCA), "--out", str(previous), "--quiet", "--cycles", "2"]) == 0
+    before = {p.name: p.read_bytes() for p in previous.iterdir()}
+    proc = _start(["run", str(_never_converging_cca(tmp_path)), "--out", "res"], tmp_path)
+    _wait_for(proc, "1/100000 ")
+    proc.kill()  # SIGKILL: no handler runs
+    proc.communicate(timeout=60)
+    assert {p.name: p.read_bytes() for p in previous.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".res")) == []
+
+
+def test_a_killed_cosim_keeps_the_previous_result_beside_and_the_next_run_cleans_it(tmp_path, long_system):
+    from hemo_fmu.outputs import clean_leftovers
+    proc = _start(["cosim", str(long_system), "--out", "co"], tmp_path)
+    _wait_for(proc, "/2000000 ")
+    code, _, _ = _finish(proc, signal.SIGINT, group=True)
+    assert code == 130
+    first = (tmp_path / "co" / "results.csv").read_bytes()
+    proc = _start(["cosim", str(long_system), "--out", "co"], tmp_path)
+    _wait_for(proc, "/2000000 ")
+    proc.kill()
+    proc.communicate(timeout=60)
+    aside = [p for p in tmp_path.iterdir() if p.name.startswith(".co.old-")]
+    assert len(aside) == 1 and (aside[0] / "results.csv").read_bytes() == first  # not lost
+    clean_leftovers(tmp_path / "co")  # what the next cosim into co does first
+    assert not aside[0].exists() and (tmp_path / "co" / "summary.json").exists()

@@ -1,7 +1,8 @@
 """``run_cosim``: validate a system, run it, write results.csv and summary.json (and a PNG).
 
-Output directory (only the files below are written or replaced; nothing is
-touched when validation fails):
+Output directory (new, empty or an earlier ``cosim`` result; nothing is touched when
+validation fails).  An earlier result is renamed aside while the new run streams into a
+fresh folder and deleted once the new one is written:
 
 * ``results.csv``: ``t`` [s] and every connected output (plus the master's
   ``Record`` extras), one column each named ``<component>.<variable>``, in
@@ -26,6 +27,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import signal
 import sys
 import threading
@@ -231,14 +233,11 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSys
     n_steps = int(round((s.stop_time - s.start_time) / s.master.step_size))
     every = 1 if s.master.output_interval is None else int(round(s.master.output_interval / s.master.step_size))
     n_rows = n_steps // every + 2
+    previous = None
     if out is not None:
+        make_dir(out, "cosim")  # marks an earlier result too, so that its leftovers are known
+        previous = _set_aside_previous(out)
         make_dir(out, "cosim")
-        for name in RESULT_FILES:
-            (out / name).unlink(missing_ok=True)
-        logs_dir = out / "fmu_logs"
-        if logs_dir.is_dir():
-            for f in logs_dir.glob("*.log"):
-                f.unlink()
     if progress is True:
         bar = None if quiet else _progress_bar(s.name)
     elif callable(progress):
@@ -292,9 +291,25 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSys
         if plot and data.shape[0] > 1:
             from .plots import plot_results
             plot_results(result, out / "results.png")
+    if previous is not None:  # the new result is written: the old one goes
+        shutil.rmtree(previous, ignore_errors=True)
     if error is not None:
         raise error
     return result
+
+
+def _set_aside_previous(out: Path):
+    """Rename an earlier result in ``out`` aside (``.out.old-<pid>``) so that the new run
+    streams into a fresh folder; the old one is deleted once the new one is written, and a
+    run killed before that leaves it beside ``out`` (cleaned by the next run, or put back
+    if ``out`` is missing)."""
+    from ..outputs import MARKER, clean_leftovers
+    clean_leftovers(out)
+    if not any(e.name != MARKER for e in out.iterdir()):
+        return None
+    previous = out.with_name(f".{out.name}.old-{os.getpid()}")
+    os.replace(out, previous)
+    return previous
 
 
 # Beyond this many macro steps a co-simulation is refused up front: at the ~100 us per FMU
