@@ -111,6 +111,10 @@ class HeartParameters:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"heart parameter {name} = {value!r} must be a positive finite number")
+        if self.dt_max < self.period * 1e-6:  # 1e-300 s: a doStep that never returns
+            raise ValueError(f"heart parameter dt_max = {self.dt_max:.3g} s is below period / 1e6 "
+                             f"({self.period * 1e-6:.3g} s): a macro step would take millions of "
+                             "internal steps; give dt_max of about 1e-4 s")
         if self.E_min >= self.E_max:
             raise ValueError(f"heart parameter E_min = {self.E_min:.4g} Pa/m^3 must be below "
                              f"E_max = {self.E_max:.4g} Pa/m^3")
