@@ -197,7 +197,9 @@ def cmd_build(args):
     if not args.scenario:
         raise ScenarioError("hemo-fmu build", "SCENARIO", "missing", "give a scenario file or --all")
     scenario = resolve_input(args.scenario)
-    load_model(scenario, "build")  # the wrong kind of file is named before anything is built
+    from .cost import check_model_size
+    # the wrong kind of file, or a network too big to allocate, is named before anything is built
+    check_model_size(load_model(scenario, "build"), scenario)
     out = args.output or str(Path("fmus") / (Path(scenario).stem + ".fmu"))
     check_output_file(out, ".fmu", is_hemo_fmu_fmu)
     print(build_fmu(scenario, out))
