@@ -149,8 +149,10 @@ def cmd_run(args):
     # what a killed run left beside DIR (our marker only): cleaned now, said in one line
     clean_leftovers(out, report=lambda line: print(f"hemo-fmu: {line}", file=sys.stderr))
     if not args.quiet:
+        compiling = not solver_is_cached()
         announce_compile()
-        print(f"{model.name}: {estimate}", file=sys.stderr, flush=True)
+        print(f"{model.name}: {estimate}{' (after the compile)' if compiling else ''}", file=sys.stderr,
+              flush=True)
     progress = None if args.quiet else ProgressBar(model.name, bound=model.run.end_time is None)
     try:
         result = sim.run(progress=progress)
