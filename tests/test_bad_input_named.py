@@ -91,3 +91,20 @@ def test_an_absurd_ssp_experiment_is_refused_with_its_estimate(tmp_path, capsys)
     err = capsys.readouterr().err
     assert "DefaultExperiment stopTime" in err and "1e+12 macro steps" in err and "Fix:" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_an_fmu_without_binaries_is_named_before_the_run(tmp_path, capsys):
+    import zipfile
+    from hemo_fmu.cosim.ssp import write_ssd
+    from hemo_fmu.cosim.testing import build_linear_fmu, oscillator_system
+    fmu = build_linear_fmu(tmp_path / "linear.fmu")
+    stripped = tmp_path / "stripped.fmu"
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(stripped, "w") as dst:
+        for item in src.infolist():
+            if not item.filename.startswith("binaries/"):
+                dst.writestr(item, src.read(item))
+    path = write_ssd(oscillator_system(stripped, step=0.01, stop_time=0.1), tmp_path / "s.ssd")
+    assert main(["cosim", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "has no binary for this platform" in err and "no binaries" in err and "Fix:" in err
+    assert not (tmp_path / "o").exists()

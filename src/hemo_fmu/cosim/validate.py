@@ -60,6 +60,18 @@ def load_system(path) -> ValidatedSystem:
     return validate(read_ssd(path))
 
 
+def _check_binary(src, where, path, identifier):
+    """The FMU holds a binary for this platform (else loading it fails with a raw OSError)."""
+    import fmpy
+    wanted = f"binaries/{fmpy.platform}/{identifier}{fmpy.sharedLibraryExtension}"
+    with zipfile.ZipFile(path) as z:
+        if wanted not in z.namelist():
+            have = sorted({n.split("/")[1] for n in z.namelist() if n.startswith("binaries/") and n.count("/") >= 2})
+            raise CapabilityError(src, where, f"{path} has no binary for this platform ({wanted}; it has: "
+                                  f"{', '.join(have) or 'no binaries'})",
+                                  "use an FMU built for this platform (hemo-fmu build rebuilds ours)")
+
+
 def validate(system: System) -> ValidatedSystem:
     from fmpy import read_model_description
 
@@ -87,6 +99,7 @@ def validate(system: System) -> ValidatedSystem:
         if md.coSimulation is None:
             raise CapabilityError(src, where, f"{path} is not a co-simulation FMU",
                                   "export the model for FMI 2.0 co-simulation")
+        _check_binary(src, where, path, md.coSimulation.modelIdentifier)
         descriptions[comp.name] = md
         variables[comp.name] = {v.name: v for v in md.modelVariables}
     # 2. declared connectors against the FMUs
