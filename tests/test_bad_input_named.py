@@ -108,3 +108,18 @@ def test_an_fmu_without_binaries_is_named_before_the_run(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "has no binary for this platform" in err and "no binaries" in err and "Fix:" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_component_name_with_a_dot_is_named(tmp_path):
+    from hemo_fmu.cosim.errors import SSPError
+    from hemo_fmu.cosim.ssp import write_ssd
+    from hemo_fmu.cosim.testing import build_linear_fmu, oscillator_system
+    from hemo_fmu.cosim.validate import load_system
+    system = oscillator_system(build_linear_fmu(tmp_path / "linear.fmu"), step=0.01, stop_time=0.1)
+    system.components[0].name = "x.1"
+    for c in system.connections:  # keep the connections pointing at the renamed component
+        for end in ("start_element", "end_element"):
+            if getattr(c, end, None) == "x":
+                setattr(c, end, "x.1")
+    with pytest.raises(SSPError, match=r"component 'x.1': the name contains '\.'"):
+        load_system(write_ssd(system, tmp_path / "dot.ssd"))

@@ -28,7 +28,7 @@ from pathlib import Path
 from .errors import (CapabilityError, ConnectorKindError, DuplicateConnectionError,
                      MasterSettingsError, MissingFMUError, TypeMismatchError,
                      UnconnectedInputError, UnknownComponentError, UnknownConnectorError,
-                     UnknownParameterError)
+                     SSPError, UnknownParameterError)
 from .ssp import System, read_ssd
 
 # SSP connector kind -> FMI 2.0 causalities it may stand for
@@ -60,6 +60,18 @@ def load_system(path) -> ValidatedSystem:
     return validate(read_ssd(path))
 
 
+def _check_component_name(src, where, name):
+    """Component names head the results.csv columns ("<component>.<variable>") and the FMU
+    log files: no dot (it would split the column name), comma, quote, slash or control
+    character, and not empty."""
+    bad = sorted({c for c in name if c in '.,"\'/\\' or ord(c) < 32})
+    if not name.strip() or bad:
+        raise SSPError(src, where, "the name is empty" if not name.strip() else
+                       f"the name contains {', '.join(repr(c) for c in bad)}",
+                       "name components with letters, digits, '_' or '-' (results.csv columns are "
+                       "<component>.<variable>)")
+
+
 def _check_binary(src, where, path, identifier):
     """The FMU holds a binary for this platform (else loading it fails with a raw OSError)."""
     import fmpy
@@ -80,6 +92,7 @@ def validate(system: System) -> ValidatedSystem:
     # 1. the FMUs
     for comp in system.components:
         where = f"component {comp.name!r}"
+        _check_component_name(src, where, comp.name)
         path = Path(comp.path) if comp.path is not None else Path(comp.source)
         if not path.is_file():
             raise MissingFMUError(src, where, f"FMU file {path} does not exist (source={comp.source!r})",
