@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..lumped.heart import HeartParameters
-from ..paths import fmus_dir, scenarios_dir
+from ..paths import fmus_dir, scenarios_dir, systems_dir
 from ..scenario import load_scenario
 from ..errors import ScenarioError
 from .ssp import (Component, Connection, Connector, MasterSettings, Parameter, ParameterBinding,
@@ -279,7 +279,7 @@ def write_ssp(system_name, out_path=None, fmu_dir=None, build=False, force_build
     (MasterSettings fields, e.g. step_size=5e-4, algorithm="jacobi", iterate=True).
     """
     bs = bundled_system(system_name)
-    out_path = Path(out_path) if out_path is not None else scenarios_dir() / f"{bs.name}.ssd"
+    out_path = Path(out_path) if out_path is not None else systems_dir() / f"{bs.name}.ssd"
     system, _ = _system_with_fmus(bs, out_path.resolve().parent, fmu_dir, build, force_build,
                                   cycles, master)
     comment = (f"{bs.name}: {bs.description}.\n"
@@ -384,7 +384,7 @@ def bind_input_start_values(system: System, fmu_paths: dict):
 
 def write_all(out_dir=None, fmu_dir=None, build=False) -> list:
     """Write every bundled system's .ssd (default into scenarios/)."""
-    out_dir = Path(out_dir) if out_dir is not None else scenarios_dir()
+    out_dir = Path(out_dir) if out_dir is not None else systems_dir()
     return [write_ssp(n, out_dir / f"{n}.ssd", fmu_dir=fmu_dir, build=build) for n in BUNDLED_SYSTEMS]
 
 
