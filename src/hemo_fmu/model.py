@@ -94,6 +94,9 @@ class RunControls:
     cfl: float = 0.25  # the measured linear stability limit (simulation.CFL_LIMIT)
     output_dt: float = 1.0e-3  # s between samples
     end_time: float | None = None  # a transient run of fixed length instead of cycles
+    # the state a run starts from: "mean" (the steady state of the mean inflow, steady.py) or
+    # "rest"; None chooses "mean" for a periodic run whose network has one, else "rest"
+    initial: str | None = None
 
 
 @dataclass

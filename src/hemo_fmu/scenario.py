@@ -18,6 +18,7 @@ from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunCo
                     Vessel, Waveform)
 from .physics import characteristic_impedance
 from .simulation import CFL_LIMIT, DEFAULT_CFL
+from .steady import INITIAL_STATES
 
 PORT_TYPES = ("flow", "pressure", "reflective", "thevenin", "windkessel")
 _TOP_KEYS = {"scenario", "blood", "run", "vessels", "ports", "junctions", "probes", "output"}
@@ -282,7 +283,7 @@ def _read_probe(source, table, k, vessels):
 
 def _read_run(source, table):
     r = _Reader(source, table, "run", {"period", "max_cycles", "cycles", "tolerance", "cfl",
-                                        "output_dt", "end_time"})
+                                        "output_dt", "end_time", "initial"})
     cfl = r.number("cfl", default=DEFAULT_CFL, positive=True)
     if cfl > CFL_LIMIT:
         r.fail("cfl", f"{cfl} is above the measured stability limit {CFL_LIMIT} of MUSCL-Rusanov with AB2",
@@ -299,6 +300,8 @@ def _read_run(source, table):
     if not isinstance(n, int) or n < 1:
         r.fail(key, f"{n!r} is not a positive integer", "give the maximum number of cycles, e.g. 20")
     ctl.max_cycles = n
+    if r.has("initial"):
+        ctl.initial = r.string("initial", choices=INITIAL_STATES)
     return ctl
 
 

@@ -17,6 +17,7 @@ from .errors import SimulationError
 from .model import Model
 from .network import build_layout, probe_arrays
 from .physics import MMHG
+from .steady import initial_state_kind, steady_state
 
 # Largest CFL number accepted, measured with benchmarks/cfl_limit.py. Two limits show:
 # * linear stability: where minmod selects the upwind slope the scheme is locally
@@ -78,11 +79,13 @@ class Simulation:
         self._work, self._info = K.allocate_work(lay.n_cells, lay.fp.shape[1], lay.ep.shape[1],
                                                  self._pr_i.shape[0])
         self._last_fields = (np.zeros((0, 0)), np.zeros((0, 0)))
+        self.initial = initial_state_kind(model)
         self.reset()
 
     # ------------------------------------------------------------------ state
     def reset(self):
-        """Rest state: A = A0, Q = 0 everywhere, capacitors at their initial pressure."""
+        """The initial state ``self.initial``: "rest" (A = A0, Q = 0 everywhere, capacitors at
+        their initial pressure P_C0) or "mean" (the steady state of the mean inflow)."""
         lay = self.layout
         self.A = lay.cp[K.C_A0].copy()
         self.Q = np.zeros(lay.n_cells)
@@ -96,6 +99,19 @@ class Simulation:
         for port in self.model.ports:
             e = lay.port_end[port.name]
             self.pstate[P.S_PC, e] = port.P_out if port.P_C0 is None else port.P_C0
+        if self.initial == "mean":
+            self._start_from(steady_state(self.model))
+
+    def _start_from(self, steady):
+        """Cells, boundary states and capacitors at a steady state (still at t = 0, step 0)."""
+        lay = self.layout
+        self.A[:] = steady.A
+        self.Q[:] = steady.Q
+        self.UbA[:] = steady.A_end
+        self.UbQ[:] = steady.Q_end
+        self.pstate[P.S_QPREV] = steady.Q_end
+        for name, p_c in steady.P_C.items():
+            self.pstate[P.S_PC, lay.port_end[name]] = p_c
 
     def get_state(self) -> dict:
         """A copy of everything that evolves: restoring it makes a rerun bit-identical."""
