@@ -17,7 +17,7 @@ from .errors import SimulationError
 from .model import Model
 from .network import build_layout, probe_arrays
 from .physics import MMHG
-from .steady import initial_state_kind, steady_state
+from .steady import capacitor_correction, initial_state_kind, steady_state, vessel_compliance
 
 # Largest CFL number accepted, measured with benchmarks/cfl_limit.py. Two limits show:
 # * linear stability: where minmod selects the upwind slope the scheme is locally
@@ -56,6 +56,11 @@ class RunResult:
     def probe(self, name, quantity="P"):
         k = self.probe_names.index(name)
         return self.samples[:, k, "PQAu".index(quantity)]
+
+
+def _area_shifted(A, dP, beta):
+    """The areas whose tube-law pressure is higher by dP (the tube law is linear in sqrt(A))."""
+    return (np.sqrt(A) + dP / beta) ** 2
 
 
 class Simulation:
@@ -100,7 +105,8 @@ class Simulation:
             e = lay.port_end[port.name]
             self.pstate[P.S_PC, e] = port.P_out if port.P_C0 is None else port.P_C0
         if self.initial == "mean":
-            self._start_from(steady_state(self.model))
+            self.steady = steady_state(self.model)
+            self._start_from(self.steady)
 
     def _start_from(self, steady):
         """Cells, boundary states and capacitors at a steady state (still at t = 0, step 0)."""
@@ -291,6 +297,7 @@ class Simulation:
         prev, diff, converged = None, None, False
         for cycle in range(1, max_cycles + 1):
             t0, s0 = self.t, self.steps
+            volumes = self._windkessel_volumes()
             samples = self.advance(t0 + T, t0, T / ns, ns + 1)
             pressure_mmHg = samples[:ns, :, 0] / MMHG  # probes and every vessel midpoint
             if prev is not None:
@@ -302,8 +309,56 @@ class Simulation:
                 progress(cycle, max_cycles, diff)
             if converged:
                 break
+            if self.initial == "mean":
+                self._balance_capacitors(volumes, T)
         times = t0 + np.arange(ns + 1) * (T / ns)
         return self._result(times, samples, cycle, converged, diff, wall0, steps0, self.steps - s0)
+
+    def _windkessel_volumes(self):
+        """(volume in, volume out through R2) of every Windkessel end so far [m^3]."""
+        lay = self.layout
+        ends = [e for e in lay.port_end.values() if lay.ekind[e] == P.K_WINDKESSEL]
+        sgn = np.array([1.0 if e % 2 == 1 else -1.0 for e in ends])
+        return ends, sgn * self.vol[ends], self.pstate[P.S_VOUT, ends].copy()
+
+    def _balance_capacitors(self, before, T):
+        """Between cycles: take the slow mode out, capacitors and vessels together.
+
+        Each capacitor's cycle-mean pressure (from the volume it let out through R2) minus
+        its periodic mean (the steady state's P_C) measures the decaying error left in it
+        (steady.capacitor_correction, with the time constant R2 times the capacitor's
+        compliance plus its share of the vessels').  The capacitors are moved by that
+        error, and the vessels by the quasi-static response to the move: the difference of
+        the steady states with the capacitors held before and after it.
+        """
+        ends, _, vout0 = before
+        if not ends:
+            return
+        _, _, vout1 = self._windkessel_volumes()
+        lay, ep = self.layout, self.layout.ep
+        names = {e: n for n, e in lay.port_end.items()}
+        c_total = float(np.sum(ep[P.E_C, ends]))
+        c_vessels = vessel_compliance(self.model, self.steady)
+        now, moved = {}, {}
+        for k, e in enumerate(ends):
+            R2, C, p_out = ep[P.E_R2, e], ep[P.E_C, e], ep[P.E_POUT, e]
+            tau = R2 * (C + c_vessels * C / c_total)
+            error = capacitor_correction(p_out + R2 * (vout1[k] - vout0[k]) / T,
+                                         self.steady.P_C[names[e]], T, tau)
+            now[names[e]] = float(self.pstate[P.S_PC, e])
+            moved[names[e]] = now[names[e]] - error
+        self._shift_state(steady_state(self.model, now), steady_state(self.model, moved))
+        for name, p_c in moved.items():
+            self.pstate[P.S_PC, lay.port_end[name]] = p_c
+
+    def _shift_state(self, old, new):
+        """Add the difference of two steady states to the present one (pressures and flows)."""
+        cp, ep = self.layout.cp, self.layout.ep
+        self.A[:] = _area_shifted(self.A, new.P - old.P, cp[K.C_BETA])
+        self.Q += new.Q - old.Q
+        self.UbA[:] = _area_shifted(self.UbA, new.P_end - old.P_end, ep[P.E_BETA])
+        self.UbQ += new.Q_end - old.Q_end
+        self.pstate[P.S_QPREV] += new.Q_end - old.Q_end
 
     def _fields(self, times):
         if not self.record_vessel:

@@ -240,8 +240,11 @@ def _end_point(pts, e):
     return pts.start[v] + (pts.n[v] + 1 if e % 2 == 1 else 0)
 
 
-def _port_equation(sys, port, e, pts, P, A, Qv, rho, run_period, valve_closed):
-    """One row: the port's mean law at end e (outward flow s Q, s = +1 distal, -1 proximal)."""
+def _port_equation(sys, port, e, pts, P, A, Qv, rho, run_period, valve_closed, capacitors):
+    """One row: the port's mean law at end e (outward flow s Q, s = +1 distal, -1 proximal).
+
+    ``capacitors`` (Windkessel port name -> P_C) holds those capacitors at the given pressure:
+    the end is then a source P_C behind R1, as at one instant of a run."""
     v = e // 2
     s = 1.0 if e % 2 == 1 else -1.0
     i = _end_point(pts, e)
@@ -250,6 +253,8 @@ def _port_equation(sys, port, e, pts, P, A, Qv, rho, run_period, valve_closed):
         sys.equation([(sys.q(v), 1.0)], port_mean(port, run_period))
     elif kind == "pressure":
         sys.equation([(sys.p(e), 1.0)], port_mean(port, run_period))
+    elif kind == "windkessel" and capacitors is not None:
+        sys.equation([(sys.p(e), 1.0), (sys.q(v), -port.R * s)], capacitors[port.name])
     elif kind == "windkessel":
         sys.equation([(sys.p(e), 1.0), (sys.q(v), -(port.R + port.R2) * s)], port.P_out)
     elif kind == "thevenin":
@@ -266,7 +271,7 @@ def _port_equation(sys, port, e, pts, P, A, Qv, rho, run_period, valve_closed):
         sys.equation([(sys.p(e), 1.0), (sys.q(v), -R_eff * s)], pts.p0[i])
 
 
-def _assemble(model, pts, P, A, u, Qv, r, b, ports_at, junction_of, valve_closed):
+def _assemble(model, pts, P, A, u, Qv, r, b, ports_at, junction_of, valve_closed, capacitors):
     rho = model.blood.rho
     nv, nj = len(model.vessels), len(model.junctions)
     sys = _Assembly(nv, nj)
@@ -276,7 +281,8 @@ def _assemble(model, pts, P, A, u, Qv, r, b, ports_at, junction_of, valve_closed
                      b[seg].sum())
     for e in range(2 * nv):
         if e in ports_at:
-            _port_equation(sys, ports_at[e], e, pts, P, A, Qv, rho, model.run.period, valve_closed)
+            _port_equation(sys, ports_at[e], e, pts, P, A, Qv, rho, model.run.period, valve_closed,
+                           capacitors)
         else:
             i = _end_point(pts, e)
             # static pressure = the node's total pressure less the end's dynamic pressure
@@ -334,8 +340,12 @@ def initial_state_kind(model: Model) -> str:
     return initial
 
 
-def steady_state(model: Model) -> SteadyState:
-    """The steady state of ``model`` under the mean of every port (see the module doc)."""
+def steady_state(model: Model, capacitors: dict | None = None) -> SteadyState:
+    """The steady state of ``model`` under the mean of every port (see the module doc).
+
+    With ``capacitors`` (Windkessel port name -> pressure [Pa]) those capacitors are held at
+    the given pressures instead of carrying the mean flow: the quasi-static state of the
+    vessels between the inflow's mean and the capacitors' present charge."""
     if not has_steady_state(model):
         raise NoSteadyState(
             "the network has no steady mean state: no port fixes its pressure (every end is a "
@@ -351,7 +361,8 @@ def steady_state(model: Model) -> SteadyState:
     valve_closed = {}
     for iteration in range(1, MAX_ITERATIONS + 1):
         r, b, A, u = _segment_drops(P, Qv, pts, rho)
-        sys = _assemble(model, pts, P, A, u, Qv, r, b, ports_at, junction_of, valve_closed)
+        sys = _assemble(model, pts, P, A, u, Qv, r, b, ports_at, junction_of, valve_closed,
+                        capacitors)
         try:
             x = np.linalg.solve(sys.M, sys.rhs)
         except np.linalg.LinAlgError:
@@ -372,7 +383,7 @@ def steady_state(model: Model) -> SteadyState:
         raise SimulationError(f"the steady mean state did not converge in {MAX_ITERATIONS} "
                               "iterations. Fix: set [run] initial = \"rest\"")
     _segment_drops(P, Qv, pts, rho)  # the final state must be subsonic and open too
-    return _state(model, pts, P, Qv, ports_at, iteration)
+    return _state(model, pts, P, Qv, ports_at, iteration, capacitors)
 
 
 def _profile(pts, P_end, Qv, r, b, nv):
@@ -387,7 +398,7 @@ def _profile(pts, P_end, Qv, r, b, nv):
     return P
 
 
-def _state(model, pts, P, Qv, ports_at, iterations) -> SteadyState:
+def _state(model, pts, P, Qv, ports_at, iterations, capacitors) -> SteadyState:
     A = _area(P, pts)
     nv = len(model.vessels)
     cells = np.ones(len(P), dtype=bool)
@@ -398,7 +409,32 @@ def _state(model, pts, P, Qv, ports_at, iterations) -> SteadyState:
     for e, port in ports_at.items():
         if port.kind == "windkessel":
             s = 1.0 if e % 2 == 1 else -1.0
-            P_C[port.name] = port.P_out + port.R2 * s * Qv[e // 2]
+            P_C[port.name] = (port.P_out + port.R2 * s * Qv[e // 2] if capacitors is None
+                              else capacitors[port.name])
     return SteadyState(A=A[cells], Q=np.repeat(Qv, n_cells), P=P[cells], A_end=A[ends],
                        Q_end=np.repeat(Qv, 2), P_end=P[ends], Q_vessel=Qv.copy(), P_C=P_C,
                        iterations=iterations)
+
+
+# ---------------------------------------------------------------------- between cycles
+def capacitor_correction(mean_now, mean_periodic, period, tau):
+    """Error [Pa] left in a capacitor's pressure at the end of a cycle, from its cycle mean.
+
+    The pressure is the periodic one plus an error decaying as exp(-t/tau); a periodic
+    capacitor lets out its mean inflow, so its cycle-mean pressure is the steady state's
+    ``mean_periodic``, and the error's cycle mean is ``mean_now - mean_periodic``.  An
+    exponential whose mean over [0, T] is m ends at m x e^-x / (1 - e^-x), x = T/tau.
+    """
+    x = period / tau
+    return (mean_now - mean_periodic) * x * math.exp(-x) / -math.expm1(-x)
+
+
+def vessel_compliance(model: Model, steady: SteadyState) -> float:
+    """dV/dP of all vessels at a state [m^3/Pa]: sum of A/(rho c^2) dz = 2 sqrt(A)/beta dz."""
+    parts = []
+    for vessel in model.vessels:
+        n = vessel.n_cells
+        z = (np.arange(n) + 0.5) * vessel.length / n
+        parts.append(vessel.length / n / vessel.beta(z))
+    dz_over_beta = np.concatenate(parts)
+    return float(np.sum(2.0 * np.sqrt(steady.A) * dz_over_beta))
