@@ -50,8 +50,9 @@ class MonolithicResult:
 
 def tree_model_for_units(model: Model) -> Model:
     """The scenario with its external Windkessel ports turned into Thevenin ports (the 0D unit
-    takes the Windkessel over), as the tree FMU does."""
+    takes the Windkessel over), starting from rest, as the tree FMU does."""
     m = copy.deepcopy(model)
+    m.run.initial = "rest"  # as the tree FMU: the heart's inflow is not known before the run
     for p in m.ports:
         if p.external and p.kind == "windkessel":
             p.kind = "thevenin"

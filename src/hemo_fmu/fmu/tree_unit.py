@@ -375,6 +375,9 @@ def _probe_var(model, probe_name, port_names=None):
 def _prepared_model(model: Model, ports) -> Model:
     """A copy of the model with the external ports turned into what the unit drives."""
     m = copy.deepcopy(model)
+    # a tree FMU starts from rest: its inflow comes from the master at run time, so it has no
+    # mean inflow to start from (and a co-simulation must not depend on a guessed one)
+    m.run.initial = "rest"
     ext = {p.name: p for p in ports}
     for port in m.ports:
         if port.name not in ext:
