@@ -127,6 +127,39 @@ def test_windkessel_ports_obey_their_steady_law():
     assert total == pytest.approx(port_mean(inlet, model.run.period), rel=1e-12)
 
 
+@pytest.mark.parametrize("Rt", [0.0, 0.5, -0.5])
+def test_reflective_outlet_obeys_the_steady_form_of_its_law(Rt):
+    """Incoming invariant = rest value - R_t (outgoing - rest) at steady flow: the outward velocity
+    is u = 4 (c - c0) (1 - R_t)/(1 + R_t), with c = sqrt(beta sqrt(A) / (2 rho))."""
+    A0, beta, Q = 3.0e-4, 4.0e6, 5.0e-5
+    st = steady_state(_single(Q, dict(type="reflective", Rt=Rt), A0=A0, beta=beta))
+    A = st.A_end[1]
+    c, c0 = (math.sqrt(beta * math.sqrt(a) / (2.0 * RHO)) for a in (A, A0))
+    assert st.Q_end[1] / A == pytest.approx(4.0 * (c - c0) * (1.0 - Rt) / (1.0 + Rt), rel=1e-9)
+    assert st.Q_end[1] == pytest.approx(Q, rel=1e-12)
+
+
+def test_thevenin_inlet_and_its_valve():
+    """A Thevenin inlet P_src behind R feeding a pressure outlet: Q = (P_src - P_in)/R while the
+    source is higher; a valve closes (Q = 0, one pressure everywhere) when it is lower."""
+    def model(p_src, valve):
+        data = dict(scenario=dict(name="thevenin"), blood=dict(rho=RHO, mu=MU), run=dict(period=1.0),
+                    vessels=[dict(name="v", length=0.2, A0=3e-4, beta=4e6, cells=50)],
+                    ports=[dict(name="in", at="v:proximal", type="thevenin", R=1e7, P_src=p_src,
+                                valve=valve),
+                           dict(name="out", at="v:distal", type="pressure", value=1.0e4)])
+        return model_from_dict(data, "<test>", SCENARIOS)
+    st = steady_state(model(1.2e4, True))
+    assert st.Q_vessel[0] > 0.0
+    assert st.Q_vessel[0] == pytest.approx((1.2e4 - st.P_end[0]) / 1e7, rel=1e-12)
+    closed = steady_state(model(0.8e4, True))
+    assert closed.Q_vessel[0] == 0.0
+    assert np.allclose(closed.P, 1.0e4, rtol=1e-12)
+    backwards = steady_state(model(0.8e4, False))  # without a valve the flow runs back
+    assert backwards.Q_vessel[0] == pytest.approx((0.8e4 - backwards.P_end[0]) / 1e7, rel=1e-12)
+    assert backwards.Q_vessel[0] < 0.0
+
+
 def _dense_mean(wf, T, n=400_000):
     """Mean over [0, T] of the waveform as the kernel reads it, by the midpoint rule."""
     model = _single(0.0, dict(type="pressure", value=0.0))

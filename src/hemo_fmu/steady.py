@@ -50,7 +50,6 @@ from .model import DISTAL, Model, Waveform
 from .physics import friction_coefficient
 
 MAX_ITERATIONS = 100
-_DEBUG = 0
 PRESSURE_RTOL = 1e-10  # iteration stops when no pressure moves by more than this (relative;
 # the linear solves reach ~1e-11 round-off on the body networks)
 
@@ -240,7 +239,7 @@ def _end_point(pts, e):
     return pts.start[v] + (pts.n[v] + 1 if e % 2 == 1 else 0)
 
 
-def _port_equation(sys, port, e, pts, P, A, Qv, rho, run_period, valve_closed, capacitors):
+def _port_equation(eqs, port, e, pts, P, A, rho, run_period, valve_closed, capacitors):
     """One row: the port's mean law at end e (outward flow s Q, s = +1 distal, -1 proximal).
 
     ``capacitors`` (Windkessel port name -> P_C) holds those capacitors at the given pressure:
@@ -250,47 +249,47 @@ def _port_equation(sys, port, e, pts, P, A, Qv, rho, run_period, valve_closed, c
     i = _end_point(pts, e)
     kind = port.kind
     if kind == "flow":
-        sys.equation([(sys.q(v), 1.0)], port_mean(port, run_period))
+        eqs.equation([(eqs.q(v), 1.0)], port_mean(port, run_period))
     elif kind == "pressure":
-        sys.equation([(sys.p(e), 1.0)], port_mean(port, run_period))
+        eqs.equation([(eqs.p(e), 1.0)], port_mean(port, run_period))
     elif kind == "windkessel" and capacitors is not None:
-        sys.equation([(sys.p(e), 1.0), (sys.q(v), -port.R * s)], capacitors[port.name])
+        eqs.equation([(eqs.p(e), 1.0), (eqs.q(v), -port.R * s)], capacitors[port.name])
     elif kind == "windkessel":
-        sys.equation([(sys.p(e), 1.0), (sys.q(v), -(port.R + port.R2) * s)], port.P_out)
+        eqs.equation([(eqs.p(e), 1.0), (eqs.q(v), -(port.R + port.R2) * s)], port.P_out)
     elif kind == "thevenin":
         if not port.open or valve_closed.get(port.name, False):
-            sys.equation([(sys.q(v), 1.0)], 0.0)
+            eqs.equation([(eqs.q(v), 1.0)], 0.0)
         else:
-            sys.equation([(sys.p(e), 1.0), (sys.q(v), -port.R * s)], port.P_src)
+            eqs.equation([(eqs.p(e), 1.0), (eqs.q(v), -port.R * s)], port.P_src)
     elif port.Rt >= 1.0:  # reflective, closed end
-        sys.equation([(sys.q(v), 1.0)], 0.0)
+        eqs.equation([(eqs.q(v), 1.0)], 0.0)
     elif port.Rt <= -1.0:  # reflective, open end at rest pressure
-        sys.equation([(sys.p(e), 1.0)], pts.p0[i])
+        eqs.equation([(eqs.p(e), 1.0)], pts.p0[i])
     else:
         R_eff = _reflective_resistance(P[i], A[i], pts, i, port, rho)
-        sys.equation([(sys.p(e), 1.0), (sys.q(v), -R_eff * s)], pts.p0[i])
+        eqs.equation([(eqs.p(e), 1.0), (eqs.q(v), -R_eff * s)], pts.p0[i])
 
 
-def _assemble(model, pts, P, A, u, Qv, r, b, ports_at, junction_of, valve_closed, capacitors):
+def _assemble(model, pts, P, A, u, r, b, ports_at, junction_of, valve_closed, capacitors):
     rho = model.blood.rho
     nv, nj = len(model.vessels), len(model.junctions)
-    sys = _Assembly(nv, nj)
+    eqs = _Assembly(nv, nj)
     for v in range(nv):
         seg = slice(pts.start[v], pts.start[v] + model.vessels[v].n_cells + 1)
-        sys.equation([(sys.p(2 * v), 1.0), (sys.p(2 * v + 1), -1.0), (sys.q(v), -r[seg].sum())],
+        eqs.equation([(eqs.p(2 * v), 1.0), (eqs.p(2 * v + 1), -1.0), (eqs.q(v), -r[seg].sum())],
                      b[seg].sum())
     for e in range(2 * nv):
         if e in ports_at:
-            _port_equation(sys, ports_at[e], e, pts, P, A, Qv, rho, model.run.period, valve_closed,
+            _port_equation(eqs, ports_at[e], e, pts, P, A, rho, model.run.period, valve_closed,
                            capacitors)
         else:
             i = _end_point(pts, e)
             # static pressure = the node's total pressure less the end's dynamic pressure
-            sys.equation([(sys.p(e), 1.0), (sys.h(junction_of[e]), -1.0)], -0.5 * rho * u[i] ** 2)
+            eqs.equation([(eqs.p(e), 1.0), (eqs.h(junction_of[e]), -1.0)], -0.5 * rho * u[i] ** 2)
     for j, junction in enumerate(model.junctions):
         ends = [_end_index(model, name, end) for name, end in junction.ends]
-        sys.equation([(sys.q(e // 2), 1.0 if e % 2 == 1 else -1.0) for e in ends], 0.0)
-    return sys
+        eqs.equation([(eqs.q(e // 2), 1.0 if e % 2 == 1 else -1.0) for e in ends], 0.0)
+    return eqs
 
 
 def _end_index(model, vessel_name, end):
@@ -298,7 +297,7 @@ def _end_index(model, vessel_name, end):
     return 2 * names.index(vessel_name) + (1 if end == DISTAL else 0)
 
 
-def _update_valves(model, ports_at, P_end, Qv, valve_closed):
+def _update_valves(ports_at, P_end, Qv, valve_closed):
     """Close a valve whose flow runs backwards, reopen one whose source would push forwards.
 
     Returns True when a valve changed."""
@@ -361,10 +360,10 @@ def steady_state(model: Model, capacitors: dict | None = None) -> SteadyState:
     valve_closed = {}
     for iteration in range(1, MAX_ITERATIONS + 1):
         r, b, A, u = _segment_drops(P, Qv, pts, rho)
-        sys = _assemble(model, pts, P, A, u, Qv, r, b, ports_at, junction_of, valve_closed,
+        eqs = _assemble(model, pts, P, A, u, r, b, ports_at, junction_of, valve_closed,
                         capacitors)
         try:
-            x = np.linalg.solve(sys.M, sys.rhs)
+            x = np.linalg.solve(eqs.M, eqs.rhs)
         except np.linalg.LinAlgError:
             raise NoSteadyState(
                 "the network has no steady mean state (its flow-split problem is singular: "
@@ -374,9 +373,8 @@ def steady_state(model: Model, capacitors: dict | None = None) -> SteadyState:
         P_end = x[nv:3 * nv]
         P_new = _profile(pts, P_end, Qv, r, b, nv)
         change = np.max(np.abs(P_new - P)) / max(1.0, float(np.max(np.abs(P_new))))
-        if _DEBUG: print(iteration, change, np.max(np.abs(P_new - P)))
         P = P_new
-        valves_changed = _update_valves(model, ports_at, P_end, Qv, valve_closed)
+        valves_changed = _update_valves(ports_at, P_end, Qv, valve_closed)
         if change <= PRESSURE_RTOL and not valves_changed:
             break
     else:
