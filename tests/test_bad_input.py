@@ -75,8 +75,14 @@ RUNTIME_CASES = {
 }
 
 
-def _write_variant(tmp_path, base, old, new):
+def _write_variant(tmp_path, base, old, new, from_rest=False):
+    """The scenario with ``old`` replaced by ``new``; ``from_rest`` starts its run from rest,
+    where an inflow's front runs into the vessels (the steady state of a 1000x mean inflow is
+    a vessel inflated to ~1e7 Pa, which carries it subsonically)."""
     text = (SCENARIOS / f"{base}.toml").read_text()
+    if from_rest:
+        assert "[run]\n" in text
+        text = text.replace("[run]\n", '[run]\ninitial = "rest"\n', 1)
     if old == "@windkessel":
         old = _windkessel_block(text)
     assert old in text, f"{base}.toml no longer contains {old!r}: update this test"
@@ -112,7 +118,7 @@ def test_scenario_error(tmp_path, case):
 @pytest.mark.parametrize("case", sorted(RUNTIME_CASES))
 def test_runtime_error(tmp_path, case):
     base, old, new, field, words = RUNTIME_CASES[case]
-    model = load_scenario(_write_variant(tmp_path, base, old, new))
+    model = load_scenario(_write_variant(tmp_path, base, old, new, from_rest=True))
     if model.run.end_time is not None:
         model.run.end_time = 0.3
     else:
@@ -165,7 +171,7 @@ def _leftovers(out):
 @pytest.mark.parametrize("case", sorted(SCENARIO_CASES) + sorted(RUNTIME_CASES))
 def test_cli_reports_error_and_leaves_no_output(tmp_path, case):
     base, old, new, field, words = {**SCENARIO_CASES, **RUNTIME_CASES}[case]
-    path = _write_variant(tmp_path, base, old, new)
+    path = _write_variant(tmp_path, base, old, new, from_rest=case in RUNTIME_CASES)
     out = tmp_path / "results"
     proc = _cli(path, out)
     assert proc.returncode != 0, f"exit code 0 for {case}; stdout: {proc.stdout}"

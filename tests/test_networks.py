@@ -394,7 +394,8 @@ def test_aortic_bifurcation_reaches_a_physiological_periodic_state():
     """
     model = load_scenario(SCENARIOS / "aortic_bifurcation.toml")
     res = Simulation(model).run()
-    assert res.converged and res.cycle_difference_mmHg < 0.05 and res.cycles > 5
+    # from the steady mean state (the default) 4 cycles, from rest 17; a verdict needs two
+    assert res.converged and res.cycle_difference_mmHg < 0.05 and res.cycles >= 2
     p = res.probe("aorta", "P") / MMHG
     sys_, dia = p.max(), p.min()
     assert 50 < dia < 90 and 90 < sys_ < 160 and 20 < sys_ - dia < 70, (sys_, dia)
