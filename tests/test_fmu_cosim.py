@@ -94,7 +94,9 @@ position = 0.063
                               ("outlet.R", float)])
     res = simulate_fmu(path, start_time=0.0, stop_time=0.2, output_interval=1.0e-3, input=signals,
                        output=["mid.P", "mid.Q", "inlet.P", "outlet.Q"])
-    sim = hemo_fmu.Simulation(hemo_fmu.load_scenario(run_toml))
+    run_model = hemo_fmu.load_scenario(run_toml)
+    run_model.run.initial = "rest"  # as the tree FMU starts
+    sim = hemo_fmu.Simulation(run_model)
     rows = []
     t = 0.0
     for k in range(200):

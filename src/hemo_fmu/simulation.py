@@ -17,7 +17,7 @@ from .errors import SimulationError
 from .model import Model
 from .network import build_layout, probe_arrays
 from .physics import MMHG
-from .steady import capacitor_correction, initial_state_kind, steady_state, vessel_compliance
+from .steady import balanced_capacitors, initial_state_kind, steady_state
 
 # Largest CFL number accepted, measured with benchmarks/cfl_limit.py. Two limits show:
 # * linear stability: where minmod selects the upwind slope the scheme is locally
@@ -32,6 +32,10 @@ from .steady import capacitor_correction, initial_state_kind, steady_state, vess
 CFL_LIMIT = 0.25
 DEFAULT_CFL = 0.25
 MAX_STEPS_PER_CALL = 50_000_000
+# A run from the mean state moves its capacitors between cycles only by more than this many
+# periodicity tolerances: a move costs a cycle (the verdict needs two free cycles), and one
+# smaller than the tolerance settles by itself (measured on cca, ibif, aortic bifurcation)
+MIN_CAPACITOR_MOVE_TOLERANCES = 1.0
 
 _STATE_ARRAYS = ("A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock", "vol", "pstate")
 
@@ -294,62 +298,47 @@ class Simulation:
         wall0, steps0 = _time.perf_counter(), self.steps
         T = ctl.period
         ns = max(2, int(round(T / ctl.output_dt)))
-        prev, diff, converged = None, None, False
+        prev, diff, converged, moved = None, None, False, False
         for cycle in range(1, max_cycles + 1):
             t0, s0 = self.t, self.steps
-            volumes = self._windkessel_volumes()
+            venous = self._venous_volumes()
             samples = self.advance(t0 + T, t0, T / ns, ns + 1)
             pressure_mmHg = samples[:ns, :, 0] / MMHG  # probes and every vessel midpoint
             if prev is not None:
                 rmse = np.sqrt(np.mean((pressure_mmHg - prev) ** 2, axis=0))
                 diff = float(np.max(rmse))
-                converged = diff < ctl.tolerance_mmHg
+                # the verdict compares two cycles of free evolution: none with a correction between
+                converged = diff < ctl.tolerance_mmHg and not moved
             prev = pressure_mmHg
             if progress:
                 progress(cycle, max_cycles, diff)
             if converged:
                 break
-            if self.initial == "mean":
-                self._balance_capacitors(volumes, T)
+            moved = self.initial == "mean" and self._balance_capacitors(venous, T)
         times = t0 + np.arange(ns + 1) * (T / ns)
         return self._result(times, samples, cycle, converged, diff, wall0, steps0, self.steps - s0)
 
-    def _windkessel_volumes(self):
-        """(volume in, volume out through R2) of every Windkessel end so far [m^3]."""
-        lay = self.layout
-        ends = [e for e in lay.port_end.values() if lay.ekind[e] == P.K_WINDKESSEL]
-        sgn = np.array([1.0 if e % 2 == 1 else -1.0 for e in ends])
-        return ends, sgn * self.vol[ends], self.pstate[P.S_VOUT, ends].copy()
+    def _venous_volumes(self):
+        """Volume that left each Windkessel through R2 so far [m^3]."""
+        return {p.name: self.venous_volume(p.name) for p in self.model.ports if p.kind == "windkessel"}
 
-    def _balance_capacitors(self, before, T):
-        """Between cycles: take the slow mode out, capacitors and vessels together.
-
-        Each capacitor's cycle-mean pressure (from the volume it let out through R2) minus
-        its periodic mean (the steady state's P_C) measures the decaying error left in it
-        (steady.capacitor_correction, with the time constant R2 times the capacitor's
-        compliance plus its share of the vessels').  The capacitors are moved by that
-        error, and the vessels by the quasi-static response to the move: the difference of
-        the steady states with the capacitors held before and after it.
-        """
-        ends, _, vout0 = before
-        if not ends:
-            return
-        _, _, vout1 = self._windkessel_volumes()
-        lay, ep = self.layout, self.layout.ep
-        names = {e: n for n, e in lay.port_end.items()}
-        c_total = float(np.sum(ep[P.E_C, ends]))
-        c_vessels = vessel_compliance(self.model, self.steady)
-        now, moved = {}, {}
-        for k, e in enumerate(ends):
-            R2, C, p_out = ep[P.E_R2, e], ep[P.E_C, e], ep[P.E_POUT, e]
-            tau = R2 * (C + c_vessels * C / c_total)
-            error = capacitor_correction(p_out + R2 * (vout1[k] - vout0[k]) / T,
-                                         self.steady.P_C[names[e]], T, tau)
-            now[names[e]] = float(self.pstate[P.S_PC, e])
-            moved[names[e]] = now[names[e]] - error
+    def _balance_capacitors(self, venous_before, T) -> bool:
+        """Between cycles: take the Windkessels' slow mode out (steady.balanced_capacitors),
+        capacitors and vessels together, the vessels by their quasi-static response: the
+        difference of the steady states with the capacitors held before and after the move.
+        Returns whether it moved them."""
+        if not venous_before:
+            return False
+        now = {name: self.capacitor_pressure(name) for name in venous_before}
+        outflow = {name: self.venous_volume(name) - v0 for name, v0 in venous_before.items()}
+        moved = balanced_capacitors(self.model, self.steady, now, outflow, T)
+        threshold = MIN_CAPACITOR_MOVE_TOLERANCES * self.model.run.tolerance_mmHg * MMHG
+        if max(abs(moved[n] - now[n]) for n in now) <= threshold:
+            return False
         self._shift_state(steady_state(self.model, now), steady_state(self.model, moved))
         for name, p_c in moved.items():
-            self.pstate[P.S_PC, lay.port_end[name]] = p_c
+            self.pstate[P.S_PC, self.layout.port_end[name]] = p_c
+        return True
 
     def _shift_state(self, old, new):
         """Add the difference of two steady states to the present one (pressures and flows)."""

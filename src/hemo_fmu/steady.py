@@ -436,3 +436,23 @@ def vessel_compliance(model: Model, steady: SteadyState) -> float:
         parts.append(vessel.length / n / vessel.beta(z))
     dz_over_beta = np.concatenate(parts)
     return float(np.sum(2.0 * np.sqrt(steady.A) * dz_over_beta))
+
+
+def balanced_capacitors(model: Model, steady: SteadyState, now: dict, outflow: dict, period):
+    """Capacitor pressures [Pa] with the slow mode's error taken out, after one cycle.
+
+    ``now``: each Windkessel's capacitor pressure at the cycle's end; ``outflow``: the volume
+    it let out through R2 during the cycle [m^3], so that its cycle-mean pressure is
+    P_out + R2 outflow / T.  The time constant of the mode is R2 times the capacitor's
+    compliance plus its share (by compliance) of the vessels', which charge with it.
+    """
+    windkessels = [p for p in model.ports if p.kind == "windkessel"]
+    c_total = sum(p.C for p in windkessels)
+    c_vessels = vessel_compliance(model, steady)
+    moved = {}
+    for port in windkessels:
+        tau = port.R2 * port.C * (1.0 + c_vessels / c_total)
+        cycle_mean = port.P_out + port.R2 * outflow[port.name] / period
+        moved[port.name] = now[port.name] - capacitor_correction(
+            cycle_mean, steady.P_C[port.name], period, tau)
+    return moved
