@@ -89,7 +89,9 @@ def test_grid_equals_direct_runs_of_the_modified_scenarios(tmp_path, client):
 def test_failing_sample_is_recorded_and_the_others_complete(tmp_path, client):
     params = [{"name": "stiffness", "type": "E", "values": [1.0, 0.01, -1.0, 1.1]},
               {"name": "inflow", "type": "inflow", "values": [1.0, 10.0, 1.0, 1.0]}]
-    path = _study(tmp_path, "fail", params, design="list")
+    # from rest, where the 10x inflow's front into the 100x softer vessel is supersonic (its mean
+    # state, a vessel inflated by the mean pressure, carries the flow)
+    path = _study(tmp_path, "fail", params, design="list", run=COARSE + 'initial = "rest"\n')
     table = run_study(path, tmp_path / "out", client=client, progress=False)
     assert [r["status"] for r in table] == ["ok", "failed", "invalid", "ok"]
     assert "supersonic" in table[1]["message"] and "cca" in table[1]["message"]

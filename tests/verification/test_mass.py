@@ -40,6 +40,7 @@ def _port_balance(sim, model):
 
 def _check_run(sim, model, t_end, with_windkessel=False):
     V0 = sim.vessel_volume()
+    P_C0 = {p.name: sim.capacitor_pressure(p.name) for p in model.ports if p.kind == "windkessel"}
     worst, worst_wk, throughput = 0.0, 0.0, 0.0
     for t in np.linspace(0.0, t_end, 21)[1:]:
         sim.advance(t)
@@ -52,7 +53,7 @@ def _check_run(sim, model, t_end, with_windkessel=False):
             vin = 0.0
             for port in model.ports:
                 if port.kind == "windkessel":
-                    stored += port.C * (sim.capacitor_pressure(port.name) - port.P_C0)
+                    stored += port.C * (sim.capacitor_pressure(port.name) - P_C0[port.name])
                     stored += sim.venous_volume(port.name)
                 elif port.end == PROXIMAL:
                     vin += sim.port_volume(port.name)

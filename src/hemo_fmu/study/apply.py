@@ -118,6 +118,8 @@ def apply_run_overrides(model, run):
         ctl.cfl = float(run["cfl"])
     if "output_dt" in run:
         ctl.output_dt = float(run["output_dt"])
+    if "initial" in run:
+        ctl.initial = run["initial"]
     if "cell_size" in run:
         for v in model.vessels:
             v.n_cells = max(2, int(round(v.length / run["cell_size"])))

@@ -10,7 +10,7 @@ A study file names
 * ``[study]``: ``base`` (a scenario .toml or an SSP system .ssd), the
   ``design`` (grid | list | random | lhs | sobol), ``samples`` and ``seed``;
 * ``[run]``: optional overrides of the base's run controls (max_cycles,
-  tolerance, cfl, output_dt) and a uniform ``cell_size`` re-meshing;
+  tolerance, cfl, output_dt, initial) and a uniform ``cell_size`` re-meshing;
 * ``[groups]``: named lists of vessel names (or glob patterns);
 * ``[[parameters]]``: what to vary and how (values, grid or distribution);
 * ``[[pwv]]``: optional probe pairs whose pulse-wave velocity is reported.
@@ -29,6 +29,7 @@ import numpy as np
 from ..errors import ScenarioError
 from ..scenario import _Reader as _TableReader
 from ..scenario import read_toml
+from ..steady import INITIAL_STATES
 
 DESIGNS = ("grid", "list", "random", "lhs", "sobol")
 #: Scale factors of vessel properties ("beta" and "E" are one thing: beta is linear in E).
@@ -46,7 +47,7 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 _TOP_KEYS = {"study", "run", "groups", "parameters", "pwv"}
 _STUDY_KEYS = {"name", "base", "runner", "design", "samples", "seed", "description"}
-_RUN_KEYS = {"max_cycles", "tolerance", "cfl", "output_dt", "cell_size"}
+_RUN_KEYS = {"max_cycles", "tolerance", "cfl", "output_dt", "cell_size", "initial"}
 _PARAM_KEYS = {"name", "type", "vessels", "group", "ports", "mode", "keep", "values", "grid",
                "distribution", "description"}
 _DIST_KEYS = {"kind", "low", "high", "mean", "std", "median", "sigma"}
@@ -335,6 +336,8 @@ def study_from_dict(data, source="<study>", base_dir=".") -> Study:
             run[key] = run_r.number(key, positive=True)
     if run_r.has("max_cycles"):
         run["max_cycles"] = run_r.integer("max_cycles", minimum=1)
+    if run_r.has("initial"):
+        run["initial"] = run_r.string("initial", choices=INITIAL_STATES)
 
     groups_table = data.get("groups", {})
     g = _Reader(source, groups_table, "groups", set(groups_table) if isinstance(groups_table, dict) else set())

@@ -73,7 +73,7 @@ class SSPRunner(Runner):
         self.vsys = system if system is not None else load_system(study.base)
         s = self.vsys.system
         src = study.source
-        for key in ("cfl", "output_dt", "cell_size"):
+        for key in ("cfl", "output_dt", "cell_size", "initial"):
             if key in study.run:
                 raise StudyError(src, f"run.{key}", "is a control of network scenarios; an SSP system's "
                                  "step and output interval are its master settings",
