@@ -14,7 +14,7 @@ import numpy as np
 from . import kernel as K
 from . import ports as P
 from .errors import SimulationError
-from .model import Model
+from .model import DISTAL, Model
 from .network import build_layout, probe_arrays
 from .physics import MMHG
 from .steady import balanced_capacitors, initial_state_kind, steady_state
@@ -301,7 +301,7 @@ class Simulation:
         prev, diff, converged, moved = None, None, False, False
         for cycle in range(1, max_cycles + 1):
             t0, s0 = self.t, self.steps
-            venous = self._venous_volumes()
+            volumes = self._volumes()
             samples = self.advance(t0 + T, t0, T / ns, ns + 1)
             pressure_mmHg = samples[:ns, :, 0] / MMHG  # probes and every vessel midpoint
             if prev is not None:
@@ -314,24 +314,30 @@ class Simulation:
                 progress(cycle, max_cycles, diff)
             if converged:
                 break
-            moved = self.initial == "mean" and self._balance_capacitors(venous, T)
+            moved = self.initial == "mean" and self._balance_capacitors(volumes, T)
         times = t0 + np.arange(ns + 1) * (T / ns)
         return self._result(times, samples, cycle, converged, diff, wall0, steps0, self.steps - s0)
 
-    def _venous_volumes(self):
-        """Volume that left each Windkessel through R2 so far [m^3]."""
-        return {p.name: self.venous_volume(p.name) for p in self.model.ports if p.kind == "windkessel"}
+    def _volumes(self):
+        """Vessel volume, and the volume in / out through R2 of every Windkessel so far [m^3]."""
+        wks = [p.name for p in self.model.ports if p.kind == "windkessel"]
+        sgn = {p.name: (1.0 if p.end == DISTAL else -1.0) for p in self.model.ports}
+        return (self.vessel_volume(), {n: sgn[n] * self.port_volume(n) for n in wks},
+                {n: self.venous_volume(n) for n in wks})
 
-    def _balance_capacitors(self, venous_before, T) -> bool:
+    def _balance_capacitors(self, before, T) -> bool:
         """Between cycles: take the Windkessels' slow mode out (steady.balanced_capacitors),
         capacitors and vessels together, the vessels by their quasi-static response: the
         difference of the steady states with the capacitors held before and after the move.
         Returns whether it moved them."""
-        if not venous_before:
+        v0, in0, out0 = before
+        if not in0:
             return False
-        now = {name: self.capacitor_pressure(name) for name in venous_before}
-        outflow = {name: self.venous_volume(name) - v0 for name, v0 in venous_before.items()}
-        moved = balanced_capacitors(self.model, self.steady, now, outflow, T)
+        v1, in1, out1 = self._volumes()
+        now = {name: self.capacitor_pressure(name) for name in in0}
+        moved = balanced_capacitors(self.model, self.steady, now,
+                                    {n: in1[n] - in0[n] for n in in0},
+                                    {n: out1[n] - out0[n] for n in in0}, v1 - v0, T)
         threshold = MIN_CAPACITOR_MOVE_TOLERANCES * self.model.run.tolerance_mmHg * MMHG
         if max(abs(moved[n] - now[n]) for n in now) <= threshold:
             return False

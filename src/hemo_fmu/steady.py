@@ -418,10 +418,9 @@ def _state(model, pts, P, Qv, ports_at, iterations, capacitors) -> SteadyState:
 def capacitor_correction(mean_now, mean_periodic, period, tau):
     """Error [Pa] left in a capacitor's pressure at the end of a cycle, from its cycle mean.
 
-    The pressure is the periodic one plus an error decaying as exp(-t/tau); a periodic
-    capacitor lets out its mean inflow, so its cycle-mean pressure is the steady state's
-    ``mean_periodic``, and the error's cycle mean is ``mean_now - mean_periodic``.  An
-    exponential whose mean over [0, T] is m ends at m x e^-x / (1 - e^-x), x = T/tau.
+    The pressure is the periodic one plus an error decaying as exp(-t/tau), whose cycle mean
+    is ``mean_now - mean_periodic``.  An exponential whose mean over [0, T] is m ends at
+    m x e^-x / (1 - e^-x), x = T/tau.
     """
     x = period / tau
     return (mean_now - mean_periodic) * x * math.exp(-x) / -math.expm1(-x)
@@ -438,21 +437,27 @@ def vessel_compliance(model: Model, steady: SteadyState) -> float:
     return float(np.sum(2.0 * np.sqrt(steady.A) * dz_over_beta))
 
 
-def balanced_capacitors(model: Model, steady: SteadyState, now: dict, outflow: dict, period):
+def balanced_capacitors(model: Model, steady: SteadyState, now: dict, inflow: dict, outflow: dict,
+                        vessel_gain, period):
     """Capacitor pressures [Pa] with the slow mode's error taken out, after one cycle.
 
-    ``now``: each Windkessel's capacitor pressure at the cycle's end; ``outflow``: the volume
-    it let out through R2 during the cycle [m^3], so that its cycle-mean pressure is
-    P_out + R2 outflow / T.  The time constant of the mode is R2 times the capacitor's
-    compliance plus its share (by compliance) of the vessels', which charge with it.
+    ``now``: each Windkessel's capacitor pressure at the cycle's end; ``inflow`` / ``outflow``:
+    the volumes it took in from its vessel and let out through R2 during the cycle [m^3];
+    ``vessel_gain``: the volume the vessels gained in the cycle.  A periodic capacitor lets out
+    what it takes in, and a periodic tree gains nothing, so the capacitor's periodic mean
+    pressure is P_out + R2 (inflow + its share of vessel_gain)/T against its cycle mean
+    P_out + R2 outflow/T (both exact once the run is periodic: the move then vanishes).  The
+    mode's time constant is R2 times the capacitor's compliance plus its share (by
+    compliance) of the vessels', which charge with it.
     """
     windkessels = [p for p in model.ports if p.kind == "windkessel"]
     c_total = sum(p.C for p in windkessels)
     c_vessels = vessel_compliance(model, steady)
     moved = {}
     for port in windkessels:
+        share = port.C / c_total
         tau = port.R2 * port.C * (1.0 + c_vessels / c_total)
+        periodic_mean = port.P_out + port.R2 * (inflow[port.name] + share * vessel_gain) / period
         cycle_mean = port.P_out + port.R2 * outflow[port.name] / period
-        moved[port.name] = now[port.name] - capacitor_correction(
-            cycle_mean, steady.P_C[port.name], period, tau)
+        moved[port.name] = now[port.name] - capacitor_correction(cycle_mean, periodic_mean, period, tau)
     return moved
