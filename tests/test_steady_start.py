@@ -286,3 +286,16 @@ def test_network_without_a_pressure_level_has_no_mean_state():
         Simulation(model)
     with pytest.raises(SimulationError):
         steady_state(model)
+
+
+def test_capacitor_moves_stop_at_a_tight_tolerance():
+    """The between-cycle moves vanish as the run becomes periodic, so a tolerance far below the
+    scenario's still converges (aortic bifurcation at 1e-3 mmHg: 5 cycles from the mean state,
+    26 from rest)."""
+    model = load_scenario(SCENARIOS / "aortic_bifurcation.toml")
+    model.run.tolerance_mmHg = 1e-3
+    model.run.max_cycles = 12
+    diffs = []
+    res = Simulation(model).run(progress=lambda done, total, diff: diffs.append(diff))
+    assert res.converged and res.cycles <= 8
+    assert diffs[-1] < 1e-3

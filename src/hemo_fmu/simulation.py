@@ -314,7 +314,7 @@ class Simulation:
                 progress(cycle, max_cycles, diff)
             if converged:
                 break
-            moved = self.initial == "mean" and self._balance_capacitors(volumes, T)
+            moved = self.initial == "mean" and self._balance_capacitors(volumes, T, cycle == 1)
         times = t0 + np.arange(ns + 1) * (T / ns)
         return self._result(times, samples, cycle, converged, diff, wall0, steps0, self.steps - s0)
 
@@ -325,7 +325,7 @@ class Simulation:
         return (self.vessel_volume(), {n: sgn[n] * self.port_volume(n) for n in wks},
                 {n: self.venous_volume(n) for n in wks})
 
-    def _balance_capacitors(self, before, T) -> bool:
+    def _balance_capacitors(self, before, T, first) -> bool:
         """Between cycles: take the Windkessels' slow mode out (steady.balanced_capacitors),
         capacitors and vessels together, the vessels by their quasi-static response: the
         difference of the steady states with the capacitors held before and after the move.
@@ -337,7 +337,7 @@ class Simulation:
         now = {name: self.capacitor_pressure(name) for name in in0}
         moved = balanced_capacitors(self.model, self.steady, now,
                                     {n: in1[n] - in0[n] for n in in0},
-                                    {n: out1[n] - out0[n] for n in in0}, v1 - v0, T)
+                                    {n: out1[n] - out0[n] for n in in0}, v1 - v0, T, first)
         threshold = MIN_CAPACITOR_MOVE_TOLERANCES * self.model.run.tolerance_mmHg * MMHG
         if max(abs(moved[n] - now[n]) for n in now) <= threshold:
             return False

@@ -438,7 +438,7 @@ def vessel_compliance(model: Model, steady: SteadyState) -> float:
 
 
 def balanced_capacitors(model: Model, steady: SteadyState, now: dict, inflow: dict, outflow: dict,
-                        vessel_gain, period):
+                        vessel_gain, period, first=False):
     """Capacitor pressures [Pa] with the slow mode's error taken out, after one cycle.
 
     ``now``: each Windkessel's capacitor pressure at the cycle's end; ``inflow`` / ``outflow``:
@@ -446,9 +446,12 @@ def balanced_capacitors(model: Model, steady: SteadyState, now: dict, inflow: di
     ``vessel_gain``: the volume the vessels gained in the cycle.  A periodic capacitor lets out
     what it takes in, and a periodic tree gains nothing, so the capacitor's periodic mean
     pressure is P_out + R2 (inflow + its share of vessel_gain)/T against its cycle mean
-    P_out + R2 outflow/T (both exact once the run is periodic: the move then vanishes).  The
-    mode's time constant is R2 times the capacitor's compliance plus its share (by
-    compliance) of the vessels', which charge with it.
+    P_out + R2 outflow/T (both exact once the run is periodic: the move then vanishes).  After
+    the ``first`` cycle from the mean state, where the vessels' gain is mostly their own fast
+    settling, the steady state's P_C is the better periodic mean (exact for one Windkessel,
+    within the nonlinearity of the flow split for several).  The mode's time constant is R2
+    times the capacitor's compliance plus its share (by compliance) of the vessels', which
+    charge with it.
     """
     windkessels = [p for p in model.ports if p.kind == "windkessel"]
     c_total = sum(p.C for p in windkessels)
@@ -457,7 +460,8 @@ def balanced_capacitors(model: Model, steady: SteadyState, now: dict, inflow: di
     for port in windkessels:
         share = port.C / c_total
         tau = port.R2 * port.C * (1.0 + c_vessels / c_total)
-        periodic_mean = port.P_out + port.R2 * (inflow[port.name] + share * vessel_gain) / period
+        periodic_mean = (steady.P_C[port.name] if first else
+                         port.P_out + port.R2 * (inflow[port.name] + share * vessel_gain) / period)
         cycle_mean = port.P_out + port.R2 * outflow[port.name] / period
         moved[port.name] = now[port.name] - capacitor_correction(cycle_mean, periodic_mean, period, tau)
     return moved
