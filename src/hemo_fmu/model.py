@@ -96,6 +96,9 @@ class RunControls:
     threads: int = 1  # vessel groups advanced in parallel inside the kernel
     output_dt: float = 1.0e-3  # s between samples
     end_time: float | None = None  # a transient run of fixed length instead of cycles
+    # the state a run starts from: "mean" (the steady state of the mean inflow, steady.py) or
+    # "rest"; None chooses "mean" for a periodic run whose network has one, else "rest"
+    initial: str | None = None
 
 
 @dataclass

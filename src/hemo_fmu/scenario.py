@@ -18,6 +18,7 @@ from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunCo
                     Vessel, Waveform)
 from .physics import characteristic_impedance
 from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, cfl_problem
+from .steady import INITIAL_STATES
 
 PORT_TYPES = ("flow", "pressure", "reflective", "thevenin", "windkessel")
 _TOP_KEYS = {"scenario", "blood", "run", "vessels", "ports", "junctions", "probes", "output"}
@@ -291,7 +292,8 @@ def _read_probe(source, table, k, vessels):
 
 def _read_run(source, table):
     r = _Reader(source, table, "run", {"period", "max_cycles", "cycles", "tolerance", "cfl",
-                                        "output_dt", "end_time", "integrator", "threads"})
+                                        "output_dt", "end_time", "integrator", "threads",
+                                        "initial"})
     name = r.string("integrator", default=DEFAULT_INTEGRATOR, choices=sorted(INTEGRATORS))
     cfl = r.number("cfl", default=INTEGRATORS[name].default_cfl, positive=True)
     problem = cfl_problem(name, cfl)
@@ -316,6 +318,8 @@ def _read_run(source, table):
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         r.fail(key, f"{n!r} is not a positive integer", "give the maximum number of cycles, e.g. 20")
     ctl.max_cycles = n
+    if r.has("initial"):
+        ctl.initial = r.string("initial", choices=INITIAL_STATES)
     return ctl
 
 

@@ -14,10 +14,11 @@ import numpy as np
 from . import kernel as K
 from . import ports as P
 from .errors import SimulationError
-from .model import Model
+from .model import DISTAL, Model
 from .network import build_layout, probe_arrays
 from .integrators import cfl_problem, integrator as _integrator
 from .physics import MMHG
+from .steady import balanced_capacitors, initial_state_kind, steady_state
 
 MAX_STEPS_PER_CALL = 50_000_000
 # memory budget of a recorded space-time field (run --plot): at most FIELD_ROWS time rows are
@@ -25,6 +26,11 @@ MAX_STEPS_PER_CALL = 50_000_000
 # so the field never holds more than 2 x 8 B x cells x FIELD_ROWS + 2 x 8 B x FIELD_CHUNK
 FIELD_ROWS = 2000
 FIELD_CHUNK = 4_000_000
+
+# A run from the mean state moves its capacitors between cycles only by more than this many
+# periodicity tolerances: a move costs a cycle (the verdict needs two free cycles), and one
+# smaller than the tolerance settles by itself (measured on cca, ibif, aortic bifurcation)
+MIN_CAPACITOR_MOVE_TOLERANCES = 1.0
 
 _STATE_ARRAYS = ("A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock", "vol", "pstate")
 
@@ -73,6 +79,11 @@ class RunResult:
         return self.samples[:, k, "PQAu".index(quantity)]
 
 
+def _area_shifted(A, dP, beta):
+    """The areas whose tube-law pressure is higher by dP (the tube law is linear in sqrt(A))."""
+    return (np.sqrt(A) + dP / beta) ** 2
+
+
 class Simulation:
     """A network's state and the means to advance it (see kernel.advance)."""
 
@@ -90,6 +101,7 @@ class Simulation:
         self._work, self._info = K.allocate_work(lay.n_cells, lay.fp.shape[1], lay.ep.shape[1],
                                                  self._pr_i.shape[0], lay.vn.shape[0])
         self._last_fields = (np.zeros((0, 0)), np.zeros((0, 0)))
+        self.initial = initial_state_kind(model)
         self.reset()
 
     def check_controls(self):
@@ -112,7 +124,8 @@ class Simulation:
 
     # ------------------------------------------------------------------ state
     def reset(self):
-        """Rest state: A = A0, Q = 0 everywhere, capacitors at their initial pressure."""
+        """The initial state ``self.initial``: "rest" (A = A0, Q = 0 everywhere, capacitors at
+        their initial pressure P_C0) or "mean" (the steady state of the mean inflow)."""
         lay = self.layout
         self.A = lay.cp[K.C_A0].copy()
         self.Q = np.zeros(lay.n_cells)
@@ -126,6 +139,20 @@ class Simulation:
         for port in self.model.ports:
             e = lay.port_end[port.name]
             self.pstate[P.S_PC, e] = port.P_out if port.P_C0 is None else port.P_C0
+        if self.initial == "mean":
+            self.steady = steady_state(self.model)
+            self._start_from(self.steady)
+
+    def _start_from(self, steady):
+        """Cells, boundary states and capacitors at a steady state (still at t = 0, step 0)."""
+        lay = self.layout
+        self.A[:] = steady.A
+        self.Q[:] = steady.Q
+        self.UbA[:] = steady.A_end
+        self.UbQ[:] = steady.Q_end
+        self.pstate[P.S_QPREV] = steady.Q_end
+        for name, p_c in steady.P_C.items():
+            self.pstate[P.S_PC, lay.port_end[name]] = p_c
 
     def get_state(self) -> dict:
         """A copy of everything that evolves: restoring it makes a rerun bit-identical."""
@@ -332,23 +359,27 @@ class Simulation:
         wall0, steps0 = _time.perf_counter(), self.steps
         T = ctl.period
         ns = max(2, int(round(T / ctl.output_dt)))
-        prev, diff, converged = None, None, False
+        prev, diff, converged, moved = None, None, False, False
         last = None  # the last complete cycle: (t0, samples, cycle, converged, diff, steps, fields)
         try:
             for cycle in range(1, max_cycles + 1):
                 t0, s0 = self.t, self.steps
+                volumes = self._volumes()
                 samples = self.advance(t0 + T, t0, T / ns, ns + 1)
                 pressure_mmHg = samples[:ns, :, 0] / MMHG  # probes and every vessel midpoint
                 if prev is not None:
                     rmse = np.sqrt(np.mean((pressure_mmHg - prev) ** 2, axis=0))
                     diff = float(np.max(rmse))
-                    converged = diff < ctl.tolerance_mmHg
+                    # the verdict compares two cycles of free evolution: none with a correction
+                    # between them
+                    converged = diff < ctl.tolerance_mmHg and not moved
                 prev = pressure_mmHg
                 last = (t0, samples, cycle, converged, diff, self.steps - s0, self._last_fields)
                 if progress:
                     progress(cycle, max_cycles, diff)
                 if converged:
                     break
+                moved = self.initial == "mean" and self._balance_capacitors(volumes, T, cycle == 1)
         except KeyboardInterrupt:
             if last is None:
                 raise
@@ -359,6 +390,43 @@ class Simulation:
             return result
         times = t0 + np.arange(ns + 1) * (T / ns)
         return self._result(times, samples, cycle, converged, diff, wall0, steps0, self.steps - s0)
+
+    def _volumes(self):
+        """Vessel volume, and the volume in / out through R2 of every Windkessel so far [m^3]."""
+        wks = [p.name for p in self.model.ports if p.kind == "windkessel"]
+        sgn = {p.name: (1.0 if p.end == DISTAL else -1.0) for p in self.model.ports}
+        return (self.vessel_volume(), {n: sgn[n] * self.port_volume(n) for n in wks},
+                {n: self.venous_volume(n) for n in wks})
+
+    def _balance_capacitors(self, before, T, first) -> bool:
+        """Between cycles: take the Windkessels' slow mode out (steady.balanced_capacitors),
+        capacitors and vessels together, the vessels by their quasi-static response: the
+        difference of the steady states with the capacitors held before and after the move.
+        Returns whether it moved them."""
+        v0, in0, out0 = before
+        if not in0:
+            return False
+        v1, in1, out1 = self._volumes()
+        now = {name: self.capacitor_pressure(name) for name in in0}
+        moved = balanced_capacitors(self.model, self.steady, now,
+                                    {n: in1[n] - in0[n] for n in in0},
+                                    {n: out1[n] - out0[n] for n in in0}, v1 - v0, T, first)
+        threshold = MIN_CAPACITOR_MOVE_TOLERANCES * self.model.run.tolerance_mmHg * MMHG
+        if max(abs(moved[n] - now[n]) for n in now) <= threshold:
+            return False
+        self._shift_state(steady_state(self.model, now), steady_state(self.model, moved))
+        for name, p_c in moved.items():
+            self.pstate[P.S_PC, self.layout.port_end[name]] = p_c
+        return True
+
+    def _shift_state(self, old, new):
+        """Add the difference of two steady states to the present one (pressures and flows)."""
+        cp, ep = self.layout.cp, self.layout.ep
+        self.A[:] = _area_shifted(self.A, new.P - old.P, cp[K.C_BETA])
+        self.Q += new.Q - old.Q
+        self.UbA[:] = _area_shifted(self.UbA, new.P_end - old.P_end, ep[P.E_BETA])
+        self.UbQ += new.Q_end - old.Q_end
+        self.pstate[P.S_QPREV] += new.Q_end - old.Q_end
 
     def _fields(self, times):
         if not self.record_vessel:
