@@ -144,8 +144,8 @@ def _error(path):
 @pytest.mark.parametrize("edit,field,key", [
     (lambda s: s.replace("  jump: 100", "  jump: 100\n  Cfl: 0.5"), "solver.Cfl", "Cfl"),
     (lambda s: "output_directory: results\n" + s, "output_directory", "output_directory"),
-    (lambda s: s.replace("    gamma_profile: 9\n", "    gamma_profile: 9\n    visco-elastic: true\n", 1),
-     "network[0] (parent).visco-elastic", "visco-elastic"),
+    (lambda s: s.replace("    gamma_profile: 9\n", "    gamma_profile: 9\n    initial_pressure: 0.0\n", 1),
+     "network[0] (parent).initial_pressure", "initial_pressure"),
     (lambda s: s.replace("  mu: 4.0e-3", "  mu: 4.0e-3\n  nu: 0.5"), "blood.nu", "nu"),
 ])
 def test_unsupported_key_is_an_error_naming_it(tmp_path, edit, field, key):

@@ -32,7 +32,8 @@ def _state_after(name, threads, integrator, t_end):
 def test_threads_give_bit_identical_results(integrator):
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba was started with one thread (NUMBA_NUM_THREADS=1)")
-    for name, t_end in (("aortic_bifurcation", 0.05), ("circle_of_willis", 0.01)):
+    for name, t_end in (("aortic_bifurcation", 0.05), ("circle_of_willis", 0.01),
+                        ("aortic_bifurcation_visco", 0.05)):
         ref, ref_samples = _state_after(name, 1, integrator, t_end)
         for threads in (2, 3):
             sim, samples = _state_after(name, threads, integrator, t_end)

@@ -32,11 +32,13 @@ from . import ports as _ports
 from . import junctions as _junctions
 
 # Rows of the per-cell parameter array ``cp``.
-C_BETA, C_SQRTA0, C_A0, C_P0, C_KR, C_DZ, C_DBETA, C_DSQRTA0, C_BAL, C_C0, C_TAPER = range(11)
-N_CELL_PARAMS = 11
+(C_BETA, C_SQRTA0, C_A0, C_P0, C_KR, C_DZ, C_DBETA, C_DSQRTA0, C_BAL, C_C0, C_TAPER,
+ C_VISC) = range(12)
+N_CELL_PARAMS = 12
 # Rows of the per-face parameter array ``fp``.
-F_BETA, F_A0 = range(2)
-N_FACE_PARAMS = 2
+# F_VISC: Gamma / A0 at the face [Pa s m^-1] (Kelvin-Voigt wall; 0 for an elastic wall)
+F_BETA, F_A0, F_VISC = range(3)
+N_FACE_PARAMS = 3
 
 # Status codes returned by ``advance``.
 OK, ERR_NONFINITE, ERR_SUPERSONIC, ERR_JUNCTION, ERR_PORT, ERR_MAXSTEPS = range(6)
@@ -636,6 +638,171 @@ def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
                              res, info)
 
 
+# ---------------------------------------------------------------- Kelvin-Voigt wall
+# The viscoelastic wall P = P_e(A) + (Gamma / (A0 sqrt(A))) dA/dt, with dA/dt = -dQ/dx
+# from the mass equation, adds to the momentum equation dQ/dt = ... - (A/rho) dP/dx the
+# term
+#
+#     dQ/dt = (A / rho) d/dx( nu(A) dQ/dx ) =: L(A) Q,     nu = Gamma / (A0 sqrt(A)),
+#
+# a diffusion of Q whose linearised coefficient C_v = Gamma / (rho sqrt(A0)) [m^2/s] is
+# openBF's.  Its explicit stability limit dt <= dz^2 / (2 C_v) would cut the hyperbolic
+# step by 10-100x on 1 mm cells, so L is treated implicitly, by Crank-Nicolson (second
+# order, unconditionally stable; backward Euler would be first order in time):
+#
+# * hancock (one-step): Strang splitting, a Crank-Nicolson half step of L before and one
+#   after the hyperbolic step.  Crank-Nicolson alone damps the stiffest grid mode only by
+#   (1 - 2a)/(1 + 2a) -> -1 for a = C_v dt / dz^2 >> 1; the two halves of a step multiply
+#   to a positive factor < 1 and the Rusanov flux damps the rest.
+# * ab2 (multistep): splitting would feed AB2 rates from a trajectory the viscous jumps
+#   break (measured: first order), so it is the IMEX pair Crank-Nicolson/Adams-Bashforth
+#   (CNAB): Q^{n+1} = Q^n + dt AB2(hyperbolic) + dt/2 (L(A^n) Q^n + L(A^{n+1}) Q^{n+1}).
+#
+# Each implicit part is one linear tridiagonal solve along the vessel (nu at the current
+# areas).  Only Q changes, never A: the cell volumes and the port volumes are untouched,
+# so mass stays exact.  Vessel ends: Dirichlet, Q = the boundary state's flow (UbQ, the
+# port's or junction's solution, at the time the term is evaluated), half a cell from the
+# end cell; the ports and junctions themselves see the elastic pressure (as openBF's), so
+# they keep working unchanged.
+
+
+@numba.njit(cache=True)
+def has_viscous_wall(cp, vstart):
+    """True when any vessel has a Kelvin-Voigt wall (otherwise the term is skipped)."""
+    for v in range(vstart.shape[0]):
+        if cp[C_VISC, vstart[v]] != 0.0:
+            return True
+    return False
+
+
+@numba.njit(cache=True, inline="always")
+def _face_viscosity(nu0, a):
+    """nu = Gamma / (A0 sqrt(A)) at a face, from nu0 = Gamma / A0 there and the face area."""
+    return nu0 / math.sqrt(a)
+
+
+@numba.njit(cache=True, inline="always")
+def _viscous_apply(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, out):
+    """out_i += h (L Q)_i in vessel v (explicit part), L as in _viscous_solve."""
+    s = vstart[v]
+    n = vn[v]
+    f0 = s + v
+    e0 = 2 * v
+    dz = cp[C_DZ, s]
+    k = h / (rho * dz * dz)
+    nu0 = fp[F_VISC]
+    nu_m = 2.0 * _face_viscosity(nu0[f0], UbA[e0])
+    q_left = UbQ[e0]
+    for j in range(n):
+        i = s + j
+        if j == n - 1:
+            nu_p = 2.0 * _face_viscosity(nu0[f0 + n], UbA[e0 + 1])
+            q_right = UbQ[e0 + 1]
+        else:
+            nu_p = _face_viscosity(nu0[f0 + j + 1], 0.5 * (A[i] + A[i + 1]))
+            q_right = Q[i + 1]
+        q = Q[i]
+        out[i] += k * A[i] * (nu_p * (q_right - q) - nu_m * (q - q_left))
+        nu_m = nu_p
+        q_left = q
+
+
+@numba.njit(cache=True, inline="always")
+def _viscous_solve(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, rhs_add, cw):
+    """Q <- (I - h L)^{-1} (Q + rhs_add) in vessel v, with the ends' flows UbQ (Dirichlet).
+
+    (L Q)_i = (A_i / (rho dz^2)) [nu_{i+1/2} (Q_{i+1} - Q_i) - nu_{i-1/2} (Q_i - Q_{i-1})],
+    interior face areas the mean of their cells; at an end the neighbour is the boundary
+    state (UbQ, UbA) half a cell away, so that face's gradient is (Q_i - Q_b) / (dz/2).
+    Thomas algorithm (the matrix is strictly diagonally dominant: no pivoting); the
+    forward sweep leaves c'_i in cw and d'_i in rhs_add.
+    """
+    s = vstart[v]
+    n = vn[v]
+    f0 = s + v
+    e0 = 2 * v
+    dz = cp[C_DZ, s]
+    k = h / (rho * dz * dz)
+    nu0 = fp[F_VISC]
+    nu_m = 2.0 * _face_viscosity(nu0[f0], UbA[e0])
+    c_prev = 0.0
+    d_prev = 0.0
+    for j in range(n):
+        i = s + j
+        r = k * A[i]
+        rhs = Q[i] + rhs_add[i]
+        if j == 0:
+            rhs += r * nu_m * UbQ[e0]
+        if j == n - 1:
+            nu_p = 2.0 * _face_viscosity(nu0[f0 + n], UbA[e0 + 1])
+            rhs += r * nu_p * UbQ[e0 + 1]
+            upper = 0.0
+        else:
+            nu_p = _face_viscosity(nu0[f0 + j + 1], 0.5 * (A[i] + A[i + 1]))
+            upper = -r * nu_p
+        lower = 0.0 if j == 0 else -r * nu_m
+        inv = 1.0 / (1.0 + r * (nu_m + nu_p) - lower * c_prev)
+        c_prev = upper * inv
+        d_prev = (rhs - lower * d_prev) * inv
+        cw[i] = c_prev
+        rhs_add[i] = d_prev
+        nu_m = nu_p
+    q_next = rhs_add[s + n - 1]
+    Q[s + n - 1] = q_next
+    for j in range(n - 2, -1, -1):
+        i = s + j
+        q_next = rhs_add[i] - cw[i] * q_next
+        Q[i] = q_next
+
+
+@numba.njit(cache=True, inline="always")
+def _viscous_half_steps(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho, tau,
+                        ew, cw):
+    """Crank-Nicolson over tau of dQ/dt = L Q in every viscoelastic vessel (the ends'
+    flows UbQ_exp in the explicit half, UbQ_imp in the implicit one).  Vessel groups run
+    in parallel where the caller is parallel; each vessel touches only its own cells, so
+    the result is bit-identical for any thread count."""
+    for g in numba.prange(groups.shape[0] - 1):
+        for v in range(groups[g], groups[g + 1]):
+            if cp[C_VISC, vstart[v]] != 0.0:
+                for i in range(vstart[v], vstart[v] + vn[v]):
+                    ew[i] = 0.0
+                _viscous_apply(v, A, Q, UbA, UbQ_exp, cp, fp, vstart, vn, rho, 0.5 * tau, ew)
+                _viscous_solve(v, A, Q, UbA, UbQ_imp, cp, fp, vstart, vn, rho, 0.5 * tau, ew, cw)
+
+
+@numba.njit(cache=True, inline="always")
+def _viscous_explicit(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
+    """ew = h L(A) Q in every viscoelastic vessel (CNAB's explicit half, at t)."""
+    for g in numba.prange(groups.shape[0] - 1):
+        for v in range(groups[g], groups[g + 1]):
+            if cp[C_VISC, vstart[v]] != 0.0:
+                for i in range(vstart[v], vstart[v] + vn[v]):
+                    ew[i] = 0.0
+                _viscous_apply(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew)
+
+
+@numba.njit(cache=True, inline="always")
+def _viscous_implicit(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw):
+    """Q <- (I - h L)^{-1} (Q + ew) in every viscoelastic vessel (CNAB's implicit half)."""
+    for g in numba.prange(groups.shape[0] - 1):
+        for v in range(groups[g], groups[g + 1]):
+            if cp[C_VISC, vstart[v]] != 0.0:
+                _viscous_solve(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw)
+
+
+@numba.njit(cache=True)
+def _extrapolated_end_flows(UbQ, UbQ_prev, dt_prev, ahead, out):
+    """Boundary flows ``ahead`` seconds after now, linear through the last two steps'
+    (UbQ_prev: the flows one step, dt_prev, ago; the first step holds them), then
+    UbQ_prev <- UbQ for the next step.  UbQ_prev is the port state row S_QPREV, so a
+    restored state extrapolates exactly as the original run did."""
+    f = ahead / dt_prev if dt_prev > 0.0 else 0.0
+    for e in range(UbQ.shape[0]):
+        out[e] = UbQ[e] + f * (UbQ[e] - UbQ_prev[e])
+        UbQ_prev[e] = UbQ[e]
+
+
 # ---------------------------------------------------------------- the time loop
 # Integrator codes (hemo_fmu.integrators maps names and CFL limits to them).
 INT_AB2, INT_HANCOCK = 0, 1
@@ -664,10 +831,14 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
     Hancock step: dt from the last step's face speeds; the outgoing invariants traced in
     U^n; the boundary states at t + dt; one pass per vessel (predictor, fluxes, update);
     the port volumes and states.
+    With a Kelvin-Voigt wall in any vessel, its viscous term is added implicitly around
+    each step (Hancock: Strang halves; AB2: CNAB; see the Kelvin-Voigt section); the time
+    step stays the hyperbolic one.
     """
-    A, Q, UbA, UbQ, _, _, clock, _, _ = state
-    cp, fp, vstart, vn, _ = geom
+    A, Q, UbA, UbQ, _, _, clock, _, pstate = state
+    cp, fp, vstart, vn, groups = geom
     ep = net[0]
+    viscous = has_viscous_wall(cp, vstart)
     pr_i, pr_w, pr_par, samples, field_cells, fieldA, fieldQ = probes
     slopeA, slopeQ, dev = work[0], work[1], work[6]
     FA, FQ, LAM, SUB = work[7], work[8], work[9], work[10]
@@ -707,6 +878,15 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
         sampling = k_sample < n_samples and sample_t0 + k_sample * sample_dt <= t + dt + 1e-12
         if sampling:
             _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq_old)
+        if viscous:  # the Kelvin-Voigt wall's term, explicit part (see _viscous_solve)
+            if integrator == INT_HANCOCK:  # Strang: the first half step, ends' flows at t, t + dt/2
+                qb_mid = work[19]
+                _extrapolated_end_flows(UbQ, pstate[_ports.S_QPREV], clock[1], 0.5 * dt, qb_mid)
+                _viscous_half_steps(groups, A, Q, UbA, UbQ, qb_mid, cp, fp, vstart, vn, rho,
+                                    0.5 * dt, work[22], work[23])
+            else:  # CNAB: dt/2 L(A^n) Q^n, kept for the implicit half after the step
+                _viscous_explicit(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, 0.5 * dt,
+                                  work[22])
         _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out)
         if integrator == INT_HANCOCK:
             dt1 = _hancock_step(t, dt, state, geom, net, wf, rho, work, info)
@@ -717,6 +897,13 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
             status = _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info)
             if status != OK:
                 return status
+        if viscous:  # the implicit part, with the boundary states at t + dt
+            if integrator == INT_HANCOCK:  # Strang: the second half step
+                _viscous_half_steps(groups, A, Q, UbA, work[21], UbQ, cp, fp, vstart, vn, rho,
+                                    0.5 * dt, work[22], work[23])
+            else:
+                _viscous_implicit(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, 0.5 * dt,
+                                  work[22], work[23])
         clock[0] = t + dt
         clock[1] = dt
         clock[2] += 1.0
@@ -798,9 +985,9 @@ def allocate_work(n_cells, n_faces, n_ends, n_probes, n_vessels):
     """Scratch arrays for ``advance`` (allocated once, reused every call).
 
     A tuple of separate contiguous arrays (7 per cell, 4 per face, 3 per end, 2 for
-    the probes, 2 more per end, 1 per vessel, 3 more per end), so that numba knows every one is
-    contiguous and vectorises the loops.
+    the probes, 2 more per end, 1 per vessel, 3 more per end, 2 more per cell for the
+    viscoelastic wall), so that numba knows every one is contiguous and vectorises the loops.
     """
     sizes = ([n_cells] * 7 + [n_faces] * 4 + [n_ends] * 3 + [2 * max(1, n_probes)] * 2
-             + [n_ends] * 2 + [n_vessels] + [n_ends] * 3)
+             + [n_ends] * 2 + [n_vessels] + [n_ends] * 3 + [n_cells] * 2)
     return tuple(np.zeros(n) for n in sizes), np.zeros(4, dtype=np.int64)

@@ -33,6 +33,14 @@ class Vessel:
     beta: callable
     gamma: float = 2.0
     p0: float = 0.0
+    # Kelvin-Voigt wall: z -> Gamma [Pa s m] in P = P_e + (Gamma / (A0 sqrt(A))) dA/dt;
+    # None (or 0 everywhere) is a purely elastic wall
+    Gamma: callable = None
+
+    def is_viscoelastic(self) -> bool:
+        if self.Gamma is None:
+            return False
+        return bool(np.any(self.Gamma(np.linspace(0.0, self.length, 5)) != 0.0))
 
     def is_tapered(self) -> bool:
         z = np.array([0.0, self.length])

@@ -83,7 +83,11 @@ def _vessel_params(vessel, blood):
         src_rest = -(dbeta * (2.0 / 3.0 * A0c ** 1.5 - A0c * np.sqrt(A0c)) - betac * A0c * dsqrt) / rho
         cp[K.C_BAL] = np.diff(g) / dz - src_rest
         cp[K.C_TAPER] = 1.0
-    fp = np.vstack([betaf, A0f])
+    visc_f = np.zeros(n + 1)
+    if vessel.is_viscoelastic():
+        cp[K.C_VISC] = 1.0
+        visc_f = vessel.Gamma(zf) / A0f
+    fp = np.vstack([betaf, A0f, visc_f])
     return cp, fp, zc
 
 

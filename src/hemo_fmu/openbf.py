@@ -55,6 +55,14 @@ network (one entry per vessel)
                             is what openBF's bundled circle_of_willis.yaml writes; openBF
                             2.x itself only reads "gamma_profile"); giving both is an error.
     Pext                    external pressure [Pa] -> Vessel.p0
+    visco-elastic           true: a Kelvin-Voigt wall with openBF's coefficient
+                            Gamma(R0) = b1 / (2 R0) + b0 [Pa s m], b0 = 0.6, b1 = 0.00150,
+                            R0 the local radius in m (openBF src/vessel.jl; its diffusion
+                            coefficient C_v = Gamma / (rho sqrt(A0)) is ours at A = A0).
+                            openBF solves the linearised dQ/dt = C_v d2Q/dx2 with zero-gradient
+                            ends; here (A/rho) d/dx(Gamma/(A0 sqrt(A)) dQ/dx) with the boundary
+                            flows held (see hemo_fmu.kernel); both add the viscous pressure to
+                            the wall law only, not to the junction and outlet laws
     to_save                 false: no probe for this vessel (openBF: do not save it)
   outlet vessels only (tn is an outlet node); on any other vessel they are an error
   (except inlet_impedance_matching: false, openBF's default, accepted anywhere):
@@ -100,11 +108,13 @@ _BLOOD_KEYS = {"rho", "mu"}
 _SOLVER_KEYS = {"Ccfl", "cycles", "jump", "convergence_tolerance"}
 _OUTLET_KEYS = ("Rt", "R1", "R2", "Cc", "Pout", "inlet_impedance_matching", "outlet")
 _VESSEL_KEYS = {"label", "sn", "tn", "L", "E", "R0", "Rp", "Rd", "h0", "M", "gamma_profile",
-                "gamma profile", "Pext", "to_save", *_OUTLET_KEYS}
+                "gamma profile", "Pext", "to_save", "visco-elastic", *_OUTLET_KEYS}
 _RESULTS = ("P", "Q", "u", "A")
 # openBF's wall thickness rule h0(R0) (src/vessel.jl, after Avolio 1980)
 H0_A, H0_B, H0_C, H0_D = 0.2802, -5.053e2, 0.1324, -0.1114e2
 SIGMA = 0.5  # openBF's Poisson ratio
+# openBF's viscoelastic wall (src/vessel.jl): Gamma = b1 / (2 R0) + b0, C_v = Gamma / (rho sqrt(A0))
+OPENBF_B0, OPENBF_B1 = 0.6, 0.00150  # Pa s m, Pa s m^2
 INLET_NODE = 1
 
 
@@ -280,7 +290,14 @@ def _vessel(source, k, r, blood):
     gkey = "gamma profile" if r.has("gamma profile") else "gamma_profile"
     gamma = r.number(gkey, default=2.0, nonnegative=True)
     p0 = r.number("Pext", default=0.0, unit="Pa")
-    return Vessel(name=name, length=L, n_cells=openbf_cells(L, M), A0=A0, beta=beta, gamma=gamma, p0=p0)
+    Gamma = (lambda z: openbf_wall_viscosity(radius(z))) if r.boolean("visco-elastic", False) else None
+    return Vessel(name=name, length=L, n_cells=openbf_cells(L, M), A0=A0, beta=beta, gamma=gamma,
+                  p0=p0, Gamma=Gamma)
+
+
+def openbf_wall_viscosity(R0):
+    """openBF's Kelvin-Voigt coefficient Gamma(R0) = b1 / (2 R0) + b0 [Pa s m], R0 in m."""
+    return OPENBF_B1 * 0.5 / np.asarray(R0, dtype=float) + OPENBF_B0
 
 
 def _is_default_false(r, key):

@@ -24,7 +24,8 @@ _TOP_KEYS = {"scenario", "blood", "run", "vessels", "ports", "junctions", "probe
 _VESSEL_KEYS = {"name", "length", "A0", "radius", "A0_proximal", "A0_distal", "radius_proximal",
                 "radius_distal", "beta", "beta_proximal", "beta_distal", "E", "E_proximal",
                 "E_distal", "h", "h_proximal", "h_distal", "nu", "gamma", "cells", "cell_size",
-                "P_ext", "P_d", "A_d", "description", "start_node", "end_node"}
+                "P_ext", "P_d", "A_d", "description", "start_node", "end_node",
+                "Gamma", "Gamma_proximal", "Gamma_distal", "phi", "phi_proximal", "phi_distal"}
 _PORT_KEYS = {"name", "at", "type", "waveform", "value", "R", "P_src", "valve", "open", "Rt",
               "R1", "R2", "R_total", "C", "P_out", "P_C0", "external", "description"}
 _WAVEFORM_KEYS = {"file", "kind", "amplitude", "duration", "period", "scale", "constant", "lookup"}
@@ -130,7 +131,7 @@ def _read_vessel(source, table, k, blood):
         r.fail("A0", "missing", "give A0 [m^2] or radius [m] (or their _proximal/_distal pairs)")
     betas = _pair(r, "beta", unit="Pa/m")
     if betas:
-        if r.has("E") or r.has("h"):
+        if r.has("E") or (r.has("h") and not _pair_given(r, "phi")):
             r.fail("beta", "beta and E/h both given", "give beta [Pa/m] or the wall (E [Pa], h [m], nu)")
         beta = _linear(betas[0], betas[1], length)
     else:
@@ -154,7 +155,41 @@ def _read_vessel(source, table, k, blood):
         n = max(2, int(round(length / dz)))
     gamma = r.number("gamma", default=2.0, nonnegative=True)
     p0 = r.number("P_ext", default=0.0, unit="Pa") + r.number("P_d", default=0.0, unit="Pa")
-    return Vessel(name=name, length=length, n_cells=n, A0=A0, beta=beta, gamma=gamma, p0=p0)
+    return Vessel(name=name, length=length, n_cells=n, A0=A0, beta=beta, gamma=gamma, p0=p0,
+                  Gamma=_wall_viscosity(r, length))
+
+
+def _pair_given(r, key):
+    return any(r.has(k) for k in (key, f"{key}_proximal", f"{key}_distal"))
+
+
+def gamma_from_wall_viscosity(phi, h):
+    """Gamma = (2/3) sqrt(pi) phi h [Pa s m] from the wall viscosity phi [Pa s] and
+    thickness h [m] (Kelvin-Voigt wall, Alastruey et al. 2011)."""
+    return 2.0 / 3.0 * math.sqrt(math.pi) * phi * h
+
+
+def _wall_viscosity(r, length):
+    """z -> Gamma [Pa s m] of a Kelvin-Voigt wall (Gamma, or phi with h), or None (elastic)."""
+    gammas = _pair(r, "Gamma", positive=False, unit="Pa s m")
+    if gammas and _pair_given(r, "phi"):
+        r.fail("Gamma", "Gamma and phi both given",
+               "give Gamma [Pa s m] or the wall viscosity phi [Pa s] with h [m], not both")
+    if gammas:
+        if min(gammas) < 0.0:
+            r.fail("Gamma", f"{min(gammas)} must be >= 0", "give a non-negative Gamma [Pa s m]")
+        return _linear(gammas[0], gammas[1], length) if max(gammas) > 0.0 else None
+    phis = _pair(r, "phi", positive=False, unit="Pa s")
+    if not phis:
+        return None
+    if min(phis) < 0.0:
+        r.fail("phi", f"{min(phis)} must be >= 0", "give a non-negative wall viscosity phi [Pa s]")
+    hs = _pair(r, "h", unit="m")
+    if not hs:
+        r.fail("h", "missing (phi needs the wall thickness)",
+               "give h [m], or Gamma [Pa s m] instead of phi")
+    phi_of, h_of = _linear(*phis, length), _linear(*hs, length)
+    return lambda z: gamma_from_wall_viscosity(phi_of(z), h_of(z))
 
 
 def load_waveform(source, spec, field, base_dir):
