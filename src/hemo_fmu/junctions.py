@@ -16,6 +16,9 @@ Jacobian
 
 whose arrow structure is solved exactly by elimination in O(m), so no matrix
 is built.  Flow may have either sign at every end (loops, reversal).
+
+A node whose first end is marked E_STEN is a stenosis (two ends, a Young-Tsai drop of
+total pressure instead of one total pressure): stenosis.py solves it.
 """
 from __future__ import annotations
 
@@ -24,7 +27,8 @@ import math
 import numba
 
 from .physics import pressure
-from .ports import E_BETA, E_P0, E_SQRTA0
+from .ports import E_BETA, E_P0, E_SQRTA0, E_STEN
+from . import stenosis as _stenosis
 
 OK, ERR_JUNCTION = 0, 3
 MAX_IT = 40
@@ -48,6 +52,15 @@ def solve_junctions(t, w_out, UbA, UbQ, ep, node_ptr, node_end, rho, res, info):
     for nd in range(node_ptr.shape[0] - 1):
         lo = node_ptr[nd]
         hi = node_ptr[nd + 1]
+        if ep[E_STEN, node_end[lo]] != 0.0:
+            its = _stenosis.solve_stenosis(node_end[lo], node_end[lo + 1], w_out, UbA, UbQ,
+                                           ep, rho, res)
+            if its > _stenosis.MAX_IT:
+                info[0] = nd
+                info[1] = ERR_JUNCTION
+                info[2] = _stenosis.MAX_IT
+                return ERR_JUNCTION
+            continue
         converged = False
         resid = 0.0
         for it in range(MAX_IT):

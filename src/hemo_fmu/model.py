@@ -88,6 +88,27 @@ class Junction:
 
 
 @dataclass
+class Stenosis:
+    """A Young-Tsai stenosis between two vessel ends (see stenosis.py).
+
+    ``ends`` = [upstream, downstream]; ``A0`` [m^2] is the unobstructed area (the
+    upstream end's rest area), ``A_s`` the throat area, ``length`` L_s [m]; ``Kv`` None
+    means Young-Tsai's default 32 (L_s / D0) (A0 / A_s)^2.
+    """
+    name: str
+    ends: list
+    length: float
+    A0: float
+    A_s: float
+    Kv: float | None = None
+    Kt: float = 1.52
+
+    @property
+    def area_ratio(self) -> float:
+        return self.A_s / self.A0
+
+
+@dataclass
 class Probe:
     name: str
     vessel: str
@@ -114,6 +135,7 @@ class Model:
     ports: list
     junctions: list = field(default_factory=list)
     probes: list = field(default_factory=list)
+    stenoses: list = field(default_factory=list)
     run: RunControls = field(default_factory=RunControls)
     source: Path | None = None
     plot_vessel: str | None = None

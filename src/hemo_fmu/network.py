@@ -14,6 +14,7 @@ from . import kernel as K
 from . import ports as P
 from .model import DISTAL, PROXIMAL, Model
 from .physics import friction_coefficient
+from .stenosis import young_tsai_coefficients
 
 _WF_KINDS = {"table": P.WF_TABLE, "half_sine": P.WF_HALF_SINE, "constant": P.WF_CONSTANT}
 
@@ -153,10 +154,12 @@ def build_layout(model: Model) -> Layout:
             waveforms.append(port.waveform)
 
     node_ptr, node_end = [0], []
-    for j in model.junctions:
+    for j in list(model.junctions) + list(model.stenoses):
         for vessel_name, end in j.ends:
             node_end.append(2 * vessel_index[vessel_name] + (1 if end == DISTAL else 0))
         node_ptr.append(len(node_end))
+    for k, st in enumerate(model.stenoses):  # their nodes follow the junctions'
+        set_stenosis_coefficients(ep, node_end[node_ptr[len(model.junctions) + k]], st, blood)
 
     wf_kind, wf_ptr, wf_t, wf_v, wf_par = _waveform_arrays(waveforms)
     return Layout(cp=cp, fp=fp, ep=ep, ekind=ekind, vstart=vstart, vn=vn,
@@ -164,7 +167,17 @@ def build_layout(model: Model) -> Layout:
                   node_end=np.array(node_end if node_end else [0], dtype=np.int64),
                   wf_kind=wf_kind, wf_ptr=wf_ptr, wf_t=wf_t, wf_v=wf_v, wf_par=wf_par,
                   vessel_index=vessel_index, port_end=port_end,
-                  node_names=[j.name for j in model.junctions], z_cells=z_cells)
+                  node_names=[j.name for j in model.junctions] + [s.name for s in model.stenoses],
+                  z_cells=z_cells)
+
+
+def set_stenosis_coefficients(ep, e_up, stenosis, blood):
+    """Mark end e_up as a stenosis's upstream end and store its Young-Tsai coefficients."""
+    Rv, Rt = young_tsai_coefficients(stenosis.A0, stenosis.A_s, stenosis.length, blood.mu,
+                                     blood.rho, stenosis.Kv, stenosis.Kt)
+    ep[P.E_STEN, e_up] = 1.0
+    ep[P.E_STEN_RV, e_up] = Rv
+    ep[P.E_STEN_RT, e_up] = Rt
 
 
 def probe_arrays(layout: Layout, model: Model, extra=()):

@@ -36,8 +36,10 @@ KIND_NAMES = {"flow": K_FLOW, "pressure": K_PRESSURE, "reflective": K_REFLECTIVE
 
 # Rows of the per-end parameter array ``ep``
 (E_BETA, E_SQRTA0, E_A0, E_P0, E_C0, E_R, E_PS, E_RT, E_R2, E_C, E_POUT,
- E_VALVE, E_OPEN, E_VALUE, E_WF) = range(15)
-N_END_PARAMS = 15
+ E_VALVE, E_OPEN, E_VALUE, E_WF, E_STEN, E_STEN_RV, E_STEN_RT) = range(18)
+N_END_PARAMS = 18
+# E_STEN = 1 on the upstream end of a stenosis node (stenosis.py), whose Young-Tsai
+# coefficients sit beside it: E_STEN_RV [Pa s m^-3] and E_STEN_RT [Pa s^2 m^-6]
 # Rows of the per-end dynamic port state ``pstate``
 S_PC, S_QPREV, S_VOUT = range(3)
 N_PORT_STATE = 3

@@ -15,12 +15,14 @@ import numpy as np
 
 from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls,
-                    Vessel, Waveform)
+                    Stenosis, Vessel, Waveform)
 from .physics import characteristic_impedance
 from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, cfl_problem
 
 PORT_TYPES = ("flow", "pressure", "reflective", "thevenin", "windkessel")
-_TOP_KEYS = {"scenario", "blood", "run", "vessels", "ports", "junctions", "probes", "output"}
+_TOP_KEYS = {"scenario", "blood", "run", "vessels", "ports", "junctions", "probes", "output",
+             "stenoses"}
+_STENOSIS_KEYS = {"name", "ends", "length", "area_ratio", "A_s", "Kv", "Kt", "description"}
 _VESSEL_KEYS = {"name", "length", "A0", "radius", "A0_proximal", "A0_distal", "radius_proximal",
                 "radius_distal", "beta", "beta_proximal", "beta_distal", "E", "E_proximal",
                 "E_distal", "h", "h_proximal", "h_distal", "nu", "gamma", "cells", "cell_size",
@@ -361,12 +363,19 @@ def _check_ends(source, model):
                                     f"{key[0]}:{key[1]} already used by {owner[key]}",
                                     "give each vessel end one port or one junction")
             owner[key] = f"junction {j.name!r}"
+    for k, st in enumerate(model.stenoses):
+        for key in st.ends:
+            if key in owner:
+                raise ScenarioError(source, f"stenoses[{k}].ends",
+                                    f"{key[0]}:{key[1]} already used by {owner[key]}",
+                                    "give each vessel end one port, one junction or one stenosis")
+            owner[key] = f"stenosis {st.name!r}"
     for k, v in enumerate(model.vessels):
         for end in (PROXIMAL, DISTAL):
             if (v.name, end) not in owner:
                 raise ScenarioError(source, f"vessels[{k}] ({v.name}:{end})",
                                     "this vessel end has neither a port nor a junction",
-                                    f'add a [[ports]] entry with at = "{v.name}:{end}" or list it in a junction')
+                                    f'add a [[ports]] entry with at = "{v.name}:{end}" or list it in a junction or stenosis')
     _check_connected(source, model)
     driven = [p for p in model.ports if p.kind in ("flow", "pressure", "thevenin")]
     if not driven:
@@ -384,7 +393,7 @@ def _check_connected(source, model):
             n = parent[n]
         return n
 
-    for j in model.junctions:
+    for j in list(model.junctions) + list(model.stenoses):
         first = j.ends[0][0]
         for vessel, _ in j.ends[1:]:
             parent[find(vessel)] = find(first)
@@ -410,6 +419,36 @@ def _read_junction(source, table, k, vessels):
     if len(set(parsed)) != len(parsed):
         r.fail("ends", "an end is listed twice", "list each vessel end once")
     return Junction(name=name, ends=parsed)
+
+
+def _read_stenosis(source, table, k, vessels):
+    """A [[stenoses]] entry: two ends (upstream first), length, area_ratio or A_s, Kv, Kt."""
+    r = _Reader(source, table, f"stenoses[{k}]", _STENOSIS_KEYS)
+    name = r.string("name", default=f"stenosis_{k}")
+    ends = table.get("ends")
+    if not isinstance(ends, list) or len(ends) != 2:
+        r.fail("ends", f"{ends!r} is not a list of two ends",
+               'write ends = ["upstream:distal", "downstream:proximal"]')
+    parsed = [_split_end(_Reader(source, {"end": text}, f"stenoses[{k}].ends[{m}]", {"end"}),
+                         "end", vessels) for m, text in enumerate(ends)]
+    if parsed[0] == parsed[1]:
+        r.fail("ends", "the same end is listed twice", "give two different vessel ends")
+    vessel, end = parsed[0]
+    z = np.array([0.0 if end == PROXIMAL else vessels[vessel].length])
+    A0 = float(vessels[vessel].A0(z)[0])
+    if r.has("area_ratio") and r.has("A_s"):
+        r.fail("A_s", "area_ratio and A_s both given", "give the throat area A_s [m^2] or area_ratio = A_s / A0")
+    if r.has("A_s"):
+        A_s = r.number("A_s", positive=True, unit="m^2")
+    else:
+        A_s = r.number("area_ratio", positive=True, unit="A_s / A0, e.g. 0.25 for a 75 % reduction") * A0
+    if A_s > A0:
+        key = "A_s" if r.has("A_s") else "area_ratio"
+        r.fail(key, f"the throat area {A_s:.4g} m^2 exceeds the vessel's rest area {A0:.4g} m^2",
+               "give A_s <= A0 (area_ratio in (0, 1])")
+    Kv = r.number("Kv", positive=True) if r.has("Kv") else None
+    return Stenosis(name=name, ends=parsed, length=r.number("length", positive=True, unit="m"),
+                    A0=A0, A_s=A_s, Kv=Kv, Kt=r.number("Kt", default=1.52, nonnegative=True))
 
 
 def junctions_from_nodes(source, vessel_tables, names):
@@ -473,6 +512,8 @@ def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
     _unique(source, "ports", [p.name for p in ports])
     junctions = [_read_junction(source, t, k, vessels) for k, t in enumerate(data.get("junctions", []))]
     junctions += junctions_from_nodes(source, vessel_tables, list(vessels))
+    stenoses = [_read_stenosis(source, t, k, vessels) for k, t in enumerate(data.get("stenoses", []))]
+    _unique(source, "stenoses", [s.name for s in stenoses])
     probes = [_read_probe(source, t, k, vessels) for k, t in enumerate(data.get("probes", []))]
     _unique(source, "probes", [p.name for p in probes])
     run = _read_run(source, data.get("run", {}))
@@ -482,6 +523,7 @@ def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
         out.fail("plot_vessel", f"unknown vessel {plot_vessel!r}", f"use one of: {', '.join(vessels)}")
     model = Model(name=head.string("name", default=Path(source).stem), blood=blood,
                   vessels=list(vessels.values()), ports=ports, junctions=junctions, probes=probes,
+                  stenoses=stenoses,
                   run=run, source=Path(source), plot_vessel=plot_vessel)
     _check_ends(source, model)
     return model

@@ -265,11 +265,32 @@ class Simulation:
             ends = lay.node_end[lay.node_ptr[nd]:lay.node_ptr[nd + 1]]
             vessels = ", ".join(lay.end_label(int(e)) for e in ends)
             return SimulationError(
-                f"junction {lay.node_names[nd]!r} (ends {vessels}) did not converge at "
+                f"{'stenosis' if self._is_stenosis(nd) else 'junction'} {lay.node_names[nd]!r} "
+                f"(ends {vessels}) did not converge at "
                 f"t = {t:.6g} s: residual {self._work[13][0]:.3g} after {int(info[2])} Newton "
                 "iterations. Fix: check the vessels' areas and stiffness at this node, or lower "
                 "run.cfl.", t)
         return SimulationError(f"the run exceeded {MAX_STEPS_PER_CALL} steps in one call at t = {t:.6g} s")
+
+    def _is_stenosis(self, nd) -> bool:
+        lay = self.layout
+        return bool(lay.ep[P.E_STEN, lay.node_end[lay.node_ptr[nd]]] != 0.0)
+
+    def set_stenosis(self, name, area_ratio):
+        """Change a stenosis's throat area to area_ratio x its A0 (Young-Tsai coefficients
+        recomputed; Kv keeps the scenario's value if it gave one)."""
+        from .network import set_stenosis_coefficients
+        st = next((s for s in self.model.stenoses if s.name == name), None)
+        if st is None:
+            raise SimulationError(f"no stenosis named {name!r}; stenoses: "
+                                  f"{sorted(s.name for s in self.model.stenoses)}")
+        if not (np.isfinite(area_ratio) and 0.0 < area_ratio <= 1.0):
+            raise SimulationError(f"stenosis {name!r}: area_ratio {area_ratio!r} is outside (0, 1]")
+        st.A_s = float(area_ratio) * st.A0
+        k = self.model.stenoses.index(st)
+        lay = self.layout
+        e_up = lay.node_end[lay.node_ptr[len(self.model.junctions) + k]]
+        set_stenosis_coefficients(lay.ep, e_up, st, self.model.blood)
 
     # ------------------------------------------------------------------ runs
     def run(self, max_cycles=None, progress=None) -> RunResult:
