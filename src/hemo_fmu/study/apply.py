@@ -29,6 +29,12 @@ stiffness along it; tapering is kept):
   Port values are taken as the base Model holds them: a Windkessel R1 that
   defaulted to the characteristic impedance of the base vessel is not
   recomputed when the vessel's stiffness or radius changes.
+* ``Gamma``: the Kelvin-Voigt wall coefficient [Pa s m] of the vessels: mode "value"
+  (default) sets a uniform Gamma (0 = elastic), mode "scale" multiplies the base's
+  Gamma(z) (an elastic base vessel cannot be scaled).
+* ``stenosis``: the throat area ratio A_s / A0 of the ``stenoses`` (default all): mode
+  "value" (default) sets it, in (0, 1]; mode "scale" multiplies the base's.  Kv follows
+  the new area by Young-Tsai's rule unless the scenario gave Kv.
 * ``inflow``: the waveform scale of flow ports (default: every flow port) ->
   s times the base scale (a port set by value gets its value scaled).
 
@@ -81,6 +87,14 @@ def resolve_targets(study, model):
                 raise StudyError(src, f"{fld}.{'vessels' if p.vessels is not None else 'group'}",
                                  f"{patterns} matches no vessel of {study.base.name}",
                                  f"use names (or glob patterns) of: {', '.join(vessel_names)}")
+            targets[p.name] = names
+            continue
+        if p.type == "stenosis":
+            stenoses = [st.name for st in model.stenoses]
+            names = match_names(p.stenoses, stenoses)
+            if not names:
+                raise StudyError(src, f"{fld}.stenoses", f"{p.stenoses} matches no stenosis of "
+                                 f"{study.base.name}", f"use names of: {', '.join(stenoses) or 'the base has none'}")
             targets[p.name] = names
             continue
         if p.type == "inflow":
@@ -141,7 +155,11 @@ def apply_parameters(model, study, targets, values):
         elif not math.isfinite(s):
             raise ParameterError(f"{p.name} = {s!r} is not a finite number")
         for target in targets[p.name]:
-            if p.type == "stiffness":
+            if p.type == "Gamma":
+                _apply_wall_viscosity(vessels[target], p, s)
+            elif p.type == "stenosis":
+                _apply_stenosis(next(st for st in model.stenoses if st.name == target), p, s)
+            elif p.type == "stiffness":
                 v = vessels[target]
                 v.beta = _scaled(v.beta, s)
             elif p.type == "radius":
@@ -167,6 +185,26 @@ def apply_parameters(model, study, targets, values):
             else:
                 _apply_port(ports[target], p, s)
     return model
+
+
+def _apply_wall_viscosity(vessel, p, s):
+    if p.mode == "value":
+        if s < 0.0:
+            raise ParameterError(f"{p.name} = {s!r}: Gamma must be >= 0 Pa s m")
+        vessel.Gamma = (lambda g: (lambda z: np.full(np.shape(z), g)))(s)
+        return
+    if vessel.Gamma is None:
+        raise ParameterError(f"{p.name}: vessel {vessel.name!r} has an elastic wall (no Gamma) to "
+                             'scale; use mode = "value" to give Gamma in Pa s m')
+    vessel.Gamma = _scaled(vessel.Gamma, s)
+
+
+def _apply_stenosis(stenosis, p, s):
+    ratio = stenosis.area_ratio * s if p.mode == "scale" else s
+    if not 0.0 < ratio <= 1.0:
+        raise ParameterError(f"{p.name}: stenosis {stenosis.name!r} gets A_s / A0 = {ratio:.4g}, "
+                             "outside (0, 1]")
+    stenosis.A_s = ratio * stenosis.A0
 
 
 def _apply_port(port, p, s):

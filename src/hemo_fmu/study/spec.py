@@ -32,7 +32,9 @@ from ..scenario import read_toml
 
 DESIGNS = ("grid", "list", "random", "lhs", "sobol")
 #: Scale factors of vessel properties ("beta" and "E" are one thing: beta is linear in E).
-VESSEL_TYPES = ("stiffness", "beta", "E", "radius", "length")
+VESSEL_TYPES = ("stiffness", "beta", "E", "radius", "length", "Gamma")
+#: Stenosis severity: the throat area ratio A_s / A0 of [[stenoses]] entries.
+STENOSIS_TYPES = ("stenosis",)
 #: Outlet parameters: Windkessel R1, R2, C and total resistance, reflection coefficient Rt.
 PORT_TYPES = ("R1", "R2", "R_total", "C", "Rt")
 INFLOW_TYPES = ("inflow",)
@@ -47,8 +49,8 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _TOP_KEYS = {"study", "run", "groups", "parameters", "pwv"}
 _STUDY_KEYS = {"name", "base", "runner", "design", "samples", "seed", "description"}
 _RUN_KEYS = {"max_cycles", "tolerance", "cfl", "output_dt", "cell_size"}
-_PARAM_KEYS = {"name", "type", "vessels", "group", "ports", "mode", "keep", "values", "grid",
-               "distribution", "description"}
+_PARAM_KEYS = {"name", "type", "vessels", "group", "ports", "stenoses", "mode", "keep", "values",
+               "grid", "distribution", "description"}
 _DIST_KEYS = {"kind", "low", "high", "mean", "std", "median", "sigma"}
 
 
@@ -101,6 +103,7 @@ class Parameter:
     vessels: list | None = None  # names or glob patterns (vessel types)
     group: str | None = None
     ports: list | None = None  # names or glob patterns (port and inflow types)
+    stenoses: list | None = None  # names or glob patterns (stenosis type)
     mode: str = "scale"  # scale | value
     keep: str = "E_h"  # radius: what the wall keeps (see apply.py)
     values: list | None = None
@@ -109,7 +112,7 @@ class Parameter:
 
     def as_dict(self):
         d = {"name": self.name, "type": self.type, "mode": self.mode}
-        for key in ("vessels", "group", "ports"):
+        for key in ("vessels", "group", "ports", "stenoses"):
             if getattr(self, key) is not None:
                 d[key] = getattr(self, key)
         if self.type == "radius":
@@ -247,7 +250,7 @@ def _canonical_type(t):
 def _read_parameter(source, table, k, design):
     path = f"parameters[{k}]"
     r = _Reader(source, table, path, _PARAM_KEYS)
-    known = VESSEL_TYPES + PORT_TYPES + INFLOW_TYPES
+    known = VESSEL_TYPES + PORT_TYPES + INFLOW_TYPES + STENOSIS_TYPES
     ptype = r.string("type")
     if ptype not in known and not _FMU_PARAM.match(ptype):
         r.fail("type", f"{ptype!r} is not known",
@@ -257,7 +260,24 @@ def _read_parameter(source, table, k, design):
         r.fail("name", f"{name!r} is not a plain identifier", "use letters, digits and _ (it becomes a CSV column)")
     p = Parameter(name=name, type=_canonical_type(ptype), field=path,
                   description=r.string("description", default=""))
-    if p.type in VESSEL_TYPES:
+    if p.type in ("Gamma", "stenosis"):
+        # Gamma [Pa s m] and the area ratio A_s / A0 are set as values (default) or scaled
+        p.mode = r.string("mode", default="value", choices=("scale", "value"))
+        other = ("ports", "stenoses") if p.type == "Gamma" else ("ports", "vessels", "group")
+        for key in other:
+            if r.has(key):
+                r.fail(key, f"a {ptype} parameter applies to "
+                       + ("vessels" if p.type == "Gamma" else "stenoses"),
+                       "give vessels or group instead" if p.type == "Gamma"
+                       else 'give stenoses = ["name", ...] instead')
+        if p.type == "stenosis":
+            p.stenoses = r.strings("stenoses") or ["*"]
+        else:
+            p.vessels = r.strings("vessels")
+            p.group = r.string("group", default="") or None
+            if p.vessels is None and p.group is None:
+                p.vessels = ["*"]
+    elif p.type in VESSEL_TYPES:
         if r.has("ports"):
             r.fail("ports", f"a {ptype} parameter applies to vessels", "give vessels or group instead")
         if r.has("vessels") and r.has("group"):
