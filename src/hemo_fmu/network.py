@@ -84,12 +84,17 @@ def _vessel_params(vessel, blood):
         src_rest = -(dbeta * (2.0 / 3.0 * A0c ** 1.5 - A0c * np.sqrt(A0c)) - betac * A0c * dsqrt) / rho
         cp[K.C_BAL] = np.diff(g) / dz - src_rest
         cp[K.C_TAPER] = 1.0
-    visc_f = np.zeros(n + 1)
-    if vessel.is_viscoelastic():
-        cp[K.C_VISC] = 1.0
-        visc_f = vessel.Gamma(zf) / A0f
+    cp[K.C_VISC], visc_f = wall_viscosity_rows(vessel)
     fp = np.vstack([betaf, A0f, visc_f])
     return cp, fp, zc
+
+
+def wall_viscosity_rows(vessel):
+    """(flag 1/0, Gamma / A0 at the n + 1 faces [Pa s m^-1]) of a vessel's Kelvin-Voigt wall."""
+    zf = np.linspace(0.0, vessel.length, vessel.n_cells + 1)
+    if not vessel.is_viscoelastic():
+        return 0.0, np.zeros(zf.shape)
+    return 1.0, vessel.Gamma(zf) / vessel.A0(zf)
 
 
 def _waveform_arrays(waveforms):

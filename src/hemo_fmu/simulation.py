@@ -276,6 +276,26 @@ class Simulation:
         lay = self.layout
         return bool(lay.ep[P.E_STEN, lay.node_end[lay.node_ptr[nd]]] != 0.0)
 
+    def set_wall_viscosity(self, vessel_name, Gamma):
+        """Give a vessel the Kelvin-Voigt coefficient Gamma: a number [Pa s m] (uniform;
+        0 = elastic) or a callable of z; acts from the next step on."""
+        from .network import wall_viscosity_rows
+        try:
+            v = self.layout.vessel_index[vessel_name]
+        except KeyError:
+            raise SimulationError(f"no vessel named {vessel_name!r}") from None
+        if not callable(Gamma):
+            if not (np.isfinite(Gamma) and Gamma >= 0.0):
+                raise SimulationError(f"vessel {vessel_name!r}: Gamma = {Gamma!r} must be >= 0 Pa s m")
+            Gamma = (lambda g: (lambda z: np.full(np.shape(z), g)))(float(Gamma))
+        vessel = self.model.vessel(vessel_name)
+        vessel.Gamma = Gamma
+        lay = self.layout
+        s, n = lay.vstart[v], lay.vn[v]
+        flag, visc_f = wall_viscosity_rows(vessel)
+        lay.cp[K.C_VISC, s:s + n] = flag
+        lay.fp[K.F_VISC, s + v:s + v + n + 1] = visc_f
+
     def set_stenosis(self, name, area_ratio):
         """Change a stenosis's throat area to area_ratio x its A0 (Young-Tsai coefficients
         recomputed; Kv keeps the scenario's value if it gave one)."""

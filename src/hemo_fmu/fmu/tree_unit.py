@@ -25,8 +25,11 @@ Windkessel ports report ``<port>.Q``, ``<port>.P``, ``<port>.P_C`` and
 ``<probe>.Q`` at the end of the step (a probe whose name is also a port's gets
 the prefix ``probe.``).  ``V_vessels`` [m^3] is the blood volume in the vessels.
 
-Parameters: ``cfl``, ``threads`` and the internal ports' Windkessel (``R1``, ``R2``, ``C``,
-``P_out``) and Thevenin (``P_src``, ``R``) values are tunable (they act from
+Parameters: ``cfl``, ``threads``, the internal ports' Windkessel (``R1``, ``R2``, ``C``,
+``P_out``) and Thevenin (``P_src``, ``R``) values, every vessel's Kelvin-Voigt wall
+coefficient ``<vessel>.Gamma`` [Pa s m] (0 = elastic; a tapered Gamma(z) of the scenario
+is scaled so that its midpoint value is the one set, a uniform one is replaced) and every
+stenosis's ``<stenosis>.area_ratio`` (A_s / A0, in (0, 1]) are tunable (they act from
 the next step on); ``blood.rho``, ``blood.mu`` and ``<vessel>.beta_scale`` are
 structural ("fixed") and rebuild the network when changed before the run.
 """
@@ -198,7 +201,13 @@ class TreeUnit:
         port, _, what = name.rpartition(".")
         if not math.isfinite(value):
             raise ValueError(f"{name} = {value!r} must be finite")
-        if what == "R1" or what == "R":
+        if what == "Gamma":
+            self._apply_wall_viscosity(port, value)
+        elif what == "area_ratio":
+            if not 0.0 < value <= 1.0:
+                raise ValueError(f"{name} = {value!r} must be in (0, 1] (A_s / A0)")
+            sim.set_stenosis(port, value)
+        elif what == "R1" or what == "R":
             if value < 0.0:
                 raise ValueError(f"{name} = {value!r} must be >= 0")
             sim.set_thevenin(port, R=value)
@@ -209,6 +218,16 @@ class TreeUnit:
             if what != "P_out" and value <= 0.0:
                 raise ValueError(f"{name} = {value!r} must be > 0")
             sim.set_windkessel(port, **{what: value})
+
+    def _apply_wall_viscosity(self, vessel_name, value):
+        if value < 0.0:
+            raise ValueError(f"{vessel_name}.Gamma = {value!r} must be >= 0 Pa s m")
+        base = self.base_model.vessel(vessel_name).Gamma
+        mid = _midpoint_gamma(self.base_model.vessel(vessel_name))
+        if base is not None and mid > 0.0 and value > 0.0:
+            self.sim.set_wall_viscosity(vessel_name, (lambda g, s: (lambda z: s * g(z)))(base, value / mid))
+        else:
+            self.sim.set_wall_viscosity(vessel_name, value)
 
     def set_start_time(self, t0):
         """Start the run at t0 (only before the first step)."""
@@ -286,6 +305,9 @@ class TreeUnit:
         self._pending = set()
         self.sim.model.run.cfl = float(values["cfl"])
         self.sim.model.run.threads = int(values["threads"])
+        for name in values:  # wall and stenosis parameters live in the layout, not the state
+            if name.endswith(".Gamma") or name.endswith(".area_ratio"):
+                self._apply_parameter(name, values[name])
         self.sim.set_state(snapshot["sim"])
 
 
@@ -365,12 +387,26 @@ def _interface(model: Model):
         variables.append(Var(f"{v.name}.beta_scale", "parameter", "real", "1",
                              f"factor on the stiffness beta of vessel {v.name!r}",
                              variability="fixed", start=1.0))
+        variables.append(Var(f"{v.name}.Gamma", "parameter", "real", "Pa s m",
+                             f"Kelvin-Voigt wall coefficient of vessel {v.name!r} (0 = elastic)",
+                             variability="tunable", start=_midpoint_gamma(v)))
+    for st in model.stenoses:
+        variables.append(Var(f"{st.name}.area_ratio", "parameter", "real", "1",
+                             f"throat area / rest area A_s / A0 of stenosis {st.name!r}",
+                             variability="tunable", start=float(st.area_ratio)))
     names = [v.name for v in variables]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise ValueError(f"variable names {sorted(dup)} are used twice (a port, probe or vessel "
                          "name repeats another). Fix: rename one of them in the scenario")
     return ports, variables
+
+
+def _midpoint_gamma(vessel) -> float:
+    """Gamma [Pa s m] at the vessel's midpoint (0 for an elastic wall)."""
+    if vessel.Gamma is None:
+        return 0.0
+    return float(vessel.Gamma(np.array([0.5 * vessel.length]))[0])
 
 
 def _port_outputs(name):
