@@ -171,3 +171,44 @@ def test_grid_order_with_viscoelastic_wall():
     print(msg)
     assert (areas[-1].max() - CONV_A0) / CONV_A0 > 0.005, "the pulse is not in the vessel"
     assert min(orders) >= 1.8, msg
+
+
+def _transfer(p, dt, dz, c0, cv, friction):
+    """The signal p(t) carried dz downstream by the linearised tube with friction
+    K = K_R / A0: k^2 = omega (omega - i K) / (c0^2 + i omega C_v) (module doc plus the
+    friction term -K q of the momentum equation), the root that decays downstream."""
+    n = 4 * len(p)  # zero padding: the pulse and its tail do not wrap around
+    omega = 2.0 * math.pi * np.fft.rfftfreq(n, dt)
+    omega[0] = 1e-12
+    k = np.sqrt(omega * (omega - 1j * friction) / (c0 ** 2 + 1j * omega * cv))
+    k = np.where(k.real < 0.0, -k, k)
+    return np.fft.irfft(np.fft.rfft(p, n) * np.exp(-1j * k * dz), n)[:len(p)]
+
+
+def test_bundled_single_vessel_visco_pulse_follows_the_linear_relation():
+    """The half-sine pulse of single_vessel_visco.toml, recorded at z = 50 cm and carried to
+    100 and 150 cm by the linearised Kelvin-Voigt relation, matches the run there (L2 over
+    the first second, before the outlet's small reflection returns) within 2 %; the elastic
+    relation misses by several per cent, so the check sees the wall."""
+    model = load("single_vessel_visco")
+    c = model.vessels[0]
+    A0_, beta_, gamma_ = (float(f(np.array([0.0]))[0]) for f in (c.A0, c.beta, c.Gamma))
+    rho, mu = model.blood.rho, model.blood.mu
+    c0 = math.sqrt(beta_ * math.sqrt(A0_) / (2.0 * rho))
+    cv = gamma_ / (rho * math.sqrt(A0_))
+    friction = 2.0 * math.pi * (c.gamma + 2.0) * mu / rho / A0_
+    res = Simulation(model).run()
+    t = res.times
+    window = t < 1.0
+    p50 = res.probe("z50")
+    for name, dz in (("z100", 0.5), ("z150", 1.0)):
+        p = res.probe(name)
+        visco = _transfer(p50, t[1] - t[0], dz, c0, cv, friction)
+        elastic = _transfer(p50, t[1] - t[0], dz, c0, 0.0, friction)
+        err = np.linalg.norm((visco - p)[window]) / np.linalg.norm(p[window])
+        err_el = np.linalg.norm((elastic - p)[window]) / np.linalg.norm(p[window])
+        print(f"{name}: L2 error {err:.2%} (Kelvin-Voigt), {err_el:.2%} (elastic relation); "
+              f"peak {p.max():.4f} Pa vs {visco.max():.4f} Pa")
+        assert err <= TOL, (name, err)
+        assert err_el > 2.0 * TOL, (name, err_el)
+        assert abs(visco.max() / p.max() - 1.0) <= TOL
