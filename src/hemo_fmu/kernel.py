@@ -756,6 +756,55 @@ def _viscous_solve(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, rhs_add, cw):
 
 
 @numba.njit(cache=True, inline="always")
+def _viscous_cn_vessel(v, A, Q, UbA, qb_exp, qb_imp, cp, fp, vstart, vn, rho, h, cw, dw):
+    """Q <- (I - h L)^{-1} (I + h L) Q in vessel v: _viscous_apply then _viscous_solve in
+    one pass (each face's nu computed once), the ends' flows qb_exp in the explicit half
+    and qb_imp in the implicit one."""
+    s = vstart[v]
+    n = vn[v]
+    f0 = s + v
+    e0 = 2 * v
+    dz = cp[C_DZ, s]
+    k = h / (rho * dz * dz)
+    nu0 = fp[F_VISC]
+    nu_m = 2.0 * _face_viscosity(nu0[f0], UbA[e0])
+    q_left = qb_exp[e0]
+    c_prev = 0.0
+    d_prev = 0.0
+    for j in range(n):
+        i = s + j
+        r = k * A[i]
+        q = Q[i]
+        if j == n - 1:
+            nu_p = 2.0 * _face_viscosity(nu0[f0 + n], UbA[e0 + 1])
+            q_right = qb_exp[e0 + 1]
+            upper = 0.0
+        else:
+            nu_p = _face_viscosity(nu0[f0 + j + 1], 0.5 * (A[i] + A[i + 1]))
+            q_right = Q[i + 1]
+            upper = -r * nu_p
+        rhs = q + r * (nu_p * (q_right - q) - nu_m * (q - q_left))
+        if j == 0:
+            rhs += r * nu_m * qb_imp[e0]
+        if j == n - 1:
+            rhs += r * nu_p * qb_imp[e0 + 1]
+        lower = 0.0 if j == 0 else -r * nu_m
+        inv = 1.0 / (1.0 + r * (nu_m + nu_p) - lower * c_prev)
+        c_prev = upper * inv
+        d_prev = (rhs - lower * d_prev) * inv
+        cw[i] = c_prev
+        dw[i] = d_prev
+        nu_m = nu_p
+        q_left = q
+    q_next = dw[s + n - 1]
+    Q[s + n - 1] = q_next
+    for j in range(n - 2, -1, -1):
+        i = s + j
+        q_next = dw[i] - cw[i] * q_next
+        Q[i] = q_next
+
+
+@numba.njit(cache=True, inline="always")
 def _viscous_half_steps(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho, tau,
                         ew, cw):
     """Crank-Nicolson over tau of dQ/dt = L Q in every viscoelastic vessel (the ends'
@@ -765,10 +814,8 @@ def _viscous_half_steps(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn,
     for g in numba.prange(groups.shape[0] - 1):
         for v in range(groups[g], groups[g + 1]):
             if cp[C_VISC, vstart[v]] != 0.0:
-                for i in range(vstart[v], vstart[v] + vn[v]):
-                    ew[i] = 0.0
-                _viscous_apply(v, A, Q, UbA, UbQ_exp, cp, fp, vstart, vn, rho, 0.5 * tau, ew)
-                _viscous_solve(v, A, Q, UbA, UbQ_imp, cp, fp, vstart, vn, rho, 0.5 * tau, ew, cw)
+                _viscous_cn_vessel(v, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho,
+                                   0.5 * tau, cw, ew)
 
 
 @numba.njit(cache=True, inline="always")
