@@ -138,7 +138,8 @@ def test_study_file_errors_name_the_field_and_the_fix(tmp_path):
 
 
 def test_example_study_files_load():
-    for name, n in (("study_cca.toml", 4), ("study_cca_sobol.toml", 64 * 7)):
+    for name, n in (("study_cca.toml", 4), ("study_cca_sobol.toml", 64 * 7),
+                    ("study_cca_stenosis.toml", 6)):
         from hemo_fmu.study import make_design
         study = load_study(SCEN / name)
         ScenarioRunner(study)
