@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from hemo_fmu import Simulation
-from hemo_fmu.model import Probe, Waveform
+from hemo_fmu.model import Junction, Probe, Vessel, Waveform
 
 from .conftest import (DISTAL, PROXIMAL, Port, cell_average_restrict, constant, load,
                        reflective_port, single_vessel_model)
@@ -212,3 +212,23 @@ def test_bundled_single_vessel_visco_pulse_follows_the_linear_relation():
         assert err <= TOL, (name, err)
         assert err_el > 2.0 * TOL, (name, err_el)
         assert abs(visco.max() / p.max() - 1.0) <= TOL
+
+
+def test_a_junction_inside_a_viscoelastic_vessel_is_nearly_invisible():
+    """single_vessel_visco cut in two at 1.25 m and rejoined by a junction: the viscous term
+    holds each side's end flow at the junction's solution (Dirichlet), and the result stays
+    within 1 % of what the wall itself changes (the measured 0.2 %)."""
+    whole = Simulation(load("single_vessel_visco")).run()
+    elastic = Simulation(load("single_vessel")).run()
+    model = load("single_vessel_visco")
+    v = model.vessels[0]
+    model.vessels = [Vessel(name, 1.25, v.n_cells // 2, v.A0, v.beta, v.gamma, v.p0, v.Gamma)
+                     for name in ("a", "b")]
+    model.ports[0].vessel, model.ports[1].vessel = "a", "b"
+    model.junctions = [Junction("j", [("a", DISTAL), ("b", PROXIMAL)])]
+    model.probes = [Probe("z100", "a", 1.0), Probe("z150", "b", 0.25), Probe("z250", "b", 1.25)]
+    cut = Simulation(model).run()
+    for name in ("z100", "z150", "z250"):
+        d = np.max(np.abs(cut.probe(name) - whole.probe(name)))
+        wall = np.max(np.abs(elastic.probe(name) - whole.probe(name)))
+        assert d <= 0.01 * wall, (name, d, wall)
