@@ -33,6 +33,14 @@ class Vessel:
     beta: callable
     gamma: float = 2.0
     p0: float = 0.0
+    # Kelvin-Voigt wall: z -> Gamma [Pa s m] in P = P_e + (Gamma / (A0 sqrt(A))) dA/dt;
+    # None (or 0 everywhere) is a purely elastic wall
+    Gamma: callable = None
+
+    def is_viscoelastic(self) -> bool:
+        if self.Gamma is None:
+            return False
+        return bool(np.any(self.Gamma(np.linspace(0.0, self.length, 5)) != 0.0))
 
     def is_tapered(self) -> bool:
         z = np.array([0.0, self.length])
@@ -80,6 +88,27 @@ class Junction:
 
 
 @dataclass
+class Stenosis:
+    """A Young-Tsai stenosis between two vessel ends (see stenosis.py).
+
+    ``ends`` = [upstream, downstream]; ``A0`` [m^2] is the unobstructed area (the
+    upstream end's rest area), ``A_s`` the throat area, ``length`` L_s [m]; ``Kv`` None
+    means Young-Tsai's default 32 (L_s / D0) (A0 / A_s)^2.
+    """
+    name: str
+    ends: list
+    length: float
+    A0: float
+    A_s: float
+    Kv: float | None = None
+    Kt: float = 1.52
+
+    @property
+    def area_ratio(self) -> float:
+        return self.A_s / self.A0
+
+
+@dataclass
 class Probe:
     name: str
     vessel: str
@@ -109,6 +138,7 @@ class Model:
     ports: list
     junctions: list = field(default_factory=list)
     probes: list = field(default_factory=list)
+    stenoses: list = field(default_factory=list)
     run: RunControls = field(default_factory=RunControls)
     source: Path | None = None
     plot_vessel: str | None = None

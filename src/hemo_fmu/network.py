@@ -14,6 +14,7 @@ from . import kernel as K
 from . import ports as P
 from .model import DISTAL, PROXIMAL, Model
 from .physics import friction_coefficient
+from .stenosis import young_tsai_coefficients
 
 _WF_KINDS = {"table": P.WF_TABLE, "half_sine": P.WF_HALF_SINE, "constant": P.WF_CONSTANT}
 
@@ -83,8 +84,17 @@ def _vessel_params(vessel, blood):
         src_rest = -(dbeta * (2.0 / 3.0 * A0c ** 1.5 - A0c * np.sqrt(A0c)) - betac * A0c * dsqrt) / rho
         cp[K.C_BAL] = np.diff(g) / dz - src_rest
         cp[K.C_TAPER] = 1.0
-    fp = np.vstack([betaf, A0f])
+    cp[K.C_VISC], visc_f = wall_viscosity_rows(vessel)
+    fp = np.vstack([betaf, A0f, visc_f])
     return cp, fp, zc
+
+
+def wall_viscosity_rows(vessel):
+    """(flag 1/0, Gamma / A0 at the n + 1 faces [Pa s m^-1]) of a vessel's Kelvin-Voigt wall."""
+    zf = np.linspace(0.0, vessel.length, vessel.n_cells + 1)
+    if not vessel.is_viscoelastic():
+        return 0.0, np.zeros(zf.shape)
+    return 1.0, vessel.Gamma(zf) / vessel.A0(zf)
 
 
 def _waveform_arrays(waveforms):
@@ -149,10 +159,12 @@ def build_layout(model: Model) -> Layout:
             waveforms.append(port.waveform)
 
     node_ptr, node_end = [0], []
-    for j in model.junctions:
+    for j in list(model.junctions) + list(model.stenoses):
         for vessel_name, end in j.ends:
             node_end.append(2 * vessel_index[vessel_name] + (1 if end == DISTAL else 0))
         node_ptr.append(len(node_end))
+    for k, st in enumerate(model.stenoses):  # their nodes follow the junctions'
+        set_stenosis_coefficients(ep, node_end[node_ptr[len(model.junctions) + k]], st, blood)
 
     wf_kind, wf_ptr, wf_t, wf_v, wf_par = _waveform_arrays(waveforms)
     return Layout(cp=cp, fp=fp, ep=ep, ekind=ekind, vstart=vstart, vn=vn,
@@ -160,7 +172,17 @@ def build_layout(model: Model) -> Layout:
                   node_end=np.array(node_end if node_end else [0], dtype=np.int64),
                   wf_kind=wf_kind, wf_ptr=wf_ptr, wf_t=wf_t, wf_v=wf_v, wf_par=wf_par,
                   vessel_index=vessel_index, port_end=port_end,
-                  node_names=[j.name for j in model.junctions], z_cells=z_cells)
+                  node_names=[j.name for j in model.junctions] + [s.name for s in model.stenoses],
+                  z_cells=z_cells)
+
+
+def set_stenosis_coefficients(ep, e_up, stenosis, blood):
+    """Mark end e_up as a stenosis's upstream end and store its Young-Tsai coefficients."""
+    Rv, Rt = young_tsai_coefficients(stenosis.A0, stenosis.A_s, stenosis.length, blood.mu,
+                                     blood.rho, stenosis.Kv, stenosis.Kt)
+    ep[P.E_STEN, e_up] = 1.0
+    ep[P.E_STEN_RV, e_up] = Rv
+    ep[P.E_STEN_RT, e_up] = Rt
 
 
 def probe_arrays(layout: Layout, model: Model, extra=()):

@@ -15,17 +15,20 @@ import numpy as np
 
 from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls,
-                    Vessel, Waveform)
+                    Stenosis, Vessel, Waveform)
 from .physics import characteristic_impedance
 from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, cfl_problem
 from .steady import INITIAL_STATES
 
 PORT_TYPES = ("flow", "pressure", "reflective", "thevenin", "windkessel")
-_TOP_KEYS = {"scenario", "blood", "run", "vessels", "ports", "junctions", "probes", "output"}
+_TOP_KEYS = {"scenario", "blood", "run", "vessels", "ports", "junctions", "probes", "output",
+             "stenoses"}
+_STENOSIS_KEYS = {"name", "ends", "length", "area_ratio", "A_s", "Kv", "Kt", "description"}
 _VESSEL_KEYS = {"name", "length", "A0", "radius", "A0_proximal", "A0_distal", "radius_proximal",
                 "radius_distal", "beta", "beta_proximal", "beta_distal", "E", "E_proximal",
                 "E_distal", "h", "h_proximal", "h_distal", "nu", "gamma", "cells", "cell_size",
-                "P_ext", "P_d", "A_d", "description", "start_node", "end_node"}
+                "P_ext", "P_d", "A_d", "description", "start_node", "end_node",
+                "Gamma", "Gamma_proximal", "Gamma_distal", "phi", "phi_proximal", "phi_distal"}
 _PORT_KEYS = {"name", "at", "type", "waveform", "value", "R", "P_src", "valve", "open", "Rt",
               "R1", "R2", "R_total", "C", "P_out", "P_C0", "external", "description"}
 _WAVEFORM_KEYS = {"file", "kind", "amplitude", "duration", "period", "scale", "constant", "lookup"}
@@ -131,7 +134,7 @@ def _read_vessel(source, table, k, blood):
         r.fail("A0", "missing", "give A0 [m^2] or radius [m] (or their _proximal/_distal pairs)")
     betas = _pair(r, "beta", unit="Pa/m")
     if betas:
-        if r.has("E") or r.has("h"):
+        if r.has("E") or (r.has("h") and not _pair_given(r, "phi")):
             r.fail("beta", "beta and E/h both given", "give beta [Pa/m] or the wall (E [Pa], h [m], nu)")
         beta = _linear(betas[0], betas[1], length)
     else:
@@ -155,7 +158,41 @@ def _read_vessel(source, table, k, blood):
         n = max(2, int(round(length / dz)))
     gamma = r.number("gamma", default=2.0, nonnegative=True)
     p0 = r.number("P_ext", default=0.0, unit="Pa") + r.number("P_d", default=0.0, unit="Pa")
-    return Vessel(name=name, length=length, n_cells=n, A0=A0, beta=beta, gamma=gamma, p0=p0)
+    return Vessel(name=name, length=length, n_cells=n, A0=A0, beta=beta, gamma=gamma, p0=p0,
+                  Gamma=_wall_viscosity(r, length))
+
+
+def _pair_given(r, key):
+    return any(r.has(k) for k in (key, f"{key}_proximal", f"{key}_distal"))
+
+
+def gamma_from_wall_viscosity(phi, h):
+    """Gamma = (2/3) sqrt(pi) phi h [Pa s m] from the wall viscosity phi [Pa s] and
+    thickness h [m] (Kelvin-Voigt wall, Alastruey et al. 2011)."""
+    return 2.0 / 3.0 * math.sqrt(math.pi) * phi * h
+
+
+def _wall_viscosity(r, length):
+    """z -> Gamma [Pa s m] of a Kelvin-Voigt wall (Gamma, or phi with h), or None (elastic)."""
+    gammas = _pair(r, "Gamma", positive=False, unit="Pa s m")
+    if gammas and _pair_given(r, "phi"):
+        r.fail("Gamma", "Gamma and phi both given",
+               "give Gamma [Pa s m] or the wall viscosity phi [Pa s] with h [m], not both")
+    if gammas:
+        if min(gammas) < 0.0:
+            r.fail("Gamma", f"{min(gammas)} must be >= 0", "give a non-negative Gamma [Pa s m]")
+        return _linear(gammas[0], gammas[1], length) if max(gammas) > 0.0 else None
+    phis = _pair(r, "phi", positive=False, unit="Pa s")
+    if not phis:
+        return None
+    if min(phis) < 0.0:
+        r.fail("phi", f"{min(phis)} must be >= 0", "give a non-negative wall viscosity phi [Pa s]")
+    hs = _pair(r, "h", unit="m")
+    if not hs:
+        r.fail("h", "missing (phi needs the wall thickness)",
+               "give h [m], or Gamma [Pa s m] instead of phi")
+    phi_of, h_of = _linear(*phis, length), _linear(*hs, length)
+    return lambda z: gamma_from_wall_viscosity(phi_of(z), h_of(z))
 
 
 def _check_table_period(r, t, period):
@@ -339,12 +376,19 @@ def _check_ends(source, model):
                                     f"{key[0]}:{key[1]} already used by {owner[key]}",
                                     "give each vessel end one port or one junction")
             owner[key] = f"junction {j.name!r}"
+    for k, st in enumerate(model.stenoses):
+        for key in st.ends:
+            if key in owner:
+                raise ScenarioError(source, f"stenoses[{k}].ends",
+                                    f"{key[0]}:{key[1]} already used by {owner[key]}",
+                                    "give each vessel end one port, one junction or one stenosis")
+            owner[key] = f"stenosis {st.name!r}"
     for k, v in enumerate(model.vessels):
         for end in (PROXIMAL, DISTAL):
             if (v.name, end) not in owner:
                 raise ScenarioError(source, f"vessels[{k}] ({v.name}:{end})",
                                     "this vessel end has neither a port nor a junction",
-                                    f'add a [[ports]] entry with at = "{v.name}:{end}" or list it in a junction')
+                                    f'add a [[ports]] entry with at = "{v.name}:{end}" or list it in a junction or stenosis')
     _check_connected(source, model)
     driven = [p for p in model.ports if p.kind in ("flow", "pressure", "thevenin")]
     if not driven:
@@ -362,7 +406,7 @@ def _check_connected(source, model):
             n = parent[n]
         return n
 
-    for j in model.junctions:
+    for j in list(model.junctions) + list(model.stenoses):
         first = j.ends[0][0]
         for vessel, _ in j.ends[1:]:
             parent[find(vessel)] = find(first)
@@ -388,6 +432,36 @@ def _read_junction(source, table, k, vessels):
     if len(set(parsed)) != len(parsed):
         r.fail("ends", "an end is listed twice", "list each vessel end once")
     return Junction(name=name, ends=parsed)
+
+
+def _read_stenosis(source, table, k, vessels):
+    """A [[stenoses]] entry: two ends (upstream first), length, area_ratio or A_s, Kv, Kt."""
+    r = _Reader(source, table, f"stenoses[{k}]", _STENOSIS_KEYS)
+    name = r.string("name", default=f"stenosis_{k}")
+    ends = table.get("ends")
+    if not isinstance(ends, list) or len(ends) != 2:
+        r.fail("ends", f"{ends!r} is not a list of two ends",
+               'write ends = ["upstream:distal", "downstream:proximal"]')
+    parsed = [_split_end(_Reader(source, {"end": text}, f"stenoses[{k}].ends[{m}]", {"end"}),
+                         "end", vessels) for m, text in enumerate(ends)]
+    if parsed[0] == parsed[1]:
+        r.fail("ends", "the same end is listed twice", "give two different vessel ends")
+    vessel, end = parsed[0]
+    z = np.array([0.0 if end == PROXIMAL else vessels[vessel].length])
+    A0 = float(vessels[vessel].A0(z)[0])
+    if r.has("area_ratio") and r.has("A_s"):
+        r.fail("A_s", "area_ratio and A_s both given", "give the throat area A_s [m^2] or area_ratio = A_s / A0")
+    if r.has("A_s"):
+        A_s = r.number("A_s", positive=True, unit="m^2")
+    else:
+        A_s = r.number("area_ratio", positive=True, unit="A_s / A0, e.g. 0.25 for a 75 % reduction") * A0
+    if A_s > A0:
+        key = "A_s" if r.has("A_s") else "area_ratio"
+        r.fail(key, f"the throat area {A_s:.4g} m^2 exceeds the vessel's rest area {A0:.4g} m^2",
+               "give A_s <= A0 (area_ratio in (0, 1])")
+    Kv = r.number("Kv", positive=True) if r.has("Kv") else None
+    return Stenosis(name=name, ends=parsed, length=r.number("length", positive=True, unit="m"),
+                    A0=A0, A_s=A_s, Kv=Kv, Kt=r.number("Kt", default=1.52, nonnegative=True))
 
 
 def junctions_from_nodes(source, vessel_tables, names):
@@ -507,6 +581,8 @@ def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
     _unique(source, "ports", [p.name for p in ports])
     junctions = [_read_junction(source, t, k, vessels) for k, t in enumerate(data.get("junctions", []))]
     junctions += junctions_from_nodes(source, vessel_tables, list(vessels))
+    stenoses = [_read_stenosis(source, t, k, vessels) for k, t in enumerate(data.get("stenoses", []))]
+    _unique(source, "stenoses", [s.name for s in stenoses])
     probes = [_read_probe(source, t, k, vessels) for k, t in enumerate(data.get("probes", []))]
     _unique(source, "probes", [p.name for p in probes])
     run = _read_run(source, data.get("run", {}))
@@ -517,6 +593,7 @@ def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
     plot_probes = _read_plot_probes(out, [p.name for p in probes])
     model = Model(name=head.string("name", default=Path(source).stem), blood=blood,
                   vessels=list(vessels.values()), ports=ports, junctions=junctions, probes=probes,
+                  stenoses=stenoses,
                   run=run, source=Path(source), plot_vessel=plot_vessel, plot_probes=plot_probes)
     _check_ends(source, model)
     check_names(source, model)
