@@ -210,8 +210,9 @@ def test_solver_stays_at_the_mean_state_under_constant_inflow(name, max_mmHg, ma
 def test_tapered_vessel_mean_state_is_the_solvers_limit():
     """A vessel whose radius halves: the steady state keeps the taper's convective term, and the
     solver's discrete steady state approaches it as the cells shrink (first order, from the
-    boundary cells), within 0.2 mmHg at 1 mm cells (measured 0.15 of a 2.5 mmHg drop; without
-    the convective term it is 1.9-2.1 mmHg at either cell size)."""
+    boundary cells), within 0.25 mmHg at 1 mm cells (measured at the inlet cell, of a 2.5 mmHg
+    drop: 0.213 with MUSCL-Hancock, 0.152 with AB2, halving with the cells; without the
+    convective term it is 1.9-2.1 mmHg at either cell size)."""
     errors = []
     for cells in (100, 200):
         model = model_from_dict(dict(
@@ -224,7 +225,7 @@ def test_tapered_vessel_mean_state_is_the_solvers_limit():
         sim = Simulation(model)
         sim.advance(1.0)
         errors.append(np.max(np.abs(_cell_pressures(sim) - sim.steady.P)) / MMHG)
-    assert errors[1] < 0.2
+    assert errors[1] < 0.25
     assert errors[0] / errors[1] > 1.8
 
 

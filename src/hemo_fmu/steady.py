@@ -328,14 +328,20 @@ def has_steady_state(model: Model) -> bool:
 
 def initial_state_kind(model: Model) -> str:
     """run.initial, or its default: "mean" for a periodic run with a steady state, else "rest"
-    (a transient run is a pulse into a network at rest)."""
+    (a transient run is a pulse into a network at rest; the steady solve does not yet know
+    stenoses, so a network with one starts from rest)."""
     initial = model.run.initial
+    stenosed = bool(getattr(model, "stenoses", None))
     if initial is None:
         periodic = model.run.end_time is None
-        return "mean" if periodic and has_steady_state(model) else "rest"
+        return "mean" if periodic and has_steady_state(model) and not stenosed else "rest"
     if initial not in INITIAL_STATES:
         raise SimulationError(f"run.initial = {initial!r} is not known. Fix: use one of: "
                               f"{', '.join(INITIAL_STATES)}")
+    if initial == "mean" and stenosed:
+        raise SimulationError("run.initial = 'mean': the steady mean state of a network with "
+                              "stenoses is not computed yet. Fix: use initial = \"rest\" (the "
+                              "default for such networks)")
     return initial
 
 

@@ -25,6 +25,7 @@ BASE_UNITS = {
     "m2": {"m": 2},
     "kg/m3": {"kg": 1, "m": -3},
     "Pa.s": {"kg": 1, "m": -1, "s": -1},
+    "Pa.s.m": {"kg": 1, "s": -1},  # the Kelvin-Voigt wall coefficient Gamma
     "1": {},
 }
 
@@ -39,7 +40,8 @@ DISPLAY_UNITS = {
 }
 
 # spellings used in older text -> the table's name
-_ALIASES = {"Pa s m^-3": "Pa.s/m3", "Pa s": "Pa.s", "m^3/s": "m3/s", "m^3": "m3"}
+_ALIASES = {"Pa s m^-3": "Pa.s/m3", "Pa s": "Pa.s", "m^3/s": "m3/s", "m^3": "m3",
+            "Pa s m": "Pa.s.m"}
 
 
 def si_unit(name: str) -> str:
