@@ -77,6 +77,20 @@ def test_bad_parameter_at_initialisation_names_itself(fmus):
     inst.fmu.freeInstance()
 
 
+def test_heart_period_zero_is_named_at_initialisation(fmus):
+    """A zero cardiac period is refused by name at exitInitializationMode (it used to pass and
+    die later as a division by zero inside fmi2GetReal)."""
+    from fmpy.fmi1 import FMICallException
+
+    from hemo_fmu.fmu.host import FmuInstance
+
+    inst = FmuInstance(fmus["heart"], "period-zero")
+    with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
+        inst.initialize(period=0.0)
+    assert any("period" in m[2] and "positive" in m[2] and m[0] == "error" for m in inst.messages)
+    inst.fmu.freeInstance()
+
+
 def test_errors_reach_the_host_with_logging_off_other_messages_need_it(fmus):
     from hemo_fmu.fmu.host import FmuInstance
 

@@ -313,7 +313,7 @@ class HeartAdapter(UnitAdapter):
         self._add("V_lv", "output", "continuous", getter=lambda: self.heart.V_lv,
                   description="left-ventricular volume", unit="m3")
         self._add("E_lv", "output", "continuous",
-                  getter=lambda: self.heart.elastance(self.heart.t),
+                  getter=lambda: self.heart.params.check() or self.heart.elastance(self.heart.t),
                   description="left-ventricular elastance", unit="Pa/m3")
         self._add("Q_mv", "output", "continuous", getter=lambda: self.heart.state.Q_mv,
                   description="step-mean mitral flow of the last step", unit="m3/s")
@@ -327,6 +327,7 @@ class HeartAdapter(UnitAdapter):
                  f"E_max {params.E_max:.4g} Pa/m3")
 
     def initialize(self):
+        self.heart.params.check()  # e.g. period = 0: named here, not a division by zero later
         self.heart.reset()
         self.heart.state.t = self.start_time
 
