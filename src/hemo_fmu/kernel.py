@@ -726,6 +726,17 @@ def _viscous_apply(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, out):
 
 
 @numba.njit(cache=True, inline="always")
+def _back_substitute(Q, c, d, s, n):
+    """The Thomas algorithm's back substitution: Q[i] = d[i] - c[i] Q[i+1] over one vessel."""
+    q_next = d[s + n - 1]
+    Q[s + n - 1] = q_next
+    for j in range(n - 2, -1, -1):
+        i = s + j
+        q_next = d[i] - c[i] * q_next
+        Q[i] = q_next
+
+
+@numba.njit(cache=True, inline="always")
 def _viscous_solve(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, rhs_add, cw):
     """Q <- (I - h L)^{-1} (Q + rhs_add) in vessel v, with the ends' flows UbQ (Dirichlet).
 
@@ -765,12 +776,7 @@ def _viscous_solve(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, rhs_add, cw):
         cw[i] = c_prev
         rhs_add[i] = d_prev
         nu_m = nu_p
-    q_next = rhs_add[s + n - 1]
-    Q[s + n - 1] = q_next
-    for j in range(n - 2, -1, -1):
-        i = s + j
-        q_next = rhs_add[i] - cw[i] * q_next
-        Q[i] = q_next
+    _back_substitute(Q, cw, rhs_add, s, n)
 
 
 @numba.njit(cache=True, inline="always")
@@ -814,12 +820,7 @@ def _viscous_cn_vessel(v, A, Q, UbA, qb_exp, qb_imp, cp, fp, vstart, vn, rho, h,
         dw[i] = d_prev
         nu_m = nu_p
         q_left = q
-    q_next = dw[s + n - 1]
-    Q[s + n - 1] = q_next
-    for j in range(n - 2, -1, -1):
-        i = s + j
-        q_next = dw[i] - cw[i] * q_next
-        Q[i] = q_next
+    _back_substitute(Q, cw, dw, s, n)
 
 
 @numba.njit(cache=True, inline="always")
