@@ -102,12 +102,17 @@ def test_ecos_command_line_runs_a_bundled_system_like_hemo_cosim(ecos, system_fo
 
 
 def test_ecos_survives_an_fmu_whose_python_packages_are_missing(ecos, system_folder, tmp_path):
-    """The FMU records no site-packages and a libpython that does not exist: the binary
-    either finds no Python or one without hemo_fmu; fmi2Instantiate fails with a message."""
+    """The FMU records no site-packages and a libpython that does not exist, and its own copy
+    of hemo_fmu is taken out: whatever Python the binary then finds (none, or one of this
+    machine's), the slave cannot be imported; fmi2Instantiate fails with a message and the
+    host lives on.  (With the code copy in place a Python with numpy alone can host the
+    heart, so only the missing copy makes the failure certain on every machine.)"""
     root, _ = system_folder
     fmu = tmp_path / "heart.fmu"
     with zipfile.ZipFile(root / "resources" / "heart.fmu") as old, zipfile.ZipFile(fmu, "w") as new:
         for info in old.infolist():
+            if info.filename.startswith("resources/_hemo_fmu_"):
+                continue  # the FMU's own copy of the package
             data = old.read(info)
             if info.filename == "resources/python_runtime.txt":
                 data = b"version=3.11\nlibpython=/nonexistent/libpython3.11.so.1.0\nhome=/nonexistent\n"
@@ -116,5 +121,5 @@ def test_ecos_survives_an_fmu_whose_python_packages_are_missing(ecos, system_fol
     assert done.returncode >= 0, f"ecos died of signal {-done.returncode}"
     output = done.stdout + done.stderr
     assert "fmi2Instantiate failed" in output
-    # no Python found, or one without the FMU's packages (numpy, scipy, numba: "lacks ...")
+    # no Python found, or one without the FMU's packages
     assert any(m in output for m in ("No module named", "no Python runtime", " lacks "))
