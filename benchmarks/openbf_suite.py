@@ -58,13 +58,17 @@ def measure(name, threads=1, integrator=None, repeats=3):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("models", nargs="*", default=list(MODELS), choices=[[], *MODELS])
+    parser.add_argument("models", nargs="*", metavar="MODEL",
+                        help=f"some of {', '.join(MODELS)} (default: all)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--integrator", default=None, help="default: the solver's default")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     os.environ.setdefault("NUMBA_NUM_THREADS", str(max(1, args.threads)))
     print(f"openBF benchmark models, {args.threads} thread(s), best of {args.repeats} whole runs")
+    unknown = sorted(set(args.models) - set(MODELS))
+    if unknown:
+        parser.error(f"unknown model(s) {unknown}; choose from {list(MODELS)}")
     for name in args.models or list(MODELS):
         m = measure(name, args.threads, args.integrator, args.repeats)
         ref = f"{m['openbf']:.3f} s" if m["openbf"] else "  (none)"
