@@ -66,7 +66,11 @@ def runs_through(name, integrator, cfl):
 def measure(integrator):
     linear = blowup = None
     for cfl in CFLS[integrator]:
-        growth = perturbation_growth(integrator, cfl)
+        try:
+            growth = perturbation_growth(integrator, cfl)
+        except HemoError as exc:  # the smooth pulse itself blew up
+            print(f"{integrator:8s} CFL {cfl:.2f}: the smooth pulse fails ({str(exc).split(' at ')[0]})")
+            break
         cases = [(name, *runs_through(name, integrator, cfl)) for name in ("single_vessel", "cca")]
         stable = all(ok for _, ok, _ in cases)
         print(f"{integrator:8s} CFL {cfl:.2f}: 1e-15 perturbation -> {growth:10.3g} eps*A0 "
