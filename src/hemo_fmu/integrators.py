@@ -7,8 +7,9 @@ reader, the openBF import, the tree FMU and the simulation all ask here.
   reconstructed edge states are advanced half a step with the cell's own flux
   difference and source, the Rusanov fluxes of those time-centred states update the
   cells. Second order in space and time with one flux evaluation per step; for
-  linear advection with minmod slopes it is TVD up to Courant number 1, and the
-  measured limit of the full scheme (benchmarks/cfl_limit.py) allows the default 0.9.
+  linear advection with minmod slopes it is TVD up to Courant number 1. Measured on
+  the full scheme (benchmarks/cfl_limit.py): a 1e-15 perturbation stays at round-off
+  up to CFL 1.0 and grows at 1.05, a smooth pulse blows up at 1.1; 0.9 keeps a margin.
 * ``ab2``: the method reference's second-order Adams-Bashforth on the semi-discrete
   rates (started by one Heun step). Where minmod picks the upwind slope the scheme is
   locally semi-discrete Beam-Warming, whose grid-scale eigenvalue is -4 c/dz, and AB2
