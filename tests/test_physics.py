@@ -26,7 +26,7 @@ def test_invariants_inverse_is_exact(A, beta, frac):
 @settings(deadline=None)  # the first call compiles the kernel: a wall-clock deadline is flaky
 @given(areas, betas)
 def test_compiled_inverse_matches_errata_formula(A, beta):
-    # ERRATA item 1: A = (W1 - W2)^4 / 1024 (rho/beta)^2 (the printed /4 form is off by 4)
+    # A = (W1 - W2)^4 / 1024 (rho/beta)^2 (the review's printed /4 form is off by 4)
     W1, W2 = physics.invariants(A, 0.0, beta, RHO)
     assert math.isclose(physics.area_from_invariants(W1, W2, beta, RHO), A, rel_tol=1e-12)
     assert not math.isclose(((W1 - W2) / 4) ** 4 * (RHO / beta) ** 2, A, rel_tol=0.5)

@@ -172,7 +172,7 @@ def test_cli_hook_exit_codes_and_outputs(tmp_path, capsys):
     from hemo_fmu.study.cli import add_study_arguments, study_main
     parser = argparse.ArgumentParser(prog="hemo-fmu")
     sub = parser.add_subparsers(dest="command")
-    add_study_arguments(sub.add_parser("study"))  # as the lead wires it into hemo_fmu.cli
+    add_study_arguments(sub.add_parser("study"))  # as hemo_fmu.cli wires it
     path = _study(tmp_path, "cli", GRID, run='cell_size = 4.0e-3\nmax_cycles = 1\n')
     out = tmp_path / "out"
     argv = ["study", str(path), "--out", str(out), "--workers", "0", "--no-progress"]

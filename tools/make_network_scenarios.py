@@ -1,12 +1,14 @@
 """Write scenarios/sherwin55.toml and scenarios/circle_of_willis.toml from the review's tables.
 
 A maintenance tool, not needed at run time: the TOML files it writes are the
-deliverable and are committed.  It reads the two longtables of the method
-reference (../shared/reference/one_d_blood_flow_review.tex, labels
-"tab:full artery" and "tab:circle of willis"), converts them to SI as ERRATA
-item 7 says, and writes the topology of NETWORKS.md as explicit [[junctions]].
+deliverable and are committed.  It reads the two longtables of the review's LaTeX
+source (labels "tab:full artery" and "tab:circle of willis"; the source is not part of
+this repository, give its path), converts them to SI (the tables give beta in 1e8 Pa/m,
+lengths and A0 in cm and cm^2, the circle of Willis' TOTAL peripheral resistance in
+1e9 Pa s m^-3), and writes the topology of the review's (lost) network figures, below as
+data, as explicit [[junctions]].
 
-    python tools/make_network_scenarios.py [path/to/one_d_blood_flow_review.tex]
+    python tools/make_network_scenarios.py path/to/one_d_blood_flow_review.tex
 
 It also prints every disagreement between the circle-of-Willis table and
 openBF's circle_of_willis.yaml (scenarios/data/alastruey2007_circle_of_willis/).
@@ -19,11 +21,10 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_TEX = ROOT.parent / "shared" / "reference" / "one_d_blood_flow_review.tex"
 INLET = "data/alastruey2007_circle_of_willis/circle_of_willis_inlet.dat"
 COW_YAML = ROOT / "scenarios" / "data" / "alastruey2007_circle_of_willis" / "circle_of_willis.yaml"
 
-# NETWORKS.md, "55-artery systemic network": p -> d1 + d2
+# the 55-artery systemic network: parent -> daughter 1 + daughter 2
 SHERWIN_JUNCTIONS = [
     (1, 2, 3), (3, 4, 5), (4, 6, 7), (7, 8, 9), (9, 10, 11), (5, 12, 13), (2, 14, 15),
     (15, 16, 17), (14, 18, 19), (19, 20, 21), (21, 22, 23), (23, 24, 25), (18, 26, 27),
@@ -34,7 +35,7 @@ SHERWIN_JUNCTIONS = [
 SHERWIN_TERMINALS = [6, 8, 10, 11, 12, 13, 16, 17, 20, 22, 24, 25, 26, 31, 32, 33, 34, 36, 38,
                      40, 45, 47, 48, 49, 51, 53, 54, 55]
 
-# NETWORKS.md, "33-vessel circle of Willis": (parents, daughters)
+# the 33-vessel circle of Willis: (parents, daughters)
 COW_JUNCTIONS = [
     ((1,), (2, 3), "aortic root"),
     ((2,), (4, 5), "arch I -> arch II + L common carotid"),
@@ -155,8 +156,8 @@ def write_sherwin55(tex, path):
     comment = (
         "# The review's 55-artery systemic network (Kim & Tithof, table \"full artery\", after\n"
         "# Sherwin et al. 2003), reflective outlets with the table's R_t, topology of\n"
-        "# ../shared/reference/NETWORKS.md (27 bifurcations, written out as [[junctions]]).\n"
-        "# Units converted to SI as ERRATA item 7 says: lengths cm -> m, A0 cm^2 -> m^2,\n"
+        "# the review's lost figure (27 bifurcations, written out as [[junctions]]).\n"
+        "# Units converted to SI (the table's units): lengths cm -> m, A0 cm^2 -> m^2,\n"
         "# beta in 1e8 Pa/m -> Pa/m (ascending aorta 0.023 -> 2.3e6 Pa/m).\n"
         "# Inflow: the review gives none for this network; we use the aortic-root flow of\n"
         "# Alastruey et al. 2007 from openBF's circle-of-Willis model\n"
@@ -199,10 +200,10 @@ def write_circle_of_willis(tex, path):
     comment = (
         "# The review's 33-vessel aorta + circle of Willis (Kim & Tithof, table \"circle of willis\",\n"
         "# after Alastruey et al. 2007), 3-element Windkessel outlets, topology of\n"
-        "# ../shared/reference/NETWORKS.md (written out as [[junctions]]; the circle is a loop).\n"
+        "# the review's lost figure (written out as [[junctions]]; the circle is a loop).\n"
         "# Units converted to SI: lengths, radii and wall thickness cm -> m, E in 1e6 Pa -> Pa,\n"
-        "# beta = sqrt(pi) h E / (A0 (1 - nu^2)) with nu = 0.5 (ERRATA item 7).\n"
-        "# Windkessels (ERRATA item 7): the table's resistance (1e9 Pa s m^-3) is the TOTAL\n"
+        "# beta = sqrt(pi) h E / (A0 (1 - nu^2)) with nu = 0.5, A0 = pi r0^2.\n"
+        "# Windkessels: the table's resistance (1e9 Pa s m^-3) is the TOTAL\n"
         "# peripheral resistance R_total; R1 is left at its default rho c0 / A0 of the outlet\n"
         "# and R2 = R_total - R1; C in 1e-10 m^3/Pa.\n"
         "# rho = 1060 kg/m^3, mu = 4 mPa s, gamma = 9 (the flat profile openBF uses for this model).\n"
@@ -210,7 +211,7 @@ def write_circle_of_willis(tex, path):
         f"# {INLET}.\n"
         "# Cells of 1 mm (cell_size = 1e-3); the ACoA (3 mm) gets 3 cells, the 5 mm vessels 5.\n"
         "# Probes v1..v33 sit at every vessel's midpoint, named after the table's numbers.\n"
-        "# PCoA orientation (19, 20) as NETWORKS.md: from the ICA node to the PCA node\n"
+        "# PCoA orientation (19, 20): from the ICA node to the PCA node\n"
         "# (openBF's YAML points them the other way; same network, flow sign flipped).\n"
         "# Generated by tools/make_network_scenarios.py; edit either, they are plain data.")
     out = [_header("circle_of_willis", "33-vessel aorta and circle of Willis (Alastruey et al. 2007)",
@@ -279,7 +280,7 @@ def compare_with_openbf_yaml(tex):
                 notes.append(f"vessel {n}: key 'gamma profile' (openBF reads 'gamma_profile')")
         if r["R"] is not None and "R2" not in v:
             notes.append(f"vessel {n}: YAML gives R1 (total) without R2")
-    # topology: parents/daughters per node in the YAML vs NETWORKS.md
+    # topology: parents/daughters per node in the YAML vs the tables above
     def graph(nodes):
         out = set()
         for node in {sn for sn, _ in nodes.values()} | {tn for _, tn in nodes.values()}:
@@ -292,7 +293,7 @@ def compare_with_openbf_yaml(tex):
     ours = {(frozenset(p), frozenset(d)) for p, d, _ in COW_JUNCTIONS}
     theirs = graph(ynodes)
     for j in sorted(ours - theirs, key=str):
-        notes.append(f"junction only in NETWORKS.md: {sorted(j[0])} -> {sorted(j[1])}")
+        notes.append(f"junction only in the tables above: {sorted(j[0])} -> {sorted(j[1])}")
     for j in sorted(theirs - ours, key=str):
         notes.append(f"junction only in the YAML: {sorted(j[0])} -> {sorted(j[1])}")
     flipped = {n: (tn, sn) if n in (19, 20) else (sn, tn) for n, (sn, tn) in ynodes.items()}
@@ -302,7 +303,9 @@ def compare_with_openbf_yaml(tex):
 
 
 def main(argv):
-    tex = Path(argv[1] if len(argv) > 1 else DEFAULT_TEX).read_text()
+    if len(argv) < 2:
+        sys.exit("usage: python tools/make_network_scenarios.py path/to/one_d_blood_flow_review.tex")
+    tex = Path(argv[1]).read_text()
     write_sherwin55(tex, ROOT / "scenarios" / "sherwin55.toml")
     write_circle_of_willis(tex, ROOT / "scenarios" / "circle_of_willis.toml")
     print("wrote scenarios/sherwin55.toml, scenarios/circle_of_willis.toml")

@@ -106,7 +106,7 @@ def _rusanov_face(aL, qL, aR, qR, beta, rho):
     cR = math.sqrt(k * sR)
     uL = qL / aL
     uR = qR / aR
-    # spectral radius max(|u| + c) of both sides (ERRATA item 4)
+    # spectral radius max(|u| + c) of both sides (the review's u + c is it only while u >= 0)
     lam = max(abs(uL) + cL, abs(uR) + cR)
     margin = min(cL - abs(uL), cR - abs(uR))
     fa = 0.5 * (qL + qR) - 0.5 * lam * (aR - aL)

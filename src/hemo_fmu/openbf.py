@@ -76,7 +76,7 @@ network (one entry per vessel)
                             R2 = R1 - Z0 but keeps R1 itself in series, which would make the
                             total 2 R1 - Z0 and contradict its docs' "R1 peripheral
                             resistance"; we follow the documented meaning, which is also
-                            ERRATA item 7's reading of the same model)
+                            the review's reading of the same model's table)
     inlet_impedance_matching  false: R1 as given.  true: R1 = Z0 at the rest area and
                             R2 = R1 + R2 - Z0 (total kept).  openBF re-matches R1 to the
                             current area every step; here it is matched once, at rest

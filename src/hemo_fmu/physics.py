@@ -7,7 +7,7 @@ all call (numba inlines them), and that plain Python code can call too.
 Units are SI throughout: A [m^2], Q [m^3/s], P [Pa], beta [Pa/m], rho [kg/m^3].
 
 Tube law (review eq. "constitutive pressure", with the optional reference
-state of ERRATA item 8 folded into the offset ``p0``)::
+state of the review's benchmark (pressure P_d at area A_d) folded into the offset ``p0``)::
 
     P = p0 + beta * (sqrt(A) - sqrt(A0)),     p0 = P_ext + P_d
 
@@ -46,7 +46,8 @@ def wave_speed(A, beta, rho):
 
 @numba.njit(cache=True, inline="always")
 def area_from_invariants(w_out, w_in, beta, rho):
-    """Exact inverse of the invariants for the area (ERRATA item 1).
+    """Exact inverse of the invariants for the area (the review prints it 4 times too large: its
+    earlier form with 1024 is the right one).
 
     With W1 = u + 4c and W2 = u - 4c, 4c = (W1 - W2)/2 and c = k A^(1/4),
     k = sqrt(beta/(2 rho)), so A = (W1 - W2)^4 / 1024 * (rho/beta)^2.
@@ -68,7 +69,7 @@ def beta_from_wall(E, h, A0, nu=0.5):
 
 
 def friction_coefficient(gamma, mu, rho):
-    """K_R = 2 pi (gamma + 2) mu / rho [m^2/s] (ERRATA item 6)."""
+    """K_R = 2 pi (gamma + 2) mu / rho [m^2/s] for the profile gamma (8 pi mu / rho at gamma = 2)."""
     return 2.0 * math.pi * (gamma + 2.0) * mu / rho
 
 
@@ -80,6 +81,6 @@ def invariants(A, Q, beta, rho):
 
 
 def state_from_invariants(W1, W2, beta, rho):
-    """(A, Q) from (W1, W2): the exact inverse (ERRATA item 1)."""
+    """(A, Q) from (W1, W2): the exact inverse (see area_from_invariants)."""
     A = (W1 - W2) ** 4 / 1024.0 * (rho / beta) ** 2
     return A, A * 0.5 * (W1 + W2)

@@ -2,7 +2,7 @@
 built directly in Python, and signal measures (arrival times, forward/backward waves).
 
 Every analytic quantity here is computed from the formulas of the method reference
-(one_d_blood_flow_review.tex with ERRATA.md), written out again with numpy rather than
+(the review, with its corrected inverse of the invariants), written out again with numpy rather than
 taken from hemo_fmu.physics, so that a mistake in the package cannot cancel itself out.
 """
 from __future__ import annotations
@@ -57,7 +57,7 @@ def load(name: str) -> Model:
 
 # --------------------------------------------------------------------------- analytic constants
 def wave_speed(A, beta, rho):
-    """Moens-Korteweg c = sqrt(beta sqrt(A) / (2 rho)) [m/s] (review, ERRATA notation)."""
+    """Moens-Korteweg c = sqrt(beta sqrt(A) / (2 rho)) [m/s] (review notation)."""
     return math.sqrt(beta * math.sqrt(A) / (2.0 * rho))
 
 

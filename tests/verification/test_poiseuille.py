@@ -16,7 +16,7 @@ Tolerance: 1 % (the brief) on the drop between the end probes and between the
 interior probes at L/4 and 3L/4.  Also checked: the flow is uniform along the tube
 (steady state reached) to 1e-4.
 
-ERRATA item 6 generalises the friction to K_R = 2 pi (gamma + 2) mu / rho; the same
+For any velocity profile the friction is K_R = 2 pi (gamma + 2) mu / rho; the same
 steady drop with gamma = 9 is (gamma + 2)/4 = 11/4 times the Poiseuille one.
 """
 from __future__ import annotations
@@ -79,7 +79,7 @@ def test_poiseuille_pressure_drop(outlet_kind):
 
 
 def test_friction_scales_with_profile_coefficient():
-    """K_R = 2 pi (gamma + 2) mu / rho (ERRATA 6): gamma = 9 gives 11/4 of the gamma = 2 drop."""
+    """K_R = 2 pi (gamma + 2) mu / rho (profile gamma): gamma = 9 gives 11/4 of the gamma = 2 drop."""
     s = _steady("windkessel", gamma=9.0)
     A = s["pm"][2]
     dP_theory = 2.0 * math.pi * (9.0 + 2.0) * MU * L * Q / A ** 2

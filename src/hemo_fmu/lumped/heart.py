@@ -55,18 +55,18 @@ from .units import ML, MMHG, MMHG_PER_ML, MMHG_S_PER_ML
 class HeartParameters:
     """Parameters of the left heart, SI units.  Every default names its source.
 
-    Ventricular elastance and timing (issue #4's lumped-check starting point,
+    Ventricular elastance and timing (the project's lumped-check starting point,
     which gave 120/80 mmHg and 5.1 L/min):
 
-    * ``period`` = 0.8 s (75 beats/min): issue #4.
+    * ``period`` = 0.8 s (75 beats/min).
     * ``m1`` = 1.32, ``m2`` = 27.4, ``tau1`` = 0.269 T, ``tau2`` = 0.452 T: the
       double-Hill activation of Stergiopulos N, Meister J-J, Westerhof N,
       "Determinants of stroke volume and systolic and diastolic aortic
-      pressure", Am J Physiol 1996;270:H2050-H2059 (coefficients as given in
-      issue #4).  ``tau1``/``tau2`` are stored as fractions of the period.
-    * ``E_max`` = 2.6 mmHg/mL, ``E_min`` = 0.08 mmHg/mL, ``V0`` = 10 mL: issue #4.
+      pressure", Am J Physiol 1996;270:H2050-H2059 (the published
+      coefficients).  ``tau1``/``tau2`` are stored as fractions of the period.
+    * ``E_max`` = 2.6 mmHg/mL, ``E_min`` = 0.08 mmHg/mL, ``V0`` = 10 mL: the starting point.
     * ``P_la_default`` = 10 mmHg (the start value of the P_la input): calibrated
-      by ``lumped_check``, deviating from issue #4's 8 mmHg.  With E_min = 0.08
+      by ``lumped_check``, deviating from the starting point's 8 mmHg.  With E_min = 0.08
       mmHg/mL the relaxed ventricle fills to at most V0 + P_la/E_min, i.e. 110 mL
       at 8 mmHg; the stroke volume is then bounded by about
       P_la/E_min - P_es/E_max = 100 - 36 = 64 mL, and the lumped check gives

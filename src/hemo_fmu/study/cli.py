@@ -1,6 +1,6 @@
 """The ``hemo-fmu study`` command: a thin shell over ``run_study``.
 
-Wiring into hemo_fmu.cli (the lead's file)::
+Wiring into hemo_fmu.cli::
 
     from .study.cli import add_study_arguments, study_main
     p = subparsers.add_parser("study", help="run a parameter study on Dask")
