@@ -152,13 +152,13 @@ _HOST = textwrap.dedent("""
 @pytest.mark.parametrize("case, reason", [("tampered", "SHA-256"), ("truncated", "SHA-256"),
                                           ("foreign", "not to this FMU")])
 def test_fmu_refuses_bad_state_bytes_with_a_status_and_the_reason(fmus, case, reason):
-    """Through fmpy: fmi2DeSerializeFMUstate returns a non-OK status and logs why.  (pythonfmu
-    0.7.0's binary reports a Python exception as fmi2Fatal; the project's own FMI layer as
-    fmi2Error.)  In a subprocess: pythonfmu 0.7.0's binary is not safe to free after that."""
+    """Through fmpy: fmi2DeSerializeFMUstate returns fmi2Error (the project's FMU binary turns
+    the refusal, a Python exception, into fmi2Error, not fmi2Fatal: the instance lives on) and
+    logs why.  In a subprocess, so that a crash would show as a failure of this test only."""
     out = subprocess.run([sys.executable, "-c", _HOST, str(fmus["heart"]), str(fmus["windkessel"]), case],
                          capture_output=True, text=True, timeout=300)
     line = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
     assert line, out.stdout + out.stderr
     result = json.loads(line[-1])
-    assert result["status"] in ("error", "fatal")
+    assert result["status"] == "error", result
     assert any(reason in m for m in result["log"]), result["log"]
