@@ -542,7 +542,7 @@ def _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
     dt1 = 1e300
     for v in range(vstart.shape[0]):
         lam = lam_v[v]
-        if not (lam > 0.0):
+        if not (lam > 0.0 and lam < 1e300):  # NaN, unhealthy (-1) or infinite
             _locate_bad_cell(A, Q, cp, rho, info)
             return 0.0
         d = cp[C_DZ, vstart[v]] / lam
@@ -603,18 +603,11 @@ def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
 
 
 @numba.njit(cache=True)
-def _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, info):
+def _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
     """Courant-1 time step of the current cells and boundary states (the first Hancock step)."""
-    dt1 = 1e300
     for v in range(vstart.shape[0]):
-        lam = _cell_speed_max(A, Q, UbA, UbQ, cp, vstart[v], vn[v], 2 * v, rho)
-        if not (lam > 0.0 and lam < 1e300):
-            _locate_bad_cell(A, Q, cp, rho, info)
-            return 0.0
-        d = cp[C_DZ, vstart[v]] / lam
-        if d < dt1:
-            dt1 = d
-    return dt1
+        lam_v[v] = _cell_speed_max(A, Q, UbA, UbQ, cp, vstart[v], vn[v], 2 * v, rho)
+    return _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info)
 
 
 # ---------------------------------------------------------------- AB2
@@ -923,7 +916,8 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
         t = clock[0]
         if integrator == INT_HANCOCK:
             if clock[3] == 0.0:
-                clock[4] = _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, info)
+                clock[4] = _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, work[18],
+                                                 info)
                 if clock[4] == 0.0:
                     return info[1]
                 clock[3] = 1.0
