@@ -247,3 +247,22 @@ def test_the_wheel_carries_the_bundled_scenarios(tmp_path):
     for rel in ("cca.toml", "sherwin55.toml", "study_cca.toml", "heart_aortic_bifurcation.ssd",
                 "data/boileau2015_cca/cca_inlet.dat", "data/alastruey2007_circle_of_willis/circle_of_willis.yaml"):
         assert f"hemo_fmu/scenarios/{rel}" in names, rel
+
+
+def test_remove_ours_deletes_only_what_hemo_fmu_wrote(tmp_path):
+    """The one function every result deletion goes through refuses a folder of the user's."""
+    from hemo_fmu.outputs import remove_ours, write_marker
+
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "notes.txt").write_text("keep")
+    assert remove_ours(user, "run") is False and (user / "notes.txt").read_text() == "keep"
+    ours = tmp_path / "ours"
+    ours.mkdir()
+    write_marker(ours, "run")
+    (ours / "probes.csv").write_text("t\n")
+    assert remove_ours(ours) is True and not ours.exists()
+    old = tmp_path / "old"  # a result from before the marker, recognised by its files
+    old.mkdir()
+    (old / "summary.json").write_text("{}")
+    assert remove_ours(old, "run") is True and not old.exists()

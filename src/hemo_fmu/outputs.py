@@ -167,6 +167,20 @@ def _siblings(out: Path, tag: str):
                   key=lambda q: q.stat().st_mtime)
 
 
+def remove_ours(folder: Path, kind=None) -> bool:
+    """Delete ``folder`` only if hemo-fmu wrote it: it carries the marker, or holds nothing
+    but an earlier ``kind`` result (from before the marker), or nothing at all.  Every
+    deletion of a result folder goes through here; returns whether it was removed."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return False
+    entries = {e.name for e in folder.iterdir()}
+    if _marker_kind(folder) or not entries or (kind and _earlier_result(kind, entries)):
+        shutil.rmtree(folder, ignore_errors=True)
+        return True
+    return False
+
+
 def clean_leftovers(out, report=None) -> list:
     """Remove what a killed run left beside ``out`` (only folders carrying our marker).
 
@@ -180,7 +194,7 @@ def clean_leftovers(out, report=None) -> list:
         lines.append(f"restored the previous result in {out} (a run was killed while replacing it)")
         olds = olds[:-1]
     for q in _siblings(out, "partial") + olds:
-        shutil.rmtree(q, ignore_errors=True)
+        remove_ours(q)
         lines.append(f"removed {q.name}, left beside {out} by a run that was stopped")
     for line in lines:
         if report:
@@ -207,7 +221,7 @@ def swap_in(tmp: Path, out: Path):
         os.replace(out, old)
     os.replace(tmp, out)
     if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+        remove_ours(old, _marker_kind(out))
 
 
 # ---------------------------------------------------------------------- single output files

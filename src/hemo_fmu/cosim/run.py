@@ -27,7 +27,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import signal
 import sys
 import threading
@@ -292,7 +291,8 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSys
             from .plots import plot_results
             plot_results(result, out / "results.png")
     if previous is not None:  # the new result is written: the old one goes
-        shutil.rmtree(previous, ignore_errors=True)
+        from ..outputs import remove_ours
+        remove_ours(previous, "cosim")
     if error is not None:
         raise error
     return result
