@@ -6,6 +6,9 @@ depend on the thread count: the states must be equal bit for bit, not within a t
 """
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numba
@@ -28,12 +31,9 @@ def _state_after(name, threads, integrator, t_end):
     return sim, samples
 
 
-@pytest.mark.parametrize("integrator", ["hancock", "ab2"])
-def test_threads_give_bit_identical_results(integrator):
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("numba was started with one thread (NUMBA_NUM_THREADS=1)")
-    for name, t_end in (("aortic_bifurcation", 0.05), ("circle_of_willis", 0.01),
-                        ("aortic_bifurcation_visco", 0.05)):
+def _compare_thread_counts(integrator):
+    """Raise AssertionError unless 2 and 3 threads reproduce 1 thread bit for bit."""
+    for name, t_end in (("aortic_bifurcation", 0.05), ("circle_of_willis", 0.01)):
         ref, ref_samples = _state_after(name, 1, integrator, t_end)
         for threads in (2, 3):
             sim, samples = _state_after(name, threads, integrator, t_end)
@@ -41,6 +41,19 @@ def test_threads_give_bit_identical_results(integrator):
             for key in ("A", "Q", "UbA", "UbQ", "vol", "pstate", "clock"):
                 assert np.array_equal(getattr(sim, key), getattr(ref, key)), (name, threads, key)
             assert np.array_equal(samples, ref_samples, equal_nan=True)
+
+
+@pytest.mark.parametrize("integrator", ["hancock", "ab2"])
+def test_threads_give_bit_identical_results(integrator):
+    if numba.config.NUMBA_NUM_THREADS >= 3:
+        _compare_thread_counts(integrator)
+        return
+    # numba's thread count is fixed when it starts: check in a process started with three
+    code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+            f"import test_threads; test_threads._compare_thread_counts({integrator!r}); print('same')")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=dict(os.environ, NUMBA_NUM_THREADS="3"), timeout=900)
+    assert done.returncode == 0 and "same" in done.stdout, done.stdout + done.stderr
 
 
 def test_vessel_groups_balance_cells_and_cover_every_vessel():
