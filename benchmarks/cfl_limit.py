@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from hemo_fmu import HemoError, integrators, load_scenario
+from hemo_fmu.profiles import Linear
 from hemo_fmu.model import (DISTAL, PROXIMAL, Blood, Model, Port, RunControls, Vessel,
                             Waveform)
 from hemo_fmu.simulation import Simulation
@@ -39,8 +40,7 @@ def perturbation_growth(integrator, cfl, n_cells=1200):
         t = np.linspace(0.0, 0.1, 20001)
         q = scale * 2e-5 * np.sin(math.pi * t / 0.1) ** 2
         wf = Waveform("table", times=np.append(t, 100.0), values=np.append(q, 0.0))
-        vessel = Vessel("v", 0.75, n_cells, lambda z: np.full(np.shape(z), A0),
-                        lambda z: np.full(np.shape(z), BETA), gamma=2.0)
+        vessel = Vessel("v", 0.75, n_cells, Linear.uniform(A0), Linear.uniform(BETA), gamma=2.0)
         model = Model("pulse", Blood(1060.0, 0.0), [vessel],
                       [Port("in", "v", PROXIMAL, "flow", waveform=wf),
                        Port("out", "v", DISTAL, "reflective", Rt=0.0)],

@@ -22,6 +22,7 @@ import pytest
 from hemo_fmu import Simulation, load_scenario
 from hemo_fmu.errors import ScenarioError, SimulationError
 from hemo_fmu.model import Blood, Model, Port, RunControls, Vessel, Waveform
+from hemo_fmu.profiles import Linear
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
@@ -152,8 +153,7 @@ def test_state_turning_nan_mid_run():
 
 def test_cfl_above_limit_in_a_python_model():
     """A Model built in Python (no scenario reader) is checked by Simulation itself."""
-    vessel = Vessel("v", 0.1, 50, lambda z: np.full(np.shape(z), 2e-5),
-                    lambda z: np.full(np.shape(z), 2e7))
+    vessel = Vessel("v", 0.1, 50, Linear.uniform(2e-5), Linear.uniform(2e7))
     ports = [Port("in", "v", "proximal", "flow", waveform=Waveform("constant", amplitude=1e-6)),
              Port("out", "v", "distal", "reflective", Rt=0.0)]
     model = Model("m", Blood(), [vessel], ports, run=RunControls(end_time=0.1, cfl=0.95))

@@ -90,8 +90,8 @@ def test_tree_fmu_scenarios_keep_the_base_geometry(variant, base):
     assert [v.name for v in a.vessels] == [v.name for v in b.vessels]
     for va, vb in zip(a.vessels, b.vessels):
         assert (va.length, va.n_cells, va.gamma, va.p0) == (vb.length, vb.n_cells, vb.gamma, vb.p0)
-        assert np.array_equal(va.A0(z * va.length), vb.A0(z * vb.length))
-        assert np.array_equal(va.beta(z * va.length), vb.beta(z * vb.length))
+        assert np.array_equal(va.A0_at(z * va.length), vb.A0_at(z * vb.length))
+        assert np.array_equal(va.beta_at(z * va.length), vb.beta_at(z * vb.length))
     assert [j.ends for j in a.junctions] == [j.ends for j in b.junctions]
     assert (a.blood.rho, a.blood.mu) == (b.blood.rho, b.blood.mu)
     ext = [p for p in a.ports if p.external]

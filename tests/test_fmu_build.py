@@ -1,6 +1,7 @@
 """Building FMUs from scratch: validation, resources, unique module names, independence."""
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -76,8 +77,12 @@ external = true
     fmu = build_fmu(scenario, tmp_path / "out" / "flow_in.fmu")
     with zipfile.ZipFile(fmu) as zf:
         names = zf.namelist()
-    assert "resources/hemo_fmu/scenario.json" in names
-    assert "resources/hemo_fmu/waveforms/0_q.dat" in names
+    assert "resources/hemo_fmu/model.json" in names
+    with zipfile.ZipFile(fmu) as zf:
+        data = json.loads(zf.read("resources/hemo_fmu/model.json"))
+    # the waveform table travels inline, named by its file name only (no build-machine path)
+    assert data["ports"][0]["waveform"]["source"] == "q.dat"
+    assert data["source"] == scenario.name
     # works from another working directory, with the source scenario and its data gone
     (src / "data" / "q.dat").unlink()
     scenario.unlink()

@@ -348,8 +348,8 @@ def test_sherwin55_units_and_outlets():
     aorta = model.vessels[0]
     z = np.array([0.0])
     assert aorta.length == pytest.approx(0.04)
-    assert aorta.A0(z)[0] == pytest.approx(6.789e-4)
-    assert aorta.beta(z)[0] == pytest.approx(2.3e6)  # 0.023 x 1e8 Pa/m (the table gives beta in 1e8 Pa/m)
+    assert aorta.A0_at(z)[0] == pytest.approx(6.789e-4)
+    assert aorta.beta_at(z)[0] == pytest.approx(2.3e6)  # 0.023 x 1e8 Pa/m (the table gives beta in 1e8 Pa/m)
     outlets = [p for p in model.ports if p.kind == "reflective"]
     assert len(outlets) == 28 and len(model.junctions) == 27
     assert {p.vessel: p.Rt for p in outlets}["r_vertebral"] == pytest.approx(0.906)

@@ -49,12 +49,12 @@ def _cell_pressures(sim):
     for vessel in sim.model.vessels:
         cells = sim.layout.cells_of(vessel.name)
         z = sim.layout.z_cells[cells]
-        P[cells] = vessel.p0 + vessel.beta(z) * (np.sqrt(sim.A[cells]) - np.sqrt(vessel.A0(z)))
+        P[cells] = vessel.p0 + vessel.beta_at(z) * (np.sqrt(sim.A[cells]) - np.sqrt(vessel.A0_at(z)))
     return P
 
 
 def _rest_areas(sim):
-    return np.concatenate([v.A0(sim.layout.z_cells[sim.layout.cells_of(v.name)])
+    return np.concatenate([v.A0_at(sim.layout.z_cells[sim.layout.cells_of(v.name)])
                            for v in sim.model.vessels])
 
 
@@ -104,7 +104,9 @@ def test_junctions_conserve_flow_and_total_pressure():
             Q = st.Q_end[e]
             inflow += Q if end == DISTAL else -Q
             H.append(st.P_end[e] + 0.5 * RHO * (Q / st.A_end[e]) ** 2)
-        assert abs(inflow) < 1e-12 * q_in, junction.name
+        # the flows come from linear solves whose round-off is ~1e-11 relative (steady.py):
+        # 1e-12 held on one machine and missed by 2x on another
+        assert abs(inflow) < 1e-10 * q_in, junction.name
         assert np.ptp(H) < 1e-9 * max(H), junction.name
 
 

@@ -22,11 +22,11 @@ def _applied(base_name, params, values):
 
 def test_gamma_values_and_scale():
     m, base = _applied("cca", [{"name": "g", "type": "Gamma", "values": [0.5, 1.0]}], {"g": 0.5})
-    assert m.vessels[0].Gamma(np.array([0.0, 0.1])) == pytest.approx([0.5, 0.5])
+    assert m.vessels[0].Gamma_at(np.array([0.0, 0.1])) == pytest.approx([0.5, 0.5])
     assert base.vessels[0].Gamma is None  # the base is not modified
     m, base = _applied("single_vessel_visco", [{"name": "g", "type": "Gamma", "mode": "scale",
                                                 "values": [2.0]}], {"g": 2.0})
-    assert m.vessels[0].Gamma(np.array([1.0]))[0] == pytest.approx(2 * 0.674)
+    assert m.vessels[0].Gamma_at(np.array([1.0]))[0] == pytest.approx(2 * 0.674)
     with pytest.raises(ParameterError, match="elastic wall"):
         _applied("cca", [{"name": "g", "type": "Gamma", "mode": "scale", "values": [2.0]}], {"g": 2.0})
 

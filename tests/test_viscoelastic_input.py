@@ -29,7 +29,7 @@ def _scenario(**vessel_keys):
 
 
 def _gamma(model, z):
-    return model.vessels[0].Gamma(np.asarray(z, dtype=float))
+    return model.vessels[0].Gamma_at(np.asarray(z, dtype=float))
 
 
 def test_gamma_uniform_tapered_and_from_wall_viscosity():
@@ -72,7 +72,7 @@ def test_openbf_visco_elastic_uses_openbfs_rule(tmp_path):
     parent, d1 = m.vessels[0], m.vessels[1]
     R0, rho = 0.7581e-2, 1060.0
     gamma = 0.00150 * 0.5 / R0 + 0.6  # openBF src/vessel.jl: b1 * 0.5 / R0 + b0
-    assert parent.Gamma(np.array([0.04]))[0] == pytest.approx(gamma)
+    assert parent.Gamma_at(np.array([0.04]))[0] == pytest.approx(gamma)
     # openBF's diffusion coefficient C_v = Gamma / (rho sqrt(A0)) is ours at A = A0:
     # (A/rho) nu(A) = (A0/rho) Gamma / (A0 sqrt(A0))
     A0 = math.pi * R0 ** 2

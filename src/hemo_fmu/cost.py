@@ -59,7 +59,7 @@ def rest_time_step(model):
     best = (math.inf, None, 0.0)
     for k, v in enumerate(model.vessels):
         z = np.linspace(0.0, v.length, 5)
-        c = max(wave_speed(float(a), float(b), model.blood.rho) for a, b in zip(v.A0(z), v.beta(z)))
+        c = max(wave_speed(float(a), float(b), model.blood.rho) for a, b in zip(v.A0_at(z), v.beta_at(z)))
         dt = model.run.cfl * (v.length / v.n_cells) / c
         if dt < best[0]:
             best = (dt, k, c)

@@ -5,10 +5,12 @@ Scenario readers (scenario.py for TOML, openbf.py for openBF YAML) produce a
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
+
+from .profiles import Profile, profile_from_dict
 
 PROXIMAL, DISTAL = "proximal", "distal"
 
@@ -21,30 +23,56 @@ class Blood:
 
 @dataclass
 class Vessel:
-    """A vessel whose rest area A0 and stiffness beta may vary linearly along it (tapering).
+    """A vessel described by its parameters, each a profile along it (see profiles.py).
 
-    ``A0`` and ``beta`` are callables of z in [0, length] (m) returning m^2 and
-    Pa/m; ``p0`` = P_ext + P_d is the pressure at which A = A0.
+    ``A0`` [m^2] is the rest area, ``beta`` [Pa/m] the stiffness (a ``WallStiffness``
+    profile keeps the scenario's E, h and nu), ``Gamma`` [Pa s m] the Kelvin-Voigt wall
+    coefficient (None: purely elastic); ``p0`` = P_ext + P_d is the pressure at which
+    A = A0.  ``A0_at(z)``, ``beta_at(z)``, ``Gamma_at(z)`` evaluate them at z [m] from
+    the proximal end.
     """
     name: str
     length: float
     n_cells: int
-    A0: callable
-    beta: callable
+    A0: Profile
+    beta: Profile
     gamma: float = 2.0
     p0: float = 0.0
-    # Kelvin-Voigt wall: z -> Gamma [Pa s m] in P = P_e + (Gamma / (A0 sqrt(A))) dA/dt;
-    # None (or 0 everywhere) is a purely elastic wall
-    Gamma: callable = None
+    Gamma: Profile | None = None
+
+    def A0_at(self, z):
+        return self.A0.at(_fraction(z, self.length))
+
+    def beta_at(self, z):
+        return self.beta.at(_fraction(z, self.length))
+
+    def Gamma_at(self, z):
+        if self.Gamma is None:
+            return np.zeros(np.shape(z))
+        return self.Gamma.at(_fraction(z, self.length))
 
     def is_viscoelastic(self) -> bool:
-        if self.Gamma is None:
-            return False
-        return bool(np.any(self.Gamma(np.linspace(0.0, self.length, 5)) != 0.0))
+        return self.Gamma is not None and bool(np.any(self.Gamma_at(np.linspace(0.0, self.length, 5)) != 0.0))
 
     def is_tapered(self) -> bool:
-        z = np.array([0.0, self.length])
-        return bool(np.any(np.diff(self.A0(z)) != 0.0) or np.any(np.diff(self.beta(z)) != 0.0))
+        return not (self.A0.is_uniform() and self.beta.is_uniform())
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "length": self.length, "n_cells": self.n_cells,
+                "A0": self.A0.to_dict(), "beta": self.beta.to_dict(), "gamma": self.gamma,
+                "p0": self.p0, "Gamma": None if self.Gamma is None else self.Gamma.to_dict()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Vessel":
+        return cls(name=d["name"], length=d["length"], n_cells=d["n_cells"],
+                   A0=profile_from_dict(d["A0"]), beta=profile_from_dict(d["beta"]),
+                   gamma=d["gamma"], p0=d["p0"],
+                   Gamma=None if d["Gamma"] is None else profile_from_dict(d["Gamma"]))
+
+
+def _fraction(z, length):
+    """Fractional position z / L along a vessel (profiles are defined on [0, 1])."""
+    return np.asarray(z, dtype=float) / length
 
 
 @dataclass
@@ -150,3 +178,72 @@ class Model:
             if v.name == name:
                 return v
         raise KeyError(name)
+
+    # ------------------------------------------------------------------ as data
+    def to_dict(self) -> dict:
+        """The whole model as JSON-safe data (``Model.from_dict`` reads it back exactly)."""
+        return {"format": MODEL_FORMAT, "name": self.name, "blood": _plain(self.blood),
+                "vessels": [v.to_dict() for v in self.vessels],
+                "ports": [_port_dict(p) for p in self.ports],
+                "junctions": [_plain(j) for j in self.junctions],
+                "probes": [_plain(p) for p in self.probes],
+                "stenoses": [_plain(s) for s in self.stenoses],
+                "run": _plain(self.run),
+                "source": None if self.source is None else str(self.source),
+                "plot_vessel": self.plot_vessel, "write_results": self.write_results,
+                "plot_probes": self.plot_probes}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Model":
+        """The Model that ``to_dict`` wrote; ValueError names what does not fit."""
+        if d.get("format") != MODEL_FORMAT:
+            raise ValueError(f"model data of format {d.get('format')!r}, expected {MODEL_FORMAT!r}. "
+                             "Fix: write it with this hemo-fmu version's Model.to_dict")
+        try:
+            return cls(name=d["name"], blood=Blood(**d["blood"]),
+                       vessels=[Vessel.from_dict(v) for v in d["vessels"]],
+                       ports=[_port_from_dict(p) for p in d["ports"]],
+                       junctions=[Junction(j["name"], _end_tuples(j["ends"])) for j in d["junctions"]],
+                       probes=[Probe(**p) for p in d["probes"]],
+                       stenoses=[Stenosis(**{**s, "ends": _end_tuples(s["ends"])}) for s in d["stenoses"]],
+                       run=RunControls(**d["run"]),
+                       source=None if d["source"] is None else Path(d["source"]),
+                       plot_vessel=d["plot_vessel"], write_results=d["write_results"],
+                       plot_probes=d["plot_probes"])
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"model data does not fit the Model ({exc}). "
+                             "Fix: write it with Model.to_dict") from None
+
+
+MODEL_FORMAT = "hemo-fmu model 1"
+
+
+def _plain(obj) -> dict:
+    """A dataclass of plain values as a dict (tuples become lists, arrays lists of floats)."""
+    out = {}
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, np.ndarray):
+            value = [float(x) for x in value]
+        elif isinstance(value, (list, tuple)):
+            value = [list(x) if isinstance(x, tuple) else x for x in value]
+        out[f.name] = value
+    return out
+
+
+def _end_tuples(ends):
+    return [tuple(e) for e in ends]
+
+
+def _port_dict(port) -> dict:
+    d = _plain(port)
+    d["waveform"] = None if port.waveform is None else _plain(port.waveform)
+    return d
+
+
+def _port_from_dict(d) -> Port:
+    wf = d["waveform"]
+    if wf is not None:
+        wf = Waveform(**{**wf, **{k: (None if wf[k] is None else np.array(wf[k], dtype=float))
+                                  for k in ("times", "values")}})
+    return Port(**{**d, "waveform": wf})

@@ -62,8 +62,8 @@ def _vessel_params(vessel, blood):
     dz = vessel.length / n
     zf = np.linspace(0.0, vessel.length, n + 1)
     zc = 0.5 * (zf[1:] + zf[:-1])
-    A0c, betac = vessel.A0(zc), vessel.beta(zc)
-    A0f, betaf = vessel.A0(zf), vessel.beta(zf)
+    A0c, betac = vessel.A0_at(zc), vessel.beta_at(zc)
+    A0f, betaf = vessel.A0_at(zf), vessel.beta_at(zf)
     rho = blood.rho
     cp = np.zeros((K.N_CELL_PARAMS, n))
     cp[K.C_BETA] = betac
@@ -94,7 +94,7 @@ def wall_viscosity_rows(vessel):
     zf = np.linspace(0.0, vessel.length, vessel.n_cells + 1)
     if not vessel.is_viscoelastic():
         return 0.0, np.zeros(zf.shape)
-    return 1.0, vessel.Gamma(zf) / vessel.A0(zf)
+    return 1.0, vessel.Gamma_at(zf) / vessel.A0_at(zf)
 
 
 def _waveform_arrays(waveforms):
@@ -211,6 +211,6 @@ def probe_arrays(layout: Layout, model: Model, extra=()):
             idx[k] = (s + i0, s + i0 + 1)
             w[k] = x - i0
         w[k] = min(max(w[k], 0.0), 1.0)  # a probe at z = L must not extrapolate by round-off
-        par[k] = (float(vessel.beta(np.array([z]))[0]), float(np.sqrt(vessel.A0(np.array([z]))[0])),
+        par[k] = (float(vessel.beta_at(np.array([z]))[0]), float(np.sqrt(vessel.A0_at(np.array([z]))[0])),
                   vessel.p0)
     return idx, w, par

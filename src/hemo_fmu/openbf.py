@@ -100,6 +100,8 @@ from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls, Vessel,
                     Waveform)
 from .physics import characteristic_impedance
+from .profiles import (Linear, OpenBFWallThickness, OpenBFWallViscosity, RadiusArea, WallStiffness,
+                       openbf_wall_thickness, openbf_wall_viscosity)
 from .scenario import _check_ends, _check_vessel_values, _Reader, check_names, read_waveform_table
 from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS
 
@@ -110,18 +112,8 @@ _OUTLET_KEYS = ("Rt", "R1", "R2", "Cc", "Pout", "inlet_impedance_matching", "out
 _VESSEL_KEYS = {"label", "sn", "tn", "L", "E", "R0", "Rp", "Rd", "h0", "M", "gamma_profile",
                 "gamma profile", "Pext", "to_save", "visco-elastic", *_OUTLET_KEYS}
 _RESULTS = ("P", "Q", "u", "A")
-# openBF's wall thickness rule h0(R0) (src/vessel.jl, after Avolio 1980)
-H0_A, H0_B, H0_C, H0_D = 0.2802, -5.053e2, 0.1324, -0.1114e2
 SIGMA = 0.5  # openBF's Poisson ratio
-# openBF's viscoelastic wall (src/vessel.jl): Gamma = b1 / (2 R0) + b0, C_v = Gamma / (rho sqrt(A0))
-OPENBF_B0, OPENBF_B1 = 0.6, 0.00150  # Pa s m, Pa s m^2
 INLET_NODE = 1
-
-
-def openbf_wall_thickness(R0):
-    """openBF's default wall thickness h0 [m] for a lumen radius R0 [m]."""
-    R0 = np.asarray(R0, dtype=float)
-    return R0 * (H0_A * np.exp(H0_B * R0) + H0_C * np.exp(H0_D * R0))
 
 
 def _openbf_value(t, v, x):
@@ -298,31 +290,22 @@ def _vessel(source, k, r, blood):
         Rd = r.number("Rd", default=Rp, positive=True, unit="m")
     else:
         r.fail("R0", "missing", "give the lumen radius R0 [m], or Rp and Rd for a tapered vessel")
-    if Rp == Rd:
-        radius = lambda z: np.full(np.shape(z), Rp, dtype=float)
-    else:
-        radius = lambda z: Rp + (Rd - Rp) * np.asarray(z, dtype=float) / L
-    A0 = lambda z: math.pi * radius(z) ** 2
+    radius = Linear(Rp, Rd)
+    A0 = RadiusArea(radius)
     if r.has("h0"):
-        h0 = r.number("h0", positive=True, unit="m")
-        h_of = lambda z: np.full(np.shape(z), h0, dtype=float)
+        h = Linear.uniform(r.number("h0", positive=True, unit="m"))
     else:
-        h_of = lambda z: openbf_wall_thickness(radius(z))
-    beta = lambda z: np.sqrt(np.pi) * h_of(z) * E / (A0(z) * (1.0 - SIGMA * SIGMA))
+        h = OpenBFWallThickness(radius)
+    beta = WallStiffness(E=Linear.uniform(E), h=h, A0=A0, nu=SIGMA)
     M = r.integer("M", default=0, minimum=1) if r.has("M") else None
     if r.has("gamma_profile") and r.has("gamma profile"):
         r.fail("gamma profile", "both 'gamma_profile' and 'gamma profile' given", "keep one of them")
     gkey = "gamma profile" if r.has("gamma profile") else "gamma_profile"
     gamma = r.number(gkey, default=2.0, nonnegative=True)
     p0 = r.number("Pext", default=0.0, unit="Pa")
-    Gamma = (lambda z: openbf_wall_viscosity(radius(z))) if r.boolean("visco-elastic", False) else None
+    Gamma = OpenBFWallViscosity(radius) if r.boolean("visco-elastic", False) else None
     return Vessel(name=name, length=L, n_cells=openbf_cells(L, M), A0=A0, beta=beta, gamma=gamma,
                   p0=p0, Gamma=Gamma)
-
-
-def openbf_wall_viscosity(R0):
-    """openBF's Kelvin-Voigt coefficient Gamma(R0) = b1 / (2 R0) + b0 [Pa s m], R0 in m."""
-    return OPENBF_B1 * 0.5 / np.asarray(R0, dtype=float) + OPENBF_B0
 
 
 def _is_default_false(r, key):
@@ -356,7 +339,7 @@ def _outlet_port(source, r, vessel, blood):
         r.fail("R2", "outlet: wk2 takes R1 (total) and Cc only", "remove R2, or declare outlet: wk3")
     C = r.number("Cc", positive=True, unit="m^3/Pa")
     z = np.array([vessel.length])
-    Z0 = characteristic_impedance(float(vessel.A0(z)[0]), float(vessel.beta(z)[0]), blood.rho)
+    Z0 = characteristic_impedance(float(vessel.A0_at(z)[0]), float(vessel.beta_at(z)[0]), blood.rho)
     match = r.boolean("inlet_impedance_matching", False)
     if r.has("R2"):
         R2 = r.number("R2", positive=True, unit="Pa s m^-3")

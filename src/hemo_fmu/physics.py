@@ -68,6 +68,12 @@ def beta_from_wall(E, h, A0, nu=0.5):
     return math.sqrt(math.pi) * h * E / (A0 * (1.0 - nu * nu))
 
 
+def gamma_from_wall_viscosity(phi, h):
+    """Kelvin-Voigt wall coefficient Gamma = (2/3) sqrt(pi) phi h [Pa s m] from the wall
+    viscosity phi [Pa s] and thickness h [m] (Alastruey et al. 2011)."""
+    return 2.0 / 3.0 * math.sqrt(math.pi) * phi * h
+
+
 def friction_coefficient(gamma, mu, rho):
     """K_R = 2 pi (gamma + 2) mu / rho [m^2/s] for the profile gamma (8 pi mu / rho at gamma = 2)."""
     return 2.0 * math.pi * (gamma + 2.0) * mu / rho

@@ -17,6 +17,7 @@ from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls,
                     Stenosis, Vessel, Waveform)
 from .physics import characteristic_impedance
+from .profiles import Linear, RadiusArea, WallStiffness, WallViscosity
 from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, cfl_problem
 from .steady import INITIAL_STATES
 
@@ -88,20 +89,6 @@ class _Reader:
         return value
 
 
-def _linear(a, b, length):
-    """z -> linear interpolation from a (z=0) to b (z=length); exact constant when a == b."""
-    if a == b:
-        return lambda z: np.full(np.shape(z), a, dtype=float)
-    return lambda z: a + (b - a) * np.asarray(z, dtype=float) / length
-
-
-def _area_of_radius(rp, rd, length):
-    """A0(z) = pi r(z)^2 with the radius varying linearly (a uniform vessel when rp == rd)."""
-    if rp == rd:
-        return _linear(math.pi * rp * rp, math.pi * rp * rp, length)
-    return lambda z: math.pi * (rp + (rd - rp) * np.asarray(z, dtype=float) / length) ** 2
-
-
 def _pair(r, key, positive=True, unit=""):
     """A value given once (uniform) or as <key>_proximal / <key>_distal (tapered)."""
     if r.has(key):
@@ -124,19 +111,18 @@ def _read_vessel(source, table, k, blood):
     if areas and radii:
         r.fail("radius", "both A0 and radius given", "give the area A0 [m^2] or the radius [m], not both")
     if r.has("A_d"):
-        a_d = r.number("A_d", positive=True, unit="m^2")
-        A0 = _linear(a_d, a_d, length)
+        A0 = Linear.uniform(r.number("A_d", positive=True, unit="m^2"))
     elif areas:
-        A0 = _linear(*areas, length)
+        A0 = Linear(*areas)
     elif radii:
-        A0 = _area_of_radius(*radii, length)
+        A0 = RadiusArea(Linear(*radii))
     else:
         r.fail("A0", "missing", "give A0 [m^2] or radius [m] (or their _proximal/_distal pairs)")
     betas = _pair(r, "beta", unit="Pa/m")
     if betas:
         if r.has("E") or (r.has("h") and not _pair_given(r, "phi")):
             r.fail("beta", "beta and E/h both given", "give beta [Pa/m] or the wall (E [Pa], h [m], nu)")
-        beta = _linear(betas[0], betas[1], length)
+        beta = Linear(*betas)
     else:
         Es = _pair(r, "E", unit="Pa")
         hs = _pair(r, "h", unit="m")
@@ -145,8 +131,7 @@ def _read_vessel(source, table, k, blood):
         nu = r.number("nu", default=0.5)
         if not 0.0 <= nu < 1.0:
             r.fail("nu", f"{nu} is outside [0, 1)", "give a Poisson ratio in [0, 1), usually 0.5")
-        E_of, h_of = _linear(*Es, length), _linear(*hs, length)
-        beta = lambda z: np.sqrt(np.pi) * h_of(z) * E_of(z) / (A0(z) * (1.0 - nu * nu))
+        beta = WallStiffness(E=Linear(*Es), h=Linear(*hs), A0=A0, nu=nu)
     if r.has("cells") and r.has("cell_size"):
         r.fail("cells", "cells and cell_size both given", "give the cell count or the cell size, not both")
     if r.has("cells"):
@@ -159,21 +144,15 @@ def _read_vessel(source, table, k, blood):
     gamma = r.number("gamma", default=2.0, nonnegative=True)
     p0 = r.number("P_ext", default=0.0, unit="Pa") + r.number("P_d", default=0.0, unit="Pa")
     return Vessel(name=name, length=length, n_cells=n, A0=A0, beta=beta, gamma=gamma, p0=p0,
-                  Gamma=_wall_viscosity(r, length))
+                  Gamma=_wall_viscosity(r))
 
 
 def _pair_given(r, key):
     return any(r.has(k) for k in (key, f"{key}_proximal", f"{key}_distal"))
 
 
-def gamma_from_wall_viscosity(phi, h):
-    """Gamma = (2/3) sqrt(pi) phi h [Pa s m] from the wall viscosity phi [Pa s] and
-    thickness h [m] (Kelvin-Voigt wall, Alastruey et al. 2011)."""
-    return 2.0 / 3.0 * math.sqrt(math.pi) * phi * h
-
-
-def _wall_viscosity(r, length):
-    """z -> Gamma [Pa s m] of a Kelvin-Voigt wall (Gamma, or phi with h), or None (elastic)."""
+def _wall_viscosity(r):
+    """The Gamma [Pa s m] profile of a Kelvin-Voigt wall (Gamma, or phi with h), or None (elastic)."""
     gammas = _pair(r, "Gamma", positive=False, unit="Pa s m")
     if gammas and _pair_given(r, "phi"):
         r.fail("Gamma", "Gamma and phi both given",
@@ -181,7 +160,7 @@ def _wall_viscosity(r, length):
     if gammas:
         if min(gammas) < 0.0:
             r.fail("Gamma", f"{min(gammas)} must be >= 0", "give a non-negative Gamma [Pa s m]")
-        return _linear(gammas[0], gammas[1], length) if max(gammas) > 0.0 else None
+        return Linear(*gammas) if max(gammas) > 0.0 else None
     phis = _pair(r, "phi", positive=False, unit="Pa s")
     if not phis:
         return None
@@ -191,8 +170,7 @@ def _wall_viscosity(r, length):
     if not hs:
         r.fail("h", "missing (phi needs the wall thickness)",
                "give h [m], or Gamma [Pa s m] instead of phi")
-    phi_of, h_of = _linear(*phis, length), _linear(*hs, length)
-    return lambda z: gamma_from_wall_viscosity(phi_of(z), h_of(z))
+    return WallViscosity(phi=Linear(*phis), h=Linear(*hs))
 
 
 def _check_table_period(r, t, period):
@@ -294,7 +272,7 @@ def _read_port(source, table, k, vessels, base_dir, blood):
     else:
         vessel_obj = vessels[vessel]
         z = np.array([0.0 if end == PROXIMAL else vessel_obj.length])
-        z0 = characteristic_impedance(float(vessel_obj.A0(z)[0]), float(vessel_obj.beta(z)[0]), blood.rho)
+        z0 = characteristic_impedance(float(vessel_obj.A0_at(z)[0]), float(vessel_obj.beta_at(z)[0]), blood.rho)
         port.R = r.number("R1", default=z0, nonnegative=True, unit="Pa s m^-3")
         if r.has("R_total") and r.has("R2"):
             r.fail("R_total", "R_total and R2 both given", "give R2, or R_total (then R2 = R_total - R1)")
@@ -448,7 +426,7 @@ def _read_stenosis(source, table, k, vessels):
         r.fail("ends", "the same end is listed twice", "give two different vessel ends")
     vessel, end = parsed[0]
     z = np.array([0.0 if end == PROXIMAL else vessels[vessel].length])
-    A0 = float(vessels[vessel].A0(z)[0])
+    A0 = float(vessels[vessel].A0_at(z)[0])
     if r.has("area_ratio") and r.has("A_s"):
         r.fail("A_s", "area_ratio and A_s both given", "give the throat area A_s [m^2] or area_ratio = A_s / A0")
     if r.has("A_s"):
@@ -602,10 +580,10 @@ def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
 
 def _check_vessel_values(source, k, v):
     z = np.linspace(0.0, v.length, 5)
-    if np.any(~np.isfinite(v.A0(z))) or np.any(v.A0(z) <= 0):
+    if np.any(~np.isfinite(v.A0_at(z))) or np.any(v.A0_at(z) <= 0):
         raise ScenarioError(source, f"vessels[{k}].A0", "the rest area is not positive along the vessel",
                             "give positive areas/radii (m^2 / m)")
-    if np.any(~np.isfinite(v.beta(z))) or np.any(v.beta(z) <= 0):
+    if np.any(~np.isfinite(v.beta_at(z))) or np.any(v.beta_at(z) <= 0):
         raise ScenarioError(source, f"vessels[{k}].beta", "beta is not positive along the vessel",
                             "give a positive beta [Pa/m] or positive E [Pa] and h [m]")
 

@@ -18,6 +18,7 @@ from .model import DISTAL, Model
 from .network import build_layout, probe_arrays
 from .integrators import cfl_problem, integrator as _integrator
 from .physics import MMHG
+from .profiles import Linear, Profile
 from .steady import balanced_capacitors, initial_state_kind, steady_state
 
 MAX_STEPS_PER_CALL = 50_000_000
@@ -317,16 +318,16 @@ class Simulation:
 
     def set_wall_viscosity(self, vessel_name, Gamma):
         """Give a vessel the Kelvin-Voigt coefficient Gamma: a number [Pa s m] (uniform;
-        0 = elastic) or a callable of z; acts from the next step on."""
+        0 = elastic) or a Profile (profiles.py); acts from the next step on."""
         from .network import wall_viscosity_rows
         try:
             v = self.layout.vessel_index[vessel_name]
         except KeyError:
             raise SimulationError(f"no vessel named {vessel_name!r}") from None
-        if not callable(Gamma):
+        if not isinstance(Gamma, Profile):
             if not (np.isfinite(Gamma) and Gamma >= 0.0):
                 raise SimulationError(f"vessel {vessel_name!r}: Gamma = {Gamma!r} must be >= 0 Pa s m")
-            Gamma = (lambda g: (lambda z: np.full(np.shape(z), g)))(float(Gamma))
+            Gamma = Linear.uniform(Gamma) if Gamma > 0.0 else None
         vessel = self.model.vessel(vessel_name)
         vessel.Gamma = Gamma
         lay = self.layout

@@ -130,14 +130,14 @@ def _points(model: Model) -> _Points:
         z = np.concatenate([[0.0], (np.arange(n) + 0.5) * dz, [L]])
         start.append(n_pts)
         n_pts += n + 2
-        sqrt_a0 = lambda zz, f=vessel.A0: np.sqrt(f(zz))
+        sqrt_a0 = lambda zz, v=vessel: np.sqrt(v.A0_at(zz))
         parts["vessel"].append(np.full(n + 2, v))
-        parts["beta"].append(vessel.beta(z))
+        parts["beta"].append(vessel.beta_at(z))
         parts["sqrt_a0"].append(sqrt_a0(z))
         parts["p0"].append(np.full(n + 2, vessel.p0))
         tapered = vessel.is_tapered()
         parts["dsqrt_a0"].append(_derivative(sqrt_a0, z, L) if tapered else np.zeros(n + 2))
-        parts["dbeta"].append(_derivative(vessel.beta, z, L) if tapered else np.zeros(n + 2))
+        parts["dbeta"].append(_derivative(vessel.beta_at, z, L) if tapered else np.zeros(n + 2))
         parts["kr"].append(np.full(n + 2, friction_coefficient(vessel.gamma, model.blood.mu,
                                                                model.blood.rho)))
         parts["seg_len"].append(np.concatenate([[0.5 * dz], np.full(n - 1, dz), [0.5 * dz], [0.0]]))
@@ -438,7 +438,7 @@ def vessel_compliance(model: Model, steady: SteadyState) -> float:
     for vessel in model.vessels:
         n = vessel.n_cells
         z = (np.arange(n) + 0.5) * vessel.length / n
-        parts.append(vessel.length / n / vessel.beta(z))
+        parts.append(vessel.length / n / vessel.beta_at(z))
     dz_over_beta = np.concatenate(parts)
     return float(np.sum(2.0 * np.sqrt(steady.A) * dz_over_beta))
 

@@ -16,6 +16,7 @@ import pytest
 
 from hemo_fmu import load_scenario
 from hemo_fmu.integrators import DEFAULT_INTEGRATOR, INTEGRATORS
+from hemo_fmu.profiles import Linear
 from hemo_fmu.model import (DISTAL, PROXIMAL, Blood, Model, Port, Probe, RunControls, Vessel,
                             Waveform)
 
@@ -92,14 +93,14 @@ def vessel_constants(model: Model, k: int = 0, z: float = 0.0) -> VesselConstant
     """A0, beta (at z) and blood constants of vessel k of a model."""
     v = model.vessels[k]
     zz = np.array([z])
-    return VesselConstants(A0=float(v.A0(zz)[0]), beta=float(v.beta(zz)[0]),
+    return VesselConstants(A0=float(v.A0_at(zz)[0]), beta=float(v.beta_at(zz)[0]),
                            rho=model.blood.rho, mu=model.blood.mu, length=v.length)
 
 
 # --------------------------------------------------------------------------- models in Python
 def constant(value):
-    """A callable z -> value (array shaped like z), for Vessel.A0 / Vessel.beta."""
-    return lambda z: np.full(np.shape(z), float(value))
+    """A uniform profile, for Vessel.A0 / Vessel.beta."""
+    return Linear.uniform(value)
 
 
 def uniform_vessel(name="v", length=0.1, n_cells=50, A0=2.0e-5, beta=2.0e7, gamma=2.0):

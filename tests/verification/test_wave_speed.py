@@ -25,9 +25,7 @@ PROBES = ("z50", "z100", "z150", "z250")
 def _measured_speed(beta_factor=1.0, A0_factor=1.0, dz=2.0e-3):
     model = load("single_vessel")
     v = model.vessels[0]
-    A0_fn, beta_fn = v.A0, v.beta
-    v.A0 = lambda z: A0_factor * A0_fn(z)
-    v.beta = lambda z: beta_factor * beta_fn(z)
+    v.A0, v.beta = v.A0.scaled(A0_factor), v.beta.scaled(beta_factor)
     v.n_cells = int(round(v.length / dz))
     k = vessel_constants(model)
     c0 = k.c0

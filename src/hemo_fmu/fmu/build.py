@@ -7,9 +7,9 @@ identifier plus a hash of the FMU's configuration and scenario), because two
 FMUs whose slave modules share a name collide in one process (pythonfmu
 imports the module by name: the second FMU silently runs the first's code).
 
-A tree FMU carries its scenario in ``resources/hemo_fmu/scenario.json`` (the
-TOML scenario as data, waveform files copied beside it), so it works from any
-working directory.  Every FMU also carries this package's code, in
+A tree FMU carries its model in ``resources/hemo_fmu/model.json`` (the scenario as
+read, ``Model.to_dict()``, waveform tables inline), so it works from any working
+directory and the FMU never reads the scenario file again.  Every FMU also carries this package's code, in
 ``resources/_hemo_fmu_<hash of the files>/``, and imports that copy under that
 private name: a host Python needs only the third-party packages
 (``HOST_REQUIREMENTS``), and neither an installed hemo_fmu of another version
@@ -38,7 +38,7 @@ from ..lumped.heart import HeartParameters
 from ..lumped.windkessel import WindkesselParameters
 from ..scenario import load_scenario
 from .native import install_native_binaries
-from .slaves import CONFIG_FILE, HOST_REQUIREMENTS, RESOURCE_DIR, SCENARIO_FILE
+from .slaves import CONFIG_FILE, HOST_REQUIREMENTS, MODEL_FILE, RESOURCE_DIR
 from .tree_unit import TreeUnit
 
 DEFAULT_OUT_DIR = Path("fmus")
@@ -184,8 +184,6 @@ def build_fmu(scenario_path, out_path=None, *, name=None, portable=False) -> Pat
     except ValueError as exc:
         raise ScenarioError(scenario_path, "ports", str(exc).split(". Fix: ")[0],
                             str(exc).split(". Fix: ")[-1]) from None
-    data = tomllib.loads(scenario_path.read_text())
-    data, files = _relocate_waveforms(data, scenario_path)
     label = name or model.name
     identifier = "HemoTree_" + _c_identifier(label)
     out_path = Path(out_path) if out_path is not None else DEFAULT_OUT_DIR / f"{scenario_path.stem}.fmu"
@@ -194,7 +192,7 @@ def build_fmu(scenario_path, out_path=None, *, name=None, portable=False) -> Pat
               "scenario_sha256": hashlib.sha256(scenario_path.read_bytes()).hexdigest(),
               "external_ports": [p.name for p in unit.ports]}
     return _build(identifier, "TreeAdapter", f"1D arterial tree {model.name!r}", config, out_path,
-                  scenario=data, files=files, portable=portable)
+                  model=_portable_model_data(model), portable=portable)
 
 
 def build_heart(out_path=None, portable=False, **params) -> Path:
@@ -252,26 +250,16 @@ def _c_identifier(text: str) -> str:
     return ident if ident and not ident[0].isdigit() else f"_{ident}"
 
 
-def _relocate_waveforms(data: dict, scenario_path: Path):
-    """Copy every waveform file into the FMU and point the scenario at the copy."""
-    files = []
-    for k, port in enumerate(data.get("ports", [])):
-        wf = port.get("waveform") if isinstance(port, dict) else None
-        if isinstance(wf, dict) and "file" in wf:
-            src = (scenario_path.parent / wf["file"]).resolve()
-            if not src.is_file():
-                raise ScenarioError(scenario_path, f"ports[{k}].waveform.file",
-                                    f"waveform file {src} does not exist",
-                                    "give a path relative to the scenario file")
-            rel = f"waveforms/{k}_{src.name}"
-            files.append((src, rel))
-            wf["file"] = rel
-    try:
-        json.dumps(data)
-    except TypeError as exc:
-        raise ScenarioError(scenario_path, "file", f"holds a value JSON cannot store ({exc})",
-                            "write dates/times as strings") from None
-    return data, files
+def _portable_model_data(model) -> dict:
+    """The model as data for the FMU's resources, its waveform tables inline, and no path of
+    the build machine: the scenario and waveform files are named by their file names only."""
+    data = model.to_dict()
+    if data["source"] is not None:
+        data["source"] = Path(data["source"]).name
+    for port in data["ports"]:
+        if port["waveform"] is not None and port["waveform"]["source"]:
+            port["waveform"]["source"] = Path(port["waveform"]["source"]).name
+    return data
 
 
 def package_code_files() -> list[tuple[Path, str]]:
@@ -298,7 +286,7 @@ def _copy_package_code(dest_parent: Path) -> str:
     return name
 
 
-def _build(identifier, adapter, what, config, out_path, scenario=None, files=(),
+def _build(identifier, adapter, what, config, out_path, model=None,
            adapter_module="fmu.slaves", portable=False) -> Path:
     """Package a thin slave script forwarding to ``adapter_module.adapter`` (a module of the
     package, relative to it) as an FMU that carries the package's code."""
@@ -314,15 +302,10 @@ def _build(identifier, adapter, what, config, out_path, scenario=None, files=(),
         res = tmp / RESOURCE_DIR
         res.mkdir()
         digest = hashlib.sha256(identifier.encode())
-        if scenario is not None:
-            text = json.dumps(scenario, indent=1, sort_keys=True)
-            (res / SCENARIO_FILE).write_text(text)
+        if model is not None:
+            text = json.dumps(model, indent=1, sort_keys=True)
+            (res / MODEL_FILE).write_text(text)
             digest.update(text.encode())
-        for src, rel in files:
-            dest = res / rel
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(src, dest)
-            digest.update(rel.encode() + dest.read_bytes())
         code_dir = tmp / "code"
         code = _copy_package_code(code_dir)
         config["code_package"] = code

@@ -56,7 +56,7 @@ from .tree_unit import TreeUnit
 
 RESOURCE_DIR = "hemo_fmu"  # folder inside the FMU's resources/
 CONFIG_FILE = "unit.json"
-SCENARIO_FILE = "scenario.json"
+MODEL_FILE = "model.json"  # the tree's Model.to_dict()
 
 _CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
               "parameter": Fmi2Causality.parameter}
@@ -226,13 +226,11 @@ class TreeAdapter(UnitAdapter):
 
     def __init__(self, slave):
         super().__init__(slave)
-        from ..scenario import model_from_dict
+        from ..model import Model
 
-        if self.resource_dir is None or not (self.resource_dir / SCENARIO_FILE).is_file():
-            raise FileNotFoundError(f"tree FMU without resources/{RESOURCE_DIR}/{SCENARIO_FILE}")
-        data = json.loads((self.resource_dir / SCENARIO_FILE).read_text())
-        source = f"{self.config.get('scenario_name', 'tree')} (FMU resources/{RESOURCE_DIR}/{SCENARIO_FILE})"
-        model = model_from_dict(data, source=source, base_dir=self.resource_dir)
+        if self.resource_dir is None or not (self.resource_dir / MODEL_FILE).is_file():
+            raise FileNotFoundError(f"tree FMU without resources/{RESOURCE_DIR}/{MODEL_FILE}")
+        model = Model.from_dict(json.loads((self.resource_dir / MODEL_FILE).read_text()))
         self.unit = TreeUnit(model)
         for var in self.unit.variables:
             setter = None if var.kind == "output" else (lambda v, n=var.name: self.unit.set(n, v))
@@ -245,7 +243,7 @@ class TreeAdapter(UnitAdapter):
                              f"{HOST_NEEDS}")
         slave.default_experiment = DefaultExperiment(start_time=0.0, stop_time=model.run.period,
                                                      step_size=1.0e-3)
-        self.log(f"{slave.description}; scenario from resources/{RESOURCE_DIR}/{SCENARIO_FILE}")
+        self.log(f"{slave.description}; model from resources/{RESOURCE_DIR}/{MODEL_FILE}")
 
     def initialize(self):
         if self.unit.rebuild_if_needed():
@@ -402,4 +400,4 @@ class WindkesselAdapter(UnitAdapter):
 ADAPTERS = {"tree": "TreeAdapter", "heart": "HeartAdapter", "windkessel": "WindkesselAdapter"}
 
 __all__ = ["UnitAdapter", "TreeAdapter", "HeartAdapter", "WindkesselAdapter", "ADAPTERS",
-           "state_to_bytes", "state_from_bytes", "RESOURCE_DIR", "CONFIG_FILE", "SCENARIO_FILE"]
+           "state_to_bytes", "state_from_bytes", "RESOURCE_DIR", "CONFIG_FILE", "MODEL_FILE"]

@@ -127,8 +127,7 @@ class TreeUnit:
             if not (math.isfinite(scale) and scale > 0.0):
                 raise ValueError(f"{v.name}.beta_scale = {scale!r} must be a positive number")
             if scale != 1.0:
-                beta = v.beta
-                v.beta = (lambda b, s: (lambda z: s * b(z)))(beta, scale)
+                v.beta = v.beta.scaled(scale)
         if not (model.blood.rho > 0.0 and model.blood.mu >= 0.0):
             raise ValueError(f"blood.rho = {model.blood.rho!r} must be > 0 and blood.mu = "
                              f"{model.blood.mu!r} >= 0")
@@ -225,7 +224,7 @@ class TreeUnit:
         base = self.base_model.vessel(vessel_name).Gamma
         mid = _midpoint_gamma(self.base_model.vessel(vessel_name))
         if base is not None and mid > 0.0 and value > 0.0:
-            self.sim.set_wall_viscosity(vessel_name, (lambda g, s: (lambda z: s * g(z)))(base, value / mid))
+            self.sim.set_wall_viscosity(vessel_name, base.scaled(value / mid))
         else:
             self.sim.set_wall_viscosity(vessel_name, value)
 
@@ -406,7 +405,7 @@ def _midpoint_gamma(vessel) -> float:
     """Gamma [Pa s m] at the vessel's midpoint (0 for an elastic wall)."""
     if vessel.Gamma is None:
         return 0.0
-    return float(vessel.Gamma(np.array([0.5 * vessel.length]))[0])
+    return float(vessel.Gamma_at(np.array([0.5 * vessel.length]))[0])
 
 
 def _port_outputs(name):

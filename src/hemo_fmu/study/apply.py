@@ -50,17 +50,10 @@ import math
 
 import numpy as np
 
+from ..profiles import Linear
 from .spec import HEART_PREFIX, ParameterError, StudyError
 
 _WINDKESSEL_TYPES = ("R1", "R2", "R_total", "C")
-
-
-def _scaled(fn, s):
-    return lambda z: s * fn(z)
-
-
-def _stretched(fn, s):
-    return lambda z: fn(np.asarray(z, dtype=float) / s)
 
 
 def match_names(patterns, names):
@@ -163,16 +156,18 @@ def apply_parameters(model, study, targets, values):
                 _apply_stenosis(next(st for st in model.stenoses if st.name == target), p, s)
             elif p.type == "stiffness":
                 v = vessels[target]
-                v.beta = _scaled(v.beta, s)
+                v.beta = v.beta.scaled(s)
             elif p.type == "radius":
                 v = vessels[target]
-                v.A0 = _scaled(v.A0, s * s)
+                # beta keeps the base lumen it was computed with: the wall change is the
+                # explicit factor of the keep rule, whatever the scenario's wall description
+                v.A0 = v.A0.scaled(s * s)
                 wall = {"E_h": 1.0 / (s * s), "beta": 1.0, "E_h_over_r": 1.0 / s}[p.keep]
                 if wall != 1.0:
-                    v.beta = _scaled(v.beta, wall)
+                    v.beta = v.beta.scaled(wall)
             elif p.type == "length":
                 v = vessels[target]
-                v.A0, v.beta = _stretched(v.A0, s), _stretched(v.beta, s)
+                # profiles live on the fractional position z / L: stretching is the new length
                 v.length *= s
                 v.n_cells = max(2, int(round(v.n_cells * s)))
                 for probe in model.probes:
@@ -193,12 +188,12 @@ def _apply_wall_viscosity(vessel, p, s):
     if p.mode == "value":
         if s < 0.0:
             raise ParameterError(f"{p.name} = {s!r}: Gamma must be >= 0 Pa s m")
-        vessel.Gamma = (lambda g: (lambda z: np.full(np.shape(z), g)))(s)
+        vessel.Gamma = Linear.uniform(s) if s > 0.0 else None
         return
     if vessel.Gamma is None:
         raise ParameterError(f"{p.name}: vessel {vessel.name!r} has an elastic wall (no Gamma) to "
                              'scale; use mode = "value" to give Gamma in Pa s m')
-    vessel.Gamma = _scaled(vessel.Gamma, s)
+    vessel.Gamma = vessel.Gamma.scaled(s)
 
 
 def _apply_stenosis(stenosis, p, s):

@@ -116,6 +116,14 @@ class ScenarioRunner(Runner):
                           np.ascontiguousarray(wf.values, dtype=float).tobytes()]
         return b"".join(parts)
 
+    def __getstate__(self):
+        # sent to Dask workers as data: the Model as its to_dict(), not pickled objects
+        return {**self.__dict__, "model": self.model.to_dict()}
+
+    def __setstate__(self, state):
+        from ..model import Model
+        self.__dict__.update(state, model=Model.from_dict(state["model"]))
+
     def describe(self):
         return {"kind": self.kind, "base": str(self.study.base), "model": self.model.name,
                 "probes": list(self.probe_names), "vessels": [v.name for v in self.model.vessels],
