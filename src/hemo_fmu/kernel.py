@@ -23,6 +23,7 @@ vessels).
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numba
 import numpy as np
@@ -42,6 +43,39 @@ N_FACE_PARAMS = 3
 
 # Status codes returned by ``advance``.
 OK, ERR_NONFINITE, ERR_SUPERSONIC, ERR_JUNCTION, ERR_PORT, ERR_MAXSTEPS = range(6)
+
+# The kernel's contract: its arrays come as a few named tuples, one per role (numba
+# compiles a namedtuple's fields as attributes: no magic indices, no 30-argument calls).
+# What evolves (``get_state`` copies these and the port inputs, nothing else):
+State = namedtuple("State", ["A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock",
+                             "vol", "pstate"])
+# Entries of ``State.clock``
+CLK_T, CLK_DT_PREV, CLK_STEPS, CLK_STARTED, CLK_DT1 = range(5)
+N_CLOCK = 5
+# Fixed by the layout (network.py): per-cell and per-face parameters, the vessels' cell
+# ranges, and the contiguous vessel groups that threads share out
+Geometry = namedtuple("Geometry", ["cp", "fp", "vstart", "vn", "groups"])
+# The vessel ends: per-end parameters and port inputs (``ep``, rows in ports.py), the
+# port kind of each end, and the junction nodes (node_end[node_ptr[k]:node_ptr[k+1]])
+Network = namedtuple("Network", ["ep", "ekind", "node_ptr", "node_end"])
+# The waveform tables (ports.waveform_value)
+Waveforms = namedtuple("Waveforms", ["kind", "ptr", "t", "v", "par"])
+# Probes: cells and weights, their parameters, and the outputs the kernel writes
+Probes = namedtuple("Probes", ["cells", "weights", "par", "samples", "field_cells",
+                               "fieldA", "fieldQ"])
+# Scratch arrays, allocated once per Simulation (``allocate_work``); per cell, face, end,
+# probe or vessel as the names say
+Work = namedtuple("Work", [
+    "slopeA", "slopeQ", "dev", "PhiA", "PhiQ", "A_old", "Q_old",  # cells (AB2 / Heun)
+    "hA", "hQ",  # cells: Hancock's half-step states
+    "visc_rhs", "visc_c",  # cells: the viscous tridiagonal solve
+    "FA", "FQ", "LAM", "SUB",  # faces: fluxes, speeds, subsonic margins
+    "w_out", "w_half", "UbA_old", "UbQ_old", "UbA_half", "UbQ_half", "p_cap", "qb_mid",
+    "newton_res",  # ends: invariants, boundary states, Newton residuals
+    "aq_old", "aq_new",  # probes: (A, Q) before and after a step
+    "lam_v",  # vessels: the largest characteristic speed
+])
+_WORK_SIZES = ("cell",) * 11 + ("face",) * 4 + ("end",) * 9 + ("probe",) * 2 + ("vessel",)
 
 
 @numba.njit(cache=True, inline="always")
@@ -372,15 +406,15 @@ def _record_fields(field_cells, A, Q, fieldA, fieldQ, k):
 
 
 @numba.njit(cache=True)
-def _solve_boundaries(t_new, w_out, UbA, UbQ, ep, ekind, p_cap, node_ptr, node_end,
-                      wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, res, info):
-    """New boundary state at every end from its outgoing invariant: ports, then all junctions."""
-    status = _ports.solve_ports(t_new, w_out, UbA, UbQ, ep, ekind, p_cap,
-                                wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, info)
+def _solve_boundaries(t_new, w_out, UbA, UbQ, p_cap, net, wf, rho, res, info):
+    """New boundary state at every end from its outgoing invariant: ports, then all junctions
+    (``p_cap``: the Windkessel capacitor pressures at t_new; ``res``: Newton residuals)."""
+    status = _ports.solve_ports(t_new, w_out, UbA, UbQ, net.ep, net.ekind, p_cap,
+                                wf.kind, wf.ptr, wf.t, wf.v, wf.par, rho, info)
     if status != OK:
         return status
-    return _junctions.solve_junctions(t_new, w_out, UbA, UbQ, ep, node_ptr, node_end,
-                                      rho, res, info)
+    return _junctions.solve_junctions(t_new, w_out, UbA, UbQ, net.ep, net.node_ptr,
+                                      net.node_end, rho, res, info)
 
 
 # ---------------------------------------------------------------- MUSCL-Hancock
@@ -559,16 +593,11 @@ def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
     Returns the Courant-1 time step of the new state's faces (the next step's dt / cfl),
     or 0 on failure with info set.
     """
-    A, Q, UbA, UbQ, _, _, _, vol, pstate = state
-    cp, fp, vstart, vn, groups = geom
-    ep, ekind, node_ptr, node_end = net
-    wf_kind, wf_ptr, wf_t, wf_v, wf_par = wf
+    A, Q, UbA, UbQ, vol, pstate = state.A, state.Q, state.UbA, state.UbQ, state.vol, state.pstate
+    ep, ekind = net.ep, net.ekind
     NE = UbA.shape[0]
-    slopeA, slopeQ, hA, hQ, dev = work[0], work[1], work[2], work[3], work[6]
-    FA, FQ, LAM, SUB = work[7], work[8], work[9], work[10]
-    w_out, UbQ_old, res = work[11], work[12], work[13]
-    UbA_old, p_cap, lam_v = work[16], work[17], work[18]
-    w_half, UbA_half, UbQ_half = work[19], work[20], work[21]
+    UbA_old, UbQ_old, UbA_half, UbQ_half = work.UbA_old, work.UbQ_old, work.UbA_half, work.UbQ_half
+    p_cap = work.p_cap
     for e in range(NE):
         UbA_old[e] = UbA[e]
         UbQ_old[e] = UbQ[e]
@@ -576,9 +605,8 @@ def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
         UbQ_half[e] = UbQ[e]
     # the boundary states at t + dt/2 (fluxes) and t + dt (the next step's slopes)
     _ports.predict_capacitor_pressures(0.5 * dt, UbQ_old, ep, ekind, pstate, p_cap)
-    status = _solve_boundaries(t + 0.5 * dt, w_half, UbA_half, UbQ_half, ep, ekind, p_cap,
-                               node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho,
-                               res, info)
+    status = _solve_boundaries(t + 0.5 * dt, work.w_half, UbA_half, UbQ_half, p_cap, net, wf,
+                               rho, work.newton_res, info)
     if status != OK:
         return 0.0
     _ports.predict_capacitor_pressures(dt, UbQ_old, ep, ekind, pstate, p_cap)
@@ -586,13 +614,15 @@ def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
         guess = 2.0 * UbA_half[e] - UbA_old[e]
         if guess > 0.0:
             UbA[e] = guess
-    status = _solve_boundaries(t + dt, w_out, UbA, UbQ, ep, ekind, p_cap, node_ptr, node_end,
-                               wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, res, info)
+    status = _solve_boundaries(t + dt, work.w_out, UbA, UbQ, p_cap, net, wf, rho,
+                               work.newton_res, info)
     if status != OK:
         return 0.0
-    _hancock_vessels(groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
-                     vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v)
-    dt1 = _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info)
+    cp, vstart, vn = geom.cp, geom.vstart, geom.vn
+    _hancock_vessels(geom.groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
+                     geom.fp, vstart, vn, rho, dt, work.dev, work.slopeA, work.slopeQ, work.hA,
+                     work.hQ, work.FA, work.FQ, work.LAM, work.SUB, work.lam_v)
+    dt1 = _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, work.lam_v, info)
     if dt1 == 0.0:
         return 0.0
     for e in range(NE):
@@ -615,38 +645,34 @@ def _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
 def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
     """One AB2 step (Heun on the first), entered with the face fluxes of U^n in FA/FQ and
     the outgoing invariants in w_out; ends with the boundary states at t + dt."""
-    A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, clock, vol, pstate = state
-    cp, fp, vstart, vn, groups = geom
-    ep, ekind, node_ptr, node_end = net
-    wf_kind, wf_ptr, wf_t, wf_v, wf_par = wf
+    A, Q, UbA, UbQ, vol, pstate = state.A, state.Q, state.UbA, state.UbQ, state.vol, state.pstate
+    cp, vstart, vn = geom.cp, geom.vstart, geom.vn
+    ep, ekind = net.ep, net.ekind
+    clock = state.clock
     NE = UbA.shape[0]
-    FA, FQ = work[7], work[8]
-    w_out, UbQ_old, res = work[11], work[12], work[13]
+    UbQ_old = work.UbQ_old
     for e in range(NE):
         UbQ_old[e] = UbQ[e]
-    if clock[3] == 0.0:
-        status = _heun_bootstrap(t, dt, A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, vol, pstate,
-                                 cp, fp, ep, ekind, vstart, vn, node_ptr, node_end,
-                                 wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, cfl, work, info)
+    if clock[CLK_STARTED] == 0.0:
+        status = _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info)
         if status != OK:
             return status
-        clock[3] = 1.0
+        clock[CLK_STARTED] = 1.0
     else:
-        r = dt / clock[1]
+        r = dt / clock[CLK_DT_PREV]
         c1 = 1.0 + 0.5 * r
         c2 = -0.5 * r
         for v in range(vstart.shape[0]):
-            _ab2_update(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, FA, FQ,
-                        PhiA_prev, PhiQ_prev, dt, c1, c2)
+            _ab2_update(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, work.FA, work.FQ,
+                        state.PhiA_prev, state.PhiQ_prev, dt, c1, c2)
         for e in range(NE):
             dv = dt * (c1 * UbQ_old[e] + c2 * pstate[_ports.S_QPREV, e])
             vol[e] += dv
             _ports.integrate_port_state(e, dv, dt, ekind, ep, pstate)
     for e in range(NE):
         pstate[_ports.S_QPREV, e] = UbQ_old[e]
-    return _solve_boundaries(t + dt, w_out, UbA, UbQ, ep, ekind, pstate[_ports.S_PC],
-                             node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho,
-                             res, info)
+    return _solve_boundaries(t + dt, work.w_out, UbA, UbQ, pstate[_ports.S_PC], net, wf, rho,
+                             work.newton_res, info)
 
 
 # ---------------------------------------------------------------- Kelvin-Voigt wall
@@ -870,7 +896,7 @@ INT_AB2, INT_HANCOCK = 0, 1
 @numba.njit(cache=True, inline="always")
 def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                   state, geom, net, wf, probes, work, info):
-    """Advance the network from ``clock[0]`` to exactly ``t_end``.
+    """Advance the network from ``clock[CLK_T]`` to exactly ``t_end``.
 
     ``clock`` = [t, dt_prev, steps_taken, started, dt_courant1]; ``vol[e]`` accumulates
     the volume through end e in the vessel's direction (the time integral of the
@@ -879,10 +905,9 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
     ``info`` returns [where, status, extra-int] and ``work`` holds scratch arrays.
     Returns the status code (0 = OK).
 
-    The arrays come grouped by role: ``state`` (what evolves: A, Q, UbA, UbQ, PhiA_prev,
-    PhiQ_prev, clock, vol, pstate), ``geom`` (cp, fp, vstart, vn, vessel groups), ``net``
-    (ep, ekind, node_ptr, node_end), ``wf`` (the waveform tables) and ``probes`` (pr_i,
-    pr_w, pr_par and the output arrays samples, field_cells, fieldA, fieldQ).
+    The arrays come as the named tuples of the kernel's contract (top of this file):
+    ``state`` (State), ``geom`` (Geometry), ``net`` (Network), ``wf`` (Waveforms),
+    ``probes`` (Probes) and ``work`` (Work).
 
     AB2 step: the face fluxes of U^n and the CFL dt; the outgoing invariants traced in
     U^n; one in-place pass per vessel forming Phi^n and applying AB2; the port volumes
@@ -894,42 +919,40 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
     each step (Hancock: Strang halves; AB2: CNAB; see the Kelvin-Voigt section); the time
     step stays the hyperbolic one.
     """
-    A, Q, UbA, UbQ, _, _, clock, _, pstate = state
-    cp, fp, vstart, vn, groups = geom
-    ep = net[0]
+    A, Q, UbA, UbQ, clock, pstate = state.A, state.Q, state.UbA, state.UbQ, state.clock, state.pstate
+    cp, fp, vstart, vn, groups = geom.cp, geom.fp, geom.vstart, geom.vn, geom.groups
     viscous = has_viscous_wall(cp, vstart)
-    pr_i, pr_w, pr_par, samples, field_cells, fieldA, fieldQ = probes
-    slopeA, slopeQ, dev = work[0], work[1], work[6]
-    FA, FQ, LAM, SUB = work[7], work[8], work[9], work[10]
-    w_out = work[11]
-    aq_old = work[14].reshape((-1, 2))
-    aq_new = work[15].reshape((-1, 2))
+    pr_i, pr_w, pr_par, samples = probes.cells, probes.weights, probes.par, probes.samples
+    field_cells, fieldA, fieldQ = probes.field_cells, probes.fieldA, probes.fieldQ
+    aq_old = work.aq_old.reshape((-1, 2))
+    aq_new = work.aq_new.reshape((-1, 2))
     k_sample = 0
     # first sample may coincide with the current time
-    while k_sample < n_samples and sample_t0 + k_sample * sample_dt <= clock[0] + 1e-12:
+    while k_sample < n_samples and sample_t0 + k_sample * sample_dt <= clock[CLK_T] + 1e-12:
         _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq_new)
         _write_sample(1.0, aq_new, aq_new, pr_par, samples, k_sample)
         _record_fields(field_cells, A, Q, fieldA, fieldQ, k_sample)
         k_sample += 1
     steps = 0
-    while clock[0] < t_end - 1e-14 * max(1.0, abs(t_end)):
-        t = clock[0]
+    while clock[CLK_T] < t_end - 1e-14 * max(1.0, abs(t_end)):
+        t = clock[CLK_T]
         if integrator == INT_HANCOCK:
-            if clock[3] == 0.0:
-                clock[4] = _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, work[18],
-                                                 info)
-                if clock[4] == 0.0:
+            if clock[CLK_STARTED] == 0.0:
+                clock[CLK_DT1] = _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho,
+                                                       work.lam_v, info)
+                if clock[CLK_DT1] == 0.0:
                     return info[1]
-                clock[3] = 1.0
-            dt = cfl * clock[4]
+                clock[CLK_STARTED] = 1.0
+            dt = cfl * clock[CLK_DT1]
         else:
-            dt = spatial_fluxes(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
-                                dev, slopeA, slopeQ, FA, FQ, LAM, SUB, info)
+            dt = spatial_fluxes(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl, work.dev,
+                                work.slopeA, work.slopeQ, work.FA, work.FQ, work.LAM,
+                                work.SUB, info)
             if info[1] != OK:
                 return info[1]
             # smooth growth keeps variable-step AB2 stable after a shortened step
-            if clock[3] > 0.0 and dt > 1.25 * clock[1]:
-                dt = 1.25 * clock[1]
+            if clock[CLK_STARTED] > 0.0 and dt > 1.25 * clock[CLK_DT_PREV]:
+                dt = 1.25 * clock[CLK_DT_PREV]
         remaining = t_end - t
         if dt >= remaining:
             dt = remaining
@@ -940,40 +963,40 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
             _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq_old)
         if viscous:  # the Kelvin-Voigt wall's term, explicit part (see _viscous_solve)
             if integrator == INT_HANCOCK:  # Strang: the first half step, ends' flows at t, t + dt/2
-                qb_mid = work[19]
-                _extrapolated_end_flows(UbQ, pstate[_ports.S_QPREV], clock[1], 0.5 * dt, qb_mid)
-                _viscous_half_steps(groups, A, Q, UbA, UbQ, qb_mid, cp, fp, vstart, vn, rho,
-                                    0.5 * dt, work[22], work[23])
+                _extrapolated_end_flows(UbQ, pstate[_ports.S_QPREV], clock[CLK_DT_PREV],
+                                        0.5 * dt, work.qb_mid)
+                _viscous_half_steps(groups, A, Q, UbA, UbQ, work.qb_mid, cp, fp, vstart, vn, rho,
+                                    0.5 * dt, work.visc_rhs, work.visc_c)
             else:  # CNAB: dt/2 L(A^n) Q^n, kept for the implicit half after the step
                 _viscous_explicit(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, 0.5 * dt,
-                                  work[22])
-        _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out,
-                             work[19] if integrator == INT_HANCOCK else work[19][:0])
+                                  work.visc_rhs)
+        _outgoing_invariants(A, Q, UbA, UbQ, cp, net.ep, vstart, vn, rho, dt, work.w_out,
+                             work.w_half if integrator == INT_HANCOCK else work.w_half[:0])
         if integrator == INT_HANCOCK:
             dt1 = _hancock_step(t, dt, state, geom, net, wf, rho, work, info)
             if dt1 == 0.0:
                 return info[1]
-            clock[4] = dt1
+            clock[CLK_DT1] = dt1
         else:
             status = _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info)
             if status != OK:
                 return status
         if viscous:  # the implicit part, with the boundary states at t + dt
             if integrator == INT_HANCOCK:  # Strang: the second half step
-                _viscous_half_steps(groups, A, Q, UbA, work[21], UbQ, cp, fp, vstart, vn, rho,
-                                    0.5 * dt, work[22], work[23])
+                _viscous_half_steps(groups, A, Q, UbA, work.UbQ_half, UbQ, cp, fp, vstart, vn,
+                                    rho, 0.5 * dt, work.visc_rhs, work.visc_c)
             else:
                 _viscous_implicit(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, 0.5 * dt,
-                                  work[22], work[23])
-        clock[0] = t + dt
-        clock[1] = dt
-        clock[2] += 1.0
+                                  work.visc_rhs, work.visc_c)
+        clock[CLK_T] = t + dt
+        clock[CLK_DT_PREV] = dt
+        clock[CLK_STEPS] += 1.0
         steps += 1
         if sampling:
             _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq_new)
             while k_sample < n_samples:
                 ts = sample_t0 + k_sample * sample_dt
-                if ts > clock[0] + 1e-12:
+                if ts > clock[CLK_T] + 1e-12:
                     break
                 _write_sample((ts - t) / dt, aq_old, aq_new, pr_par, samples, k_sample)
                 _record_fields(field_cells, A, Q, fieldA, fieldQ, k_sample)
@@ -981,7 +1004,7 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
         if steps >= max_steps:
             info[1] = ERR_MAXSTEPS
             return ERR_MAXSTEPS
-    clock[0] = t_end
+    clock[CLK_T] = t_end
     return OK
 
 
@@ -1002,19 +1025,19 @@ def advance_threads(integrator, t_end, sample_t0, sample_dt, n_samples, max_step
 
 
 @numba.njit(cache=True)
-def _heun_bootstrap(t, dt, A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, vol, pstate,
-                    cp, fp, ep, ekind, vstart, vn, node_ptr, node_end,
-                    wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, cfl, work, info):
+def _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info):
     """The first step: Heun (second order, one-step), so AB2 starts from a true Phi^{n-1}.
 
     Entered with the face fluxes of U^0 in FA/FQ and the outgoing invariants in w_out;
     leaves Phi(U^0) in PhiA_prev/PhiQ_prev.
     """
+    A, Q, UbA, UbQ, vol, pstate = state.A, state.Q, state.UbA, state.UbQ, state.vol, state.pstate
+    PhiA_prev, PhiQ_prev = state.PhiA_prev, state.PhiQ_prev
+    cp, fp, vstart, vn = geom.cp, geom.fp, geom.vstart, geom.vn
+    PhiA, PhiQ, A_old, Q_old = work.PhiA, work.PhiQ, work.A_old, work.Q_old
+    FA, FQ, UbQ_old = work.FA, work.FQ, work.UbQ_old
     N = A.shape[0]
     NE = UbA.shape[0]
-    slopeA, slopeQ, PhiA, PhiQ, A_old, Q_old, dev = work[:7]
-    FA, FQ, LAM, SUB = work[7], work[8], work[9], work[10]
-    w_out, UbQ_old, res = work[11], work[12], work[13]
     for v in range(vstart.shape[0]):
         _cell_rates(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, FA, FQ, PhiA_prev, PhiQ_prev)
     for i in range(N):
@@ -1023,13 +1046,12 @@ def _heun_bootstrap(t, dt, A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, vol, pstate,
         A[i] = A_old[i] + dt * PhiA_prev[i]
         Q[i] = Q_old[i] + dt * PhiQ_prev[i]
     # predictor boundary states at t + dt (port states are still those of t)
-    status = _solve_boundaries(t + dt, w_out, UbA, UbQ, ep, ekind, pstate[_ports.S_PC],
-                               node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho,
-                               res, info)
+    status = _solve_boundaries(t + dt, work.w_out, UbA, UbQ, pstate[_ports.S_PC], net, wf, rho,
+                               work.newton_res, info)
     if status != OK:
         return status
-    spatial_operator(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
-                     dev, slopeA, slopeQ, FA, FQ, LAM, SUB, PhiA, PhiQ, info)
+    spatial_operator(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl, work.dev, work.slopeA,
+                     work.slopeQ, FA, FQ, work.LAM, work.SUB, PhiA, PhiQ, info)
     if info[1] != OK:
         return info[1]
     for i in range(N):
@@ -1038,17 +1060,16 @@ def _heun_bootstrap(t, dt, A, Q, UbA, UbQ, PhiA_prev, PhiQ_prev, vol, pstate,
     for e in range(NE):
         dv = 0.5 * dt * (UbQ_old[e] + UbQ[e])
         vol[e] += dv
-        _ports.integrate_port_state(e, dv, dt, ekind, ep, pstate)
+        _ports.integrate_port_state(e, dv, dt, net.ekind, net.ep, pstate)
     return OK
 
 
 def allocate_work(n_cells, n_faces, n_ends, n_probes, n_vessels):
-    """Scratch arrays for ``advance`` (allocated once, reused every call).
+    """The scratch arrays (``Work``) and ``info`` for ``advance``: allocated once, reused.
 
-    A tuple of separate contiguous arrays (7 per cell, 4 per face, 3 per end, 2 for
-    the probes, 2 more per end, 1 per vessel, 3 more per end, 2 more per cell for the
-    viscoelastic wall), so that numba knows every one is contiguous and vectorises the loops.
+    Separate contiguous arrays, so that numba knows every one is contiguous and
+    vectorises the loops.
     """
-    sizes = ([n_cells] * 7 + [n_faces] * 4 + [n_ends] * 3 + [2 * max(1, n_probes)] * 2
-             + [n_ends] * 2 + [n_vessels] + [n_ends] * 3 + [n_cells] * 2)
-    return tuple(np.zeros(n) for n in sizes), np.zeros(4, dtype=np.int64)
+    n = {"cell": n_cells, "face": n_faces, "end": n_ends, "probe": 2 * max(1, n_probes),
+         "vessel": n_vessels}
+    return Work(*(np.zeros(n[kind]) for kind in _WORK_SIZES)), np.zeros(4, dtype=np.int64)

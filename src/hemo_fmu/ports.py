@@ -34,10 +34,14 @@ K_JUNCTION, K_FLOW, K_PRESSURE, K_REFLECTIVE, K_THEVENIN, K_WINDKESSEL = range(6
 KIND_NAMES = {"flow": K_FLOW, "pressure": K_PRESSURE, "reflective": K_REFLECTIVE,
               "thevenin": K_THEVENIN, "windkessel": K_WINDKESSEL}
 
-# Rows of the per-end parameter array ``ep``
-(E_BETA, E_SQRTA0, E_A0, E_P0, E_C0, E_R, E_PS, E_RT, E_R2, E_C, E_POUT,
- E_VALVE, E_OPEN, E_VALUE, E_WF, E_STEN, E_STEN_RV, E_STEN_RT) = range(18)
+# Rows of the per-end array ``ep``: first what the layout fixes (the end's tube law, the
+# reflection coefficient, the valve, the waveform index, the stenosis flag), then the port
+# inputs, rows ``PORT_INPUTS``: what the outside sets between kernel calls (an FMU's
+# inputs and tunable parameters, a study); they belong to the state (Simulation.get_state)
+(E_BETA, E_SQRTA0, E_A0, E_P0, E_C0, E_RT, E_VALVE, E_WF, E_STEN,
+ E_R, E_PS, E_R2, E_C, E_POUT, E_OPEN, E_VALUE, E_STEN_RV, E_STEN_RT) = range(18)
 N_END_PARAMS = 18
+PORT_INPUTS = slice(E_R, E_STEN_RT + 1)
 # E_STEN = 1 on the upstream end of a stenosis node (stenosis.py), whose Young-Tsai
 # coefficients sit beside it: E_STEN_RV [Pa s m^-3] and E_STEN_RT [Pa s^2 m^-6]
 # Rows of the per-end dynamic port state ``pstate``

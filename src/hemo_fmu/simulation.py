@@ -33,7 +33,7 @@ FIELD_CHUNK = 4_000_000
 # smaller than the tolerance settles by itself (measured on cca, ibif, aortic bifurcation)
 MIN_CAPACITOR_MOVE_TOLERANCES = 1.0
 
-_STATE_ARRAYS = ("A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock", "vol", "pstate")
+_STATE_ARRAYS = K.State._fields
 
 
 def vessel_groups(vn, threads) -> np.ndarray:
@@ -134,7 +134,7 @@ class Simulation:
         self.UbQ = np.zeros(lay.ep.shape[1])
         self.PhiA_prev = np.zeros(lay.n_cells)
         self.PhiQ_prev = np.zeros(lay.n_cells)
-        self.clock = np.zeros(5)  # t, dt_prev, steps, started, Courant-1 time step
+        self.clock = np.zeros(K.N_CLOCK)  # t, dt_prev, steps, started, Courant-1 time step
         self.vol = np.zeros(lay.ep.shape[1])
         self.pstate = np.zeros((P.N_PORT_STATE, lay.ep.shape[1]))
         for port in self.model.ports:
@@ -156,23 +156,24 @@ class Simulation:
             self.pstate[P.S_PC, lay.port_end[name]] = p_c
 
     def get_state(self) -> dict:
-        """A copy of everything that evolves: restoring it makes a rerun bit-identical."""
+        """A copy of everything that evolves (kernel.State) and of the port inputs set from
+        outside (ports.PORT_INPUTS): restoring it makes a rerun bit-identical."""
         state = {k: getattr(self, k).copy() for k in _STATE_ARRAYS}
-        state["ep"] = self.layout.ep.copy()  # port inputs set from outside (FMU)
+        state["port_inputs"] = self.layout.ep[P.PORT_INPUTS].copy()
         return state
 
     def set_state(self, state: dict):
         for k in _STATE_ARRAYS:
             getattr(self, k)[...] = state[k]
-        self.layout.ep[...] = state["ep"]
+        self.layout.ep[P.PORT_INPUTS] = state["port_inputs"]
 
     @property
     def t(self) -> float:
-        return float(self.clock[0])
+        return float(self.clock[K.CLK_T])
 
     @property
     def steps(self) -> int:
-        return int(self.clock[2])
+        return int(self.clock[K.CLK_STEPS])
 
     # ------------------------------------------------------------------ ports
     def _end(self, port_name):
@@ -208,7 +209,7 @@ class Simulation:
         """Start the clock at t0 (before the first step only: waveforms are read at t)."""
         if self.steps:
             raise SimulationError("set_time: the run has started; reset() first")
-        self.clock[0] = float(t0)
+        self.clock[K.CLK_T] = float(t0)
 
     def probe_values(self):
         """(P, Q, A, u) at every probe at the current time: array (n_probes, 4)."""
@@ -258,11 +259,12 @@ class Simulation:
             _set_threads(self._groups.shape[0] - 1)
         else:
             kernel = K.advance
-        state = tuple(getattr(self, k) for k in _STATE_ARRAYS)
-        geom = (lay.cp, lay.fp, lay.vstart, lay.vn, self._groups)
-        net = (lay.ep, lay.ekind, lay.node_ptr, lay.node_end)
-        wf = (lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
-        probes = (self._pr_i, self._pr_w, self._pr_par, samples, self._field_cells, fieldA, fieldQ)
+        state = K.State(*(getattr(self, k) for k in _STATE_ARRAYS))
+        geom = K.Geometry(lay.cp, lay.fp, lay.vstart, lay.vn, self._groups)
+        net = K.Network(lay.ep, lay.ekind, lay.node_ptr, lay.node_end)
+        wf = K.Waveforms(lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
+        probes = K.Probes(self._pr_i, self._pr_w, self._pr_par, samples, self._field_cells,
+                          fieldA, fieldQ)
         status = kernel(self._method.code, float(t_end), float(sample_t0), float(sample_dt),
                         int(n_samples), MAX_STEPS_PER_CALL, ctl.cfl, self.model.blood.rho,
                         state, geom, net, wf, probes, self._work, self._info)
@@ -307,7 +309,7 @@ class Simulation:
             return SimulationError(
                 f"{'stenosis' if self._is_stenosis(nd) else 'junction'} {lay.node_names[nd]!r} "
                 f"(ends {vessels}) did not converge at "
-                f"t = {t:.6g} s: residual {self._work[13][0]:.3g} after {int(info[2])} Newton "
+                f"t = {t:.6g} s: residual {self._work.newton_res[0]:.3g} after {int(info[2])} Newton "
                 "iterations. Fix: check the vessels' areas and stiffness at this node, or lower "
                 "run.cfl.", t)
         return SimulationError(f"the run exceeded {MAX_STEPS_PER_CALL} steps in one call at t = {t:.6g} s")
