@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hemo_fmu.lumped.units import MMHG, ML
+from hemo_fmu.units import MMHG, ML
 from test_fmu_support import WK, fmus, run_fmu_system, run_in_process, write_scenario  # noqa: F401
 
 

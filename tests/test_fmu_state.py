@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hemo_fmu.lumped.units import MMHG
+from hemo_fmu.units import MMHG
 from test_fmu_support import WK, fmus  # noqa: F401
 
 # inputs held during the test steps and the outputs compared, per FMU

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from hemo_fmu.lumped import LeftHeart, Windkessel3, WindkesselParameters
-from hemo_fmu.lumped.units import MMHG, MMHG_S_PER_ML, ML_PER_MMHG
+from hemo_fmu.units import MMHG, MMHG_S_PER_ML, ML_PER_MMHG
 
 # Outlet: R1 = Z0 of the vessel (1.27e7 Pa s m^-3), R1 + R2 = 1.2 mmHg s/mL, C = 1.4466 mL/mmHg
 # (WindkesselParameters.systemic with a matched R1).

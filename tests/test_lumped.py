@@ -8,7 +8,7 @@ import pytest
 
 from hemo_fmu.lumped import (HeartParameters, LeftHeart, Windkessel3, WindkesselParameters,
                              double_hill, double_hill_peak, lumped_check)
-from hemo_fmu.lumped.units import ML, MMHG, MMHG_S_PER_ML
+from hemo_fmu.units import ML, MMHG, MMHG_S_PER_ML
 
 
 def test_heart_defaults_give_120_over_80_and_5_L_min():

@@ -55,3 +55,13 @@ def cfl_problem(name: str, cfl) -> str | None:
         return (f"cfl = {cfl!r} is outside (0, {lim}], the measured stability range of "
                 f"integrator {name!r}")
     return None
+
+
+def cfl_fix(name: str) -> str:
+    """How to fix a refused cfl of integrator ``name`` (the 'Fix:' of every CFL error)."""
+    method = integrator(name)
+    fix = f"set cfl <= {method.cfl_limit} (default {method.default_cfl})"
+    best = max(INTEGRATORS.values(), key=lambda m: m.cfl_limit)
+    if best.name != name:
+        fix += f', or use integrator = "{best.name}" (limit {best.cfl_limit})'
+    return fix

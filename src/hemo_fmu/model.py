@@ -108,6 +108,11 @@ class Port:
     P_C0: float | None = None  # initial capacitor pressure (default P_out)
     external: bool = False  # exposed as an FMU port
 
+    @property
+    def initial_capacitor_pressure(self) -> float:
+        """P_C at the start [Pa]: P_C0 if given, else P_out (a capacitor at rest)."""
+        return self.P_out if self.P_C0 is None else self.P_C0
+
 
 @dataclass
 class Junction:

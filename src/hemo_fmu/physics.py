@@ -20,7 +20,7 @@ import math
 
 import numba
 
-MMHG = 133.322387415  # Pa per mmHg
+from .units import MMHG  # noqa: F401  (the unit constants live in units.py)
 
 
 @numba.njit(cache=True, inline="always")

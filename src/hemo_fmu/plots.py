@@ -8,7 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .physics import MMHG  # noqa: E402
+from .units import MMHG  # noqa: E402
 
 # more lines than this in one axes cannot be told apart: plot a chosen subset instead
 MAX_PLOTTED_LINES = 8

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .outputs import check_output_dir, clean_leftovers, new_partial, swap_in
-from .physics import MMHG
+from .units import MMHG
 from .simulation import RunResult
 
 QUANTITIES = ("P", "Q", "A", "u")  # Pa, m^3/s, m^2, m/s

@@ -18,7 +18,7 @@ from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunCo
                     Stenosis, Vessel, Waveform)
 from .physics import characteristic_impedance
 from .profiles import Linear, RadiusArea, WallStiffness, WallViscosity
-from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, cfl_problem
+from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, cfl_fix, cfl_problem
 from .steady import INITIAL_STATES
 
 PORT_TYPES = ("flow", "pressure", "reflective", "thevenin", "windkessel")
@@ -313,9 +313,7 @@ def _read_run(source, table):
     cfl = r.number("cfl", default=INTEGRATORS[name].default_cfl, positive=True)
     problem = cfl_problem(name, cfl)
     if problem:
-        lim = INTEGRATORS[name].cfl_limit
-        r.fail("cfl", problem, f"set cfl <= {lim} (default {INTEGRATORS[name].default_cfl})"
-               + ("" if name == "hancock" else ', or use integrator = "hancock" (limit 0.9)'))
+        r.fail("cfl", problem, cfl_fix(name))
     threads = r.table.get("threads", 1)
     if not isinstance(threads, int) or isinstance(threads, bool) or not 1 <= threads <= 256:
         r.fail("threads", f"{threads!r} is not an integer in 1..256",

@@ -16,8 +16,9 @@ from . import ports as P
 from .errors import SimulationError
 from .model import DISTAL, Model
 from .network import build_layout, probe_arrays
-from .integrators import cfl_problem, integrator as _integrator
-from .physics import MMHG
+from .integrators import cfl_fix, cfl_problem, integrator as _integrator
+from .physics import wave_speed
+from .units import MMHG
 from .profiles import Linear, Profile
 from .steady import balanced_capacitors, initial_state_kind, steady_state
 
@@ -114,8 +115,7 @@ class Simulation:
             raise SimulationError(f"run.integrator: {exc.args[0]}") from None
         problem = cfl_problem(ctl.integrator, ctl.cfl)
         if problem:
-            raise SimulationError(f"run.{problem}. Fix: set run.cfl to at most "
-                                  f"{method.cfl_limit} (default {method.default_cfl}).")
+            raise SimulationError(f"run.{problem}. Fix: {cfl_fix(ctl.integrator)}.")
         if not (isinstance(ctl.threads, int) and ctl.threads >= 1):
             raise SimulationError(f"run.threads = {ctl.threads!r}: give a positive integer")
         self._method = method
@@ -139,7 +139,7 @@ class Simulation:
         self.pstate = np.zeros((P.N_PORT_STATE, lay.ep.shape[1]))
         for port in self.model.ports:
             e = lay.port_end[port.name]
-            self.pstate[P.S_PC, e] = port.P_out if port.P_C0 is None else port.P_C0
+            self.pstate[P.S_PC, e] = port.initial_capacitor_pressure
         if self.initial == "mean":
             self.steady = steady_state(self.model)
             self._start_from(self.steady)
@@ -276,7 +276,7 @@ class Simulation:
     def _speeds(self, i) -> str:
         """'u = .. m/s, c = .. m/s, rho = .. kg/m^3' in cell i: which of them made u >= c."""
         cp, A, rho = self.layout.cp, self.A[i], self.model.blood.rho
-        c = np.sqrt(cp[K.C_BETA, i] * np.sqrt(abs(A)) / (2.0 * rho)) if A > 0 else float("nan")
+        c = wave_speed(A, cp[K.C_BETA, i], rho) if A > 0 else float("nan")
         return f"u = {self.Q[i] / A if A > 0 else float('nan'):.3g} m/s, c = {c:.3g} m/s, rho = {rho:g} kg/m^3"
 
     def _error(self, status) -> SimulationError:

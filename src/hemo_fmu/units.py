@@ -7,9 +7,13 @@ factor * value_SI, FMI 2.0 DisplayUnit semantics).
 """
 from __future__ import annotations
 
-from .physics import MMHG
-
+# The unit constants of the whole toolkit (SI inside; these convert at the edges only).
+MMHG = 133.322387415  # Pa per mmHg
 ML = 1.0e-6  # m^3 per mL
+MMHG_PER_ML = MMHG / ML  # Pa/m^3 per mmHg/mL (elastance)
+MMHG_S_PER_ML = MMHG / ML  # Pa s m^-3 per mmHg s/mL (resistance)
+ML_PER_MMHG = ML / MMHG  # m^3/Pa per mL/mmHg (compliance)
+L_PER_MIN = 1.0e-3 / 60.0  # m^3/s per L/min
 
 # name -> exponents of kg, m, s (absent = 0)
 BASE_UNITS = {

@@ -149,7 +149,7 @@ def windkessel_values(port, bs: BundledSystem) -> dict:
     """R1, R2, C, P_C0 of the Windkessel unit at a tree port (the scenario's, then the system's
     overrides)."""
     values = {"R1": float(port.R), "R2": float(port.R2), "C": float(port.C),
-              "P_C0": float(port.P_out if port.P_C0 is None else port.P_C0)}
+              "P_C0": float(port.initial_capacitor_pressure)}
     values.update({k: float(v) for k, v in bs.windkessel.items()})
     return values
 

@@ -56,7 +56,7 @@ def tree_model_for_units(model: Model) -> Model:
     for p in m.ports:
         if p.external and p.kind == "windkessel":
             p.kind = "thevenin"
-            p.P_src = p.P_out if p.P_C0 is None else p.P_C0
+            p.P_src = p.initial_capacitor_pressure
             p.valve = False
     return m
 
@@ -64,7 +64,7 @@ def tree_model_for_units(model: Model) -> Model:
 def windkessel_parameters(port) -> WindkesselParameters:
     """A scenario's Windkessel port as the Windkessel unit's parameters."""
     return WindkesselParameters(R1=float(port.R), R2=float(port.R2), C=float(port.C),
-                                P_C0=float(port.P_out if port.P_C0 is None else port.P_C0))
+                                P_C0=float(port.initial_capacitor_pressure))
 
 
 def run_monolithic(model: Model, t_end, heart: HeartParameters | None = None, wk_names=None,

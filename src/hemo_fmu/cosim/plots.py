@@ -4,7 +4,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-MMHG = 133.322387415
+from ..units import MMHG
 
 
 def _readable_subset(names, limit, choose):

@@ -39,8 +39,8 @@ import numpy as np
 from .errors import CosimError, FMUFailure
 from .master import Master
 from .validate import ValidatedSystem, load_system
+from ..units import MMHG
 
-MMHG = 133.322387415
 RESULT_FILES = ("results.csv", "summary.json", "results.png")
 # the in-memory copy of the results (summary statistics, plot, the returned table) never
 # exceeds this; results.csv holds every row regardless

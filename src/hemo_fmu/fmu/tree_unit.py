@@ -325,7 +325,7 @@ def _interface(model: Model):
         mode = "thevenin" if p.kind in ("thevenin", "windkessel") else p.kind
         ports.append(ExternalPort(p.name, mode, p.kind))
         if mode == "thevenin":
-            p_src = p.P_src if p.kind == "thevenin" else (p.P_out if p.P_C0 is None else p.P_C0)
+            p_src = p.P_src if p.kind == "thevenin" else p.initial_capacitor_pressure
             variables += [
                 Var(f"{p.name}.P_src", "input", "real", "Pa", "Thevenin source pressure (e.g. P_lv, P_C)",
                     start=float(p_src)),
@@ -432,7 +432,7 @@ def _prepared_model(model: Model, ports) -> Model:
             continue
         if port.kind == "windkessel":
             port.kind = "thevenin"
-            port.P_src = port.P_out if port.P_C0 is None else port.P_C0
+            port.P_src = port.initial_capacitor_pressure
             port.valve = False
         elif port.kind in ("flow", "pressure"):
             port.waveform = None

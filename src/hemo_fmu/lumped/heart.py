@@ -48,7 +48,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from .units import ML, MMHG, MMHG_PER_ML, MMHG_S_PER_ML
+from ..units import ML, MMHG, MMHG_PER_ML, MMHG_S_PER_ML
 
 
 @dataclass

@@ -60,7 +60,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from .heart import DoubleHillActivation, HeartParameters
-from .units import MMHG, MMHG_PER_ML, MMHG_S_PER_ML
+from ..units import MMHG, MMHG_PER_ML, MMHG_S_PER_ML
 
 ML = 1.0e-6
 _HP = HeartParameters()

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from .units import MMHG, MMHG_S_PER_ML, ML_PER_MMHG
+from ..units import MMHG, MMHG_S_PER_ML, ML_PER_MMHG
 
 
 @dataclass

@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-from ..physics import MMHG
+from ..units import MMHG
 
 PROBE_FEATURES = ("P_sys_mmHg", "P_dia_mmHg", "P_mean_mmHg", "PP_mmHg", "Q_mean_ml_s",
                   "Q_peak_ml_s", "t_foot_s")

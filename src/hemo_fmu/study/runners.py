@@ -75,12 +75,11 @@ class ScenarioRunner(Runner):
             raise StudyError(study.base, "run.end_time", "the base scenario is a transient run of fixed length",
                              "a study samples periodic states: give the base run.period and max_cycles "
                              "instead of end_time")
-        from ..integrators import INTEGRATORS, cfl_problem
+        from ..integrators import cfl_fix, cfl_problem
         ctl = self.model.run
         problem = cfl_problem(ctl.integrator, ctl.cfl)
         if problem:
-            lim = INTEGRATORS[ctl.integrator].cfl_limit
-            raise StudyError(study.source, "run.cfl", problem, f"give run.cfl <= {lim}")
+            raise StudyError(study.source, "run.cfl", problem, cfl_fix(ctl.integrator))
         if not self.model.probes:
             raise StudyError(study.base, "probes", "the base scenario has no probes",
                              "add [[probes]] where the study should measure the features")

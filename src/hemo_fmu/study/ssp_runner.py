@@ -52,8 +52,8 @@ import numpy as np
 from ..errors import SimulationError
 from .runners import Runner, SampleOutput
 from .spec import INFLOW_TYPES, PORT_TYPES, VESSEL_TYPES, ParameterError, StudyError
+from ..units import MMHG
 
-MMHG = 133.322387415
 PORT_PARAMETER_TYPES = ("R1", "R2", "C")
 DEFAULT_TOLERANCE_MMHG = 1.0  # model.RunControls.tolerance_mmHg
 
