@@ -43,8 +43,8 @@ def test_cca_maps_every_key():
     assert v.name == "common_carotid_artery" and v.length == pytest.approx(0.126)
     assert v.n_cells == 126  # max(5, ceil(L / 1 mm)), M not given
     A0 = math.pi * 2.6485e-3 ** 2
-    assert _at(v.A0, 0.05) == pytest.approx(A0)
-    assert _at(v.beta, 0.05) == pytest.approx(math.sqrt(math.pi) * 0.24e-3 * 700e3 / (A0 * 0.75))
+    assert _at(v.A0_at, 0.05) == pytest.approx(A0)
+    assert _at(v.beta_at, 0.05) == pytest.approx(math.sqrt(math.pi) * 0.24e-3 * 700e3 / (A0 * 0.75))
     assert v.gamma == 2.0 and v.p0 == 0.0
     inlet, outlet = m.ports
     assert (inlet.kind, inlet.vessel, inlet.end) == ("flow", v.name, PROXIMAL)
@@ -79,7 +79,7 @@ def test_circle_of_willis_openbf_defaults():
     assert h0 == pytest.approx(0.012 * (0.2802 * math.exp(-505.3 * 0.012) + 0.1324 * math.exp(-11.14 * 0.012)))
     assert h0 == pytest.approx(1.398e-3, abs=1e-6)
     A0 = math.pi * 0.012 ** 2
-    assert _at(aorta.beta, 0.02) == pytest.approx(math.sqrt(math.pi) * h0 * 400e3 / (A0 * 0.75))
+    assert _at(aorta.beta_at, 0.02) == pytest.approx(math.sqrt(math.pi) * h0 * 400e3 / (A0 * 0.75))
     # M: openBF's max(M, 5, ceil(L / 1 mm)): basilar M = 28 for 29 mm -> 29, ACoA M = 5 for 3 mm
     cells = {v.name: v.n_cells for v in m.vessels}
     assert cells["22-Basilar"] == 29 and cells["31-ACoA"] == 5 and cells["1-Ascendingaorta"] == 40
@@ -88,7 +88,7 @@ def test_circle_of_willis_openbf_defaults():
     assert len(wk) == 11
     t = wk["8-Thoracicaorta"]
     v8 = next(v for v in m.vessels if v.name == "8-Thoracicaorta")
-    Z0 = characteristic_impedance(_at(v8.A0, v8.length), _at(v8.beta, v8.length), RHO)
+    Z0 = characteristic_impedance(_at(v8.A0_at, v8.length), _at(v8.beta_at, v8.length), RHO)
     assert t.R == pytest.approx(Z0) and t.R + t.R2 == pytest.approx(1.8e8) and t.C == 3.87e-9
     assert m.run.max_cycles == 100 and m.write_results == ["P", "Q", "u"]
 
@@ -177,10 +177,10 @@ def test_rp_rd_taper_and_default_wall(tmp_path):
     m = load_openbf(_variant(tmp_path, edit))
     v = m.vessels[0]
     assert v.is_tapered()
-    assert _at(v.A0, 0.0) == pytest.approx(math.pi * 0.8e-2 ** 2)
-    assert _at(v.A0, v.length) == pytest.approx(math.pi * 0.7e-2 ** 2)
+    assert _at(v.A0_at, 0.0) == pytest.approx(math.pi * 0.8e-2 ** 2)
+    assert _at(v.A0_at, v.length) == pytest.approx(math.pi * 0.7e-2 ** 2)
     h_d = float(openbf_wall_thickness(0.7e-2))
-    assert _at(v.beta, v.length) == pytest.approx(math.sqrt(math.pi) * h_d * 500e3 / (math.pi * 0.7e-2 ** 2 * 0.75))
+    assert _at(v.beta_at, v.length) == pytest.approx(math.sqrt(math.pi) * h_d * 500e3 / (math.pi * 0.7e-2 ** 2 * 0.75))
     assert m.run.cfl == 0.2  # a Ccfl below the limit is kept
 
 
@@ -196,7 +196,7 @@ def test_impedance_matching_keeps_the_total_and_false_is_accepted_anywhere(tmp_p
     m = load_openbf(_variant(tmp_path, edit))
     d1, d2 = [p for p in m.ports if p.kind == "windkessel"]
     v = m.vessels[1]
-    Z0 = characteristic_impedance(_at(v.A0, v.length), _at(v.beta, v.length), RHO)
+    Z0 = characteristic_impedance(_at(v.A0_at, v.length), _at(v.beta_at, v.length), RHO)
     assert d1.R == pytest.approx(Z0) and d1.R + d1.R2 == pytest.approx(6.8123e7 + 3.1013e9)
     assert (d2.R, d2.R2) == (6.8123e7, 3.1013e9)  # false: as given
 

@@ -192,7 +192,7 @@ def test_bundled_single_vessel_visco_pulse_follows_the_linear_relation():
     relation misses by several per cent, so the check sees the wall."""
     model = load("single_vessel_visco")
     c = model.vessels[0]
-    A0_, beta_, gamma_ = (float(f(np.array([0.0]))[0]) for f in (c.A0, c.beta, c.Gamma))
+    A0_, beta_, gamma_ = (float(f(np.array([0.0]))[0]) for f in (c.A0_at, c.beta_at, c.Gamma_at))
     rho, mu = model.blood.rho, model.blood.mu
     c0 = math.sqrt(beta_ * math.sqrt(A0_) / (2.0 * rho))
     cv = gamma_ / (rho * math.sqrt(A0_))
