@@ -1,20 +1,38 @@
 """A failure inside a step reaches the host as an error status with the message; the host survives.
 
-The slaves catch every exception inside a step, log it at fmi2Error status with the
-FMU's logger and return False: the host gets fmi2Discard from fmi2DoStep and the
-original message at error status in its log.  An exception that leaves a slave method
-(e.g. at exitInitializationMode) reaches the host as fmi2Error with its message.
+A step that fails (NaN, a port without a subsonic solution, a non-finite input, a bad
+parameter) comes back from fmi2DoStep as fmi2Error with the reason in the log at error
+status; the instance then refuses further steps with fmi2Error until a state is restored
+(fmi2SetFMUstate, also with a de-serialised state) or it is reset (fmi2Reset), as FMI 2.0's
+error state says.  The one failure a shorter step avoids (a held flow that drains the
+ventricle within the step) is fmi2Discard, and the retry with a shorter step succeeds.  An
+exception that leaves a slave method (e.g. at exitInitializationMode) is fmi2Error too.
 """
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from fmpy.fmi1 import FMICallException
 
 from hemo_fmu.lumped.units import MMHG
 from test_fmu_support import WK, fmus  # noqa: F401
 
+REFUSED = "fmi2DoStep refused: an earlier call returned fmi2Error"
 
-def test_tree_failure_is_reported_and_recoverable(fmus):
+
+def _free(inst):
+    """fmi2FreeInstance alone: after fmi2Error FMI 2.0 allows no fmi2Terminate."""
+    inst.fmu.fmi2FreeInstance(inst.fmu.component)
+
+
+def _blow_up_tree(inst):
+    """An absurd but legal input: the inlet's source pressure -1e6 Pa collapses the vessel
+    there (no subsonic port state).  Returns the status of the step and the error lines."""
+    inst.set_value("root.P_src", -1.0e6)
+    return inst.step(0.005, 1e-3), inst.errors()
+
+
+def test_tree_failure_is_an_error_the_instance_refuses_to_go_on_until_restored(fmus):
     from hemo_fmu.fmu.host import FmuInstance
 
     inst = FmuInstance(fmus["aorta_test"], "tree-err").initialize(**{"root.P_src": 1.6e4})
@@ -24,20 +42,23 @@ def test_tree_failure_is_reported_and_recoverable(fmus):
         good = inst.get_state()
         ref = [inst.step(0.005, 1e-3), inst.get("mid.P")]
         inst.set_state(good)
-        # an absurd source pressure collapses the vessel at the inlet: no subsonic port state
-        inst.set_value("root.P_src", -1.0e6)
-        status = inst.step(0.005, 1e-3)
-        assert status == "discard"
-        errors = inst.errors()
-        assert errors and errors[-1][0] == "error"
-        assert "port 'root'" in errors[-1][2] and "no subsonic solution" in errors[-1][2]
-        assert "SimulationError" in errors[-1][2] and "tree-err" in errors[-1][2]
-        # the instance refuses to continue from a broken state, saying why
-        inst.set_value("root.P_src", 1.6e4)
-        assert inst.step(0.006, 1e-3) == "discard"
-        assert "until a state is restored" in inst.errors()[-1][2]
-        # rollback to the last good state: the step succeeds and equals the reference
+        status, errors = _blow_up_tree(inst)
+        assert status == "error"
+        assert len(errors) == 1 and errors[0][0] == "error", errors  # one line, the reason
+        line = errors[0][2]
+        assert line.startswith("fmi2DoStep failed: ") and "StepFailed" in line
+        assert "port 'root'" in line and "no subsonic solution" in line
+        assert "SimulationError" in line and "tree-err" in line and "t = 0.005 s" in line
+        # the instance refuses to continue from a broken state, saying why and what to do
+        for _ in range(2):
+            assert inst.step(0.006, 1e-3) == "error"
+            assert REFUSED in inst.errors()[-1][2] and "fmi2SetFMUstate" in inst.errors()[-1][2]
+        assert np.isfinite(inst.get("mid.P"))  # inspection is allowed in the error state
+        with pytest.raises(FMICallException):  # so are inputs (FMI 2.0's error state)
+            inst.set_value("root.P_src", 1.6e4)
+        # rollback to the last good state ends the error state: the step equals the reference
         inst.set_state(good)
+        inst.set_value("root.P_src", 1.6e4)
         assert [inst.step(0.005, 1e-3), inst.get("mid.P")] == ref
     finally:
         inst.free()
@@ -47,21 +68,49 @@ def test_tree_failure_is_reported_and_recoverable(fmus):
     again.free()
 
 
-def test_heart_and_windkessel_failures_are_reported(fmus):
+def test_a_deserialised_state_or_a_reset_ends_the_error_state(fmus):
+    from hemo_fmu.fmu.host import FmuInstance
+
+    fresh = FmuInstance(fmus["aorta_test"], "fresh").initialize(**{"root.P_src": 1.6e4})
+    inst = FmuInstance(fmus["aorta_test"], "tree-err2").initialize(**{"root.P_src": 1.6e4})
+    try:
+        for k in range(5):
+            assert inst.step(k * 1e-3, 1e-3) == "ok"
+        saved = inst.serialize(inst.get_state())
+        ref = [inst.step(0.005, 1e-3), inst.get("mid.P")]
+        assert _blow_up_tree(inst)[0] == "error"
+        restored = inst.deserialize(saved)  # allowed in the error state
+        assert inst.step(0.005, 1e-3) == "error"  # a de-serialised state alone restores nothing
+        inst.set_state(restored)
+        inst.set_value("root.P_src", 1.6e4)
+        assert [inst.step(0.005, 1e-3), inst.get("mid.P")] == ref
+        # fmi2Reset: the instance starts again as instantiated, equal to a fresh instance
+        assert _blow_up_tree(inst)[0] == "error"
+        inst.fmu.reset()
+        inst.initialize(**{"root.P_src": 1.6e4})
+        assert inst.step(0.0, 1e-3) == fresh.step(0.0, 1e-3) == "ok"
+        assert inst.get("mid.P") == fresh.get("mid.P")
+    finally:
+        inst.free()
+        fresh.free()
+
+
+def test_heart_and_windkessel_failures_are_errors(fmus):
     from hemo_fmu.fmu.host import FmuInstance
 
     heart = FmuInstance(fmus["heart"], "heart-err").initialize()
     wk = FmuInstance(fmus["windkessel"], "wk-err").initialize(**WK)
     try:
         heart.set_value("P_la", float("nan"))
-        assert heart.step(0.0, 1e-3) == "discard"
+        assert heart.step(0.0, 1e-3) == "error"
         assert "non-finite input" in heart.errors()[-1][2]
+        assert heart.step(0.0, 1e-3) == "error" and REFUSED in heart.errors()[-1][2]
         wk.set_value("R2", -1.0)
-        assert wk.step(0.0, 1e-3) == "discard"
+        assert wk.step(0.0, 1e-3) == "error"
         assert "R2" in wk.errors()[-1][2] and "positive" in wk.errors()[-1][2]
     finally:
-        heart.free()
-        wk.free()
+        _free(heart)
+        _free(wk)
 
 
 def test_bad_parameter_at_initialisation_names_itself(fmus):
@@ -99,25 +148,36 @@ def test_errors_reach_the_host_with_logging_off_other_messages_need_it(fmus):
     try:
         for inst in (quiet, loud):
             inst.set_value("P_la", np.inf)
-            assert inst.step(0.0, 1e-3) == "discard"
+            assert inst.step(0.0, 1e-3) == "error"
         for inst in (quiet, loud):
             assert inst.errors() and "non-finite" in inst.errors()[-1][2]
         assert any("left heart" in m[2] for m in loud.messages)  # the message at instantiate
         assert not any("left heart" in m[2] for m in quiet.messages)
     finally:
-        quiet.free()
-        loud.free()
+        _free(quiet)
+        _free(loud)
 
 
-def test_heart_keeps_running_after_recovery(fmus):
+def test_a_step_that_drains_the_ventricle_is_discarded_and_a_shorter_one_succeeds(fmus):
+    """1 m^3/s out of the aortic valve drains the ventricle's 135 mL in 0.14 ms: a 1 ms step is
+    fmi2Discard (the unit is unchanged), a 10 us step moves 10 mL and succeeds."""
     from hemo_fmu.fmu.host import FmuInstance
 
     heart = FmuInstance(fmus["heart"], "heart-rec").initialize()
     try:
         s = heart.get_state()
-        heart.set_value("aorta.Q", 1.0)  # 1 m^3/s drains the ventricle within the step
+        v0 = heart.get("V_lv")
+        heart.set_value("aorta.Q", 1.0)
         assert heart.step(0.0, 1e-3) == "discard"
         assert "drained the ventricle" in heart.errors()[-1][2]
+        assert "retry with a shorter step" in heart.errors()[-1][2]
+        assert heart.get("V_lv") == v0  # the discarded step changed nothing
+        # going on without a restore is refused with fmi2Error
+        assert heart.step(0.0, 1e-3) == "error" and "until a state is restored" in heart.errors()[-1][2]
+        heart.set_state(s)  # the state holds the inputs too
+        heart.set_value("aorta.Q", 1.0)
+        assert heart.step(0.0, 1e-5) == "ok"
+        assert heart.get("V_ao") == pytest.approx(1e-5, rel=1e-12)
         heart.set_state(s)
         heart.set_value("aorta.Q", 0.0)
         assert heart.step(0.0, 1e-3) == "ok"

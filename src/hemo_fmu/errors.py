@@ -20,3 +20,9 @@ class SimulationError(HemoError):
     def __init__(self, message, time=None):
         self.time = time
         super().__init__(message)
+
+
+class StepTooLongError(SimulationError, ValueError):
+    """A step that a shorter one could complete: a flow held over the step drained a
+    compartment (the volume moved is flow x step, so a shorter step moves less).  A unit's
+    state is left unchanged.  Over FMI this is fmi2Discard, every other failure fmi2Error."""

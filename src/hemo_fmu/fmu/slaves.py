@@ -20,11 +20,18 @@ What every adapter does the same way (``UnitAdapter``):
 * variables are registered on the slave with explicit getters/setters onto
   the wrapped unit; outputs are declared ``initial="exact"`` so that fmpy's
   validation finds a complete ModelStructure, parameters carry a variability;
-* ``do_step`` never lets an exception escape: it logs the message with the
-  FMU's logger at fmi2Error status and returns False, which the FMU binary
-  reports to the host as **fmi2Discard** (an exception that escapes a slave
-  method becomes fmi2Error).  The instance then refuses further steps, with
-  the same message, until a state is restored with fmi2SetFMUstate;
+* a failed step reaches the host as **fmi2Error** with the reason: ``do_step``
+  raises ``StepFailed`` (the unit's exception, where and when), which this
+  project's FMU binary turns into fmi2Error with the message logged; the binary
+  then refuses further steps with fmi2Error until fmi2SetFMUstate or fmi2Reset
+  (FMI 2.0's error state).  The one failure a shorter step could avoid,
+  ``StepTooLongError`` (a held flow drained a compartment of the heart or the
+  venous return), is logged and returned as False: **fmi2Discard**, so that a
+  master may restore its state and retry with a shorter step.  Under pythonfmu's
+  own wrapper (the win64 binary the FMUs still carry) an exception out of
+  ``do_step`` is fmi2Fatal after the wrapper released the instance's references,
+  so there every failed step is logged and returned as False (fmi2Discard), and
+  the instance refuses further steps until a state is restored;
 * FMU state = the unit's full snapshot (solver arrays included), so get/set
   state rolls back exactly; serialised as data in the checked format of
   ``state_format`` (never pickle), and a de-serialised state is only used
@@ -40,6 +47,7 @@ from __future__ import annotations
 
 import abc
 import json
+import sys
 from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
@@ -47,6 +55,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from .. import __version__
+from ..errors import StepTooLongError
 from ..lumped.heart import HeartParameters, LeftHeart
 from ..lumped.windkessel import Windkessel3, WindkesselParameters
 from ..units import si_unit
@@ -69,6 +78,28 @@ HOST_REQUIREMENTS = ("numpy", "scipy", "numba")
 HOST_NEEDS = ("runs in the host's Python (3.11 or newer, embedded by the FMU binary) and needs "
               f"{', '.join(HOST_REQUIREMENTS)} there: pip install {' '.join(HOST_REQUIREMENTS)}; "
               "the FMU carries its own hemo_fmu code")
+
+
+# the code name under which this project's FMU binary runs its Python half (native/fmi2_python)
+PROJECT_BINARY_CODE = "<fmi2_python bootstrap>"
+
+
+class StepFailed(RuntimeError):
+    """A step of a unit failed; the message says which instance, when, and why (the unit's
+    exception).  Raised out of ``do_step`` so that the FMU binary returns fmi2Error."""
+
+
+def created_by_project_binary() -> bool:
+    """Is the slave being constructed by this project's FMU binary?  Its Python half creates
+    the slave from a function compiled under the name ``PROJECT_BINARY_CODE``; pythonfmu's
+    wrapper calls the class from C++.  (The FMU carries one binary per platform: ours on
+    linux64, pythonfmu's on win64.)"""
+    frame = sys._getframe(1)
+    while frame is not None:
+        if frame.f_code.co_filename == PROJECT_BINARY_CODE:
+            return True
+        frame = frame.f_back
+    return False
 
 
 class DeserializedState(dict):
@@ -102,6 +133,8 @@ class UnitAdapter(abc.ABC):
         slave.description = f"{self.description}; {HOST_NEEDS}"
         self.units = {}  # variable name -> SI unit (for the model description)
         self._failure = None
+        # raise failed steps (fmi2Error) only where the binary turns that into fmi2Error
+        self.raise_failed_steps = created_by_project_binary()
         self._initialized = False
         self.start_time = 0.0
         resources = Path(slave.resources) if slave.resources else None
@@ -162,20 +195,36 @@ class UnitAdapter(abc.ABC):
             raise
 
     def do_step(self, current_time, step_size) -> bool:
+        """True: the step is done.  A failure: StepFailed raised (fmi2Error) or, for a step a
+        shorter one could complete (and under pythonfmu's wrapper), logged and False
+        (fmi2Discard).  After either the instance takes no step until a state is restored."""
         if self._failure is not None:
-            self.log(f"{self._failure} (no step is taken until a state is restored with "
-                     "fmi2SetFMUstate)", Fmi2Status.error)
-            return False
+            return self._refuse(f"{self._failure} (no step is taken until a state is restored "
+                                "with fmi2SetFMUstate, or after fmi2Reset)")
         try:
             self.step(current_time, step_size)
             return True
-        except Exception as exc:  # noqa: BLE001 - any failure becomes a logged error status
-            self._fail(f"step t = {current_time:.9g} s, h = {step_size:.6g} s failed: "
+        except Exception as exc:  # noqa: BLE001 - any failure becomes a status with the reason
+            message = (f"step t = {current_time:.9g} s, h = {step_size:.6g} s failed: "
                        f"{type(exc).__name__}: {exc}")
-            return False
+            if isinstance(exc, StepTooLongError):
+                self._fail(message + " (fmi2Discard: restore the state and retry with a "
+                                     "shorter step)")
+                return False
+            self._failure = self._name_failure(message)
+            return self._refuse(self._failure)
+
+    def _refuse(self, message) -> bool:
+        if self.raise_failed_steps:
+            raise StepFailed(message)
+        self.log(message, Fmi2Status.error)
+        return False
+
+    def _name_failure(self, message):
+        return f"{self.slave.modelName} instance {self.slave.instance_name!r}: {message}"
 
     def _fail(self, message):
-        self._failure = f"{self.slave.modelName} instance {self.slave.instance_name!r}: {message}"
+        self._failure = self._name_failure(message)
         self.log(self._failure, Fmi2Status.error)
 
     def get_fmu_state(self):
@@ -401,5 +450,5 @@ class WindkesselAdapter(UnitAdapter):
 
 ADAPTERS = {"tree": "TreeAdapter", "heart": "HeartAdapter", "windkessel": "WindkesselAdapter"}
 
-__all__ = ["UnitAdapter", "TreeAdapter", "HeartAdapter", "WindkesselAdapter", "ADAPTERS",
+__all__ = ["UnitAdapter", "StepFailed", "created_by_project_binary", "TreeAdapter", "HeartAdapter", "WindkesselAdapter", "ADAPTERS",
            "state_to_bytes", "state_from_bytes", "RESOURCE_DIR", "CONFIG_FILE", "SCENARIO_FILE"]

@@ -48,6 +48,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from ..errors import StepTooLongError
 from .units import ML, MMHG, MMHG_PER_ML, MMHG_S_PER_ML
 
 
@@ -277,15 +278,20 @@ class LeftHeart:
                 v = v_open
             else:
                 v = v_star
+        if not math.isfinite(v):
+            raise ValueError(f"left-ventricular volume became {v!r} at t = {t0 + h:.6g} s "
+                             f"(Q_ao = {q_out!r} m^3/s, P_la = {self.P_la!r} Pa)")
+        if v <= 0.0:  # checked before the state changes: a shorter step drains less (Q_ao h)
+            raise StepTooLongError(
+                f"left-ventricular volume became {v * 1e6:.4g} mL at t = {t0 + h:.6g} s: "
+                f"the aortic outflow Q_ao = {q_out:.4g} m^3/s drained the ventricle within the "
+                f"step h = {h:.6g} s. Fix: check the coupling (Q_ao is the tree inlet's step-mean "
+                "flow, m^3/s), or retry with a shorter step", time=t0)
         s.V_lv = v
         s.V_mv += v_mv
         s.V_ao += q_out * h
         s.Q_mv = v_mv / h
         s.t = t0 + h
-        if not (math.isfinite(v) and v > 0.0):
-            raise ValueError(f"left-ventricular volume became {v * 1e6:.4g} mL at t = {s.t:.6g} s: "
-                             f"the aortic outflow Q_ao = {q_out:.4g} m^3/s drained the ventricle. "
-                             "Fix: check the coupling (Q_ao is the tree inlet's step-mean flow, m^3/s)")
 
 
 def lumped_check(heart: LeftHeart | None = None, R1=None, R2=None, C=None, P_out=0.0,

@@ -59,6 +59,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+from ..errors import StepTooLongError
 from .heart import DoubleHillActivation, HeartParameters
 from .units import MMHG, MMHG_PER_ML, MMHG_S_PER_ML
 
@@ -241,9 +242,12 @@ class VenousReturn:
         for name, v in (("systemic veins", V_sv), ("right ventricle", V_rv),
                         ("pulmonary arteries", V_pa), ("pulmonary veins", V_pu)):
             if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"the {name}' volume became {v * 1e6:.4g} mL at t = {t1:.6g} s "
-                                 f"(sum Q_in = {q_in:.4g}, Q_mv = {q_mv:.4g} m^3/s). Fix: check the "
-                                 "coupling (step-mean flows in m^3/s) and the initial pressures")
+                # a finite negative volume: the held flows moved more than the compartment
+                # holds, and a shorter step moves less; a non-finite one is no step's fault
+                error = StepTooLongError if math.isfinite(v) else ValueError
+                raise error(f"the {name}' volume became {v * 1e6:.4g} mL at t = {t1:.6g} s "
+                            f"(sum Q_in = {q_in:.4g}, Q_mv = {q_mv:.4g} m^3/s). Fix: check the "
+                            "coupling (step-mean flows in m^3/s) and the initial pressures")
         s.V_sv, s.V_rv, s.V_pa, s.V_pu = V_sv, V_rv, V_pa, V_pu
         s.V_in += q_in * h
         s.V_out += q_mv * h
