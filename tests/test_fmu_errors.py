@@ -199,3 +199,41 @@ def test_fixed_parameter_cannot_change_after_initialisation(fmus):
         assert inst.step(0.0, 1e-3) == "ok"
     finally:
         inst.free()
+
+
+_PYTHONFMU_WRAPPER_PROBE = r'''
+import sys, zipfile
+from pathlib import Path
+import pythonfmu
+from hemo_fmu.fmu.host import FmuInstance
+src, out = Path(sys.argv[1]), Path(sys.argv[2])
+lib = Path(pythonfmu.__file__).parent / "resources/binaries/linux64/libpythonfmu-export.so"
+with zipfile.ZipFile(src) as a, zipfile.ZipFile(out, "w") as b:
+    for i in a.infolist():
+        swap = i.filename.startswith("binaries/linux64/") and i.filename.endswith(".so")
+        b.writestr(i, lib.read_bytes() if swap else a.read(i))
+inst = FmuInstance(out, "wrapped").initialize()
+inst.set_value("P_la", float("nan"))
+for _ in range(2):
+    print("STEP", inst.step(0.0, 1e-3), inst.errors()[-1][2], flush=True)
+'''
+
+
+def test_under_pythonfmus_own_wrapper_a_failed_step_is_a_logged_discard(fmus, tmp_path):
+    """The win64 binary the FMUs carry is pythonfmu 0.7.0's wrapper; its linux64 build (the same
+    C++ source) stands in for it here.  That wrapper turns an exception out of do_step into
+    fmi2Fatal after releasing the instance's references, so under it the slaves do not raise:
+    the failed step is fmi2Discard with the reason at error status, the next one too (refused).
+    Run in a subprocess, and only its output is read: the wrapper's exit-time defect may abort
+    the process after it has printed."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "probe.py"
+    script.write_text(_PYTHONFMU_WRAPPER_PROBE)
+    run = subprocess.run([sys.executable, str(script), str(fmus["heart"]), str(tmp_path / "wrapped.fmu")],
+                         capture_output=True, text=True, timeout=300)
+    steps = [line.split(" ", 2)[1:] for line in run.stdout.splitlines() if line.startswith("STEP ")]
+    assert len(steps) == 2, run.stdout + run.stderr
+    assert steps[0][0] == "discard" and "non-finite input" in steps[0][1] and "wrapped" in steps[0][1]
+    assert steps[1][0] == "discard" and "until a state is restored" in steps[1][1]

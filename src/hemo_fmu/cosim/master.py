@@ -12,10 +12,13 @@ linear extrapolation of the inputs whose source has not yet stepped, optional
 iteration of each macro step with rollback of every FMU (fmi2GetFMUstate /
 fmi2SetFMUstate) until the exchanged values agree.
 
-A failing FMU (status error/fatal, or discard from fmi2DoStep) stops the run
-with an FMUFailure naming the component, the time, the call and the FMU's own
-log (every FMU is instantiated with logging on, and one logger callback
-dispatches the messages by instance name).
+A failing FMU stops the run with an FMUFailure naming the component, the time,
+the call and the FMU's own log (every FMU is instantiated with logging on, and one
+logger callback dispatches the messages by instance name): fmi2Error (how the
+project's FMUs report a failed step, the reason in their log) or fmi2Fatal from
+any call, and fmi2Discard from fmi2DoStep too (a step a shorter one could complete;
+the macro step is fixed, so the master does not retry).  After fmi2Error the
+instance gets no fmi2Terminate (FMI 2.0), after fmi2Fatal no call at all.
 """
 from __future__ import annotations
 

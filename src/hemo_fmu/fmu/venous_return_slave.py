@@ -2,8 +2,9 @@
 
 Built like the other units (see build.py and slaves.py, whose ``UnitAdapter`` it
 reuses): a generated slave script with a module name unique to the FMU forwards
-every call to ``VenousReturnAdapter``; errors in a step are logged at error
-status and returned as a failed step; the FMU state is the unit's full snapshot.
+every call to ``VenousReturnAdapter``; a failed step is fmi2Error with the reason
+logged (fmi2Discard when the held inflows drained a compartment within the step: a
+shorter step moves less); the FMU state is the unit's full snapshot.
 
 Variables (SI):
 
