@@ -297,13 +297,18 @@ def write_ssp(system_name, out_path=None, fmu_dir=None, build=False, force_build
 def write_ssp_archive(system_name, out_path=None, fmu_dir=None, build=False, cycles=None,
                       **master) -> Path:
     """Write the SSP 1.0 archive of a bundled system (default <fmu_dir>/<name>.ssp): the system
-    as SystemStructure.ssd, its FMUs in resources/, and resources/<name>.ssv, the same values as
-    one parameter set with names ``<component>.<variable>`` (for masters that take a parameter
-    set from their caller, e.g. fmpy's simulate_ssp).  Arguments as for ``write_ssp``."""
+    as SystemStructure.ssd, one FMU per component in resources/ (``<component>.fmu``, whose
+    start values are the component's bound values, for masters that apply no bindings, e.g.
+    fmpy's simulate_ssp), and resources/<name>.ssv, the same values as one parameter set with
+    names ``<component>.<variable>``.  Arguments as for ``write_ssp``."""
+    from ..fmu.start_values import with_start_values
+
     bs = bundled_system(system_name)
     fmu_dir = Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
     out_path = Path(out_path) if out_path is not None else fmu_dir / f"{bs.name}.ssp"
     system, paths = _system_with_fmus(bs, None, fmu_dir, build, False, cycles, master)
+    for c in system.components:
+        c.source = f"resources/{c.name}.fmu"
     flat = [Parameter(f"{c.name}.{p.name}", p.type, p.value, p.unit)
             for c in system.components for p in c.parameter_values()]
     with tempfile.TemporaryDirectory(prefix="hemo_fmu_ssp_") as tmp:
@@ -316,8 +321,10 @@ def write_ssp_archive(system_name, out_path=None, fmu_dir=None, build=False, cyc
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
             zf.write(ssd, "SystemStructure.ssd")
             zf.write(ssv, f"resources/{bs.name}.ssv")
-            for role, path in paths.items():
-                zf.write(path, f"resources/{path.name}")
+            for c in system.components:
+                values = {p.name: p.value for p in c.parameter_values()}
+                own = with_start_values(paths[_role(c.name)], values, Path(tmp) / f"{c.name}.fmu")
+                zf.write(own, c.source)
         partial.replace(out_path)
     return out_path
 

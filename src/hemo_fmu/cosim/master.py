@@ -7,7 +7,9 @@ read and write), so a macro step costs per unit one fmi2SetReal (plus
 fmi2SetBoolean / fmi2SetInteger when such inputs exist), one fmi2DoStep and one
 fmi2GetReal (and the typed getters), and a few numpy takes.
 
-Algorithms (MasterSettings): Jacobi, Gauss-Seidel in a user-set order, optional
+Algorithms (MasterSettings): Jacobi, Gauss-Seidel in a user-set order; the connected
+inputs start from their sources' outputs after initialisation, or from 0 (fmpy's
+simulate_ssp does that, and ``start_inputs="zero"`` reproduces its runs); optional
 linear extrapolation of the inputs whose source has not yet stepped, optional
 iteration of each macro step with rollback of every FMU (fmi2GetFMUstate /
 fmi2SetFMUstate) until the exchanged values agree.
@@ -525,6 +527,9 @@ class Master:
         plain = not iterate and not extrapolate
         tick = max(1, n_steps // 50)
         recorder(t0, self.y_real, self.y_int)
+        if ms.start_inputs == "zero":  # the first step's inputs are 0 (as in fmpy's simulate_ssp)
+            self.y_real[:] = 0.0
+            self.y_int[:] = 0
         for u in units:
             u.times[0] = u.times[1] = 0.0
         hot = [u.hot_step(yr, yi) for u in units]

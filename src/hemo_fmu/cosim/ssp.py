@@ -51,6 +51,7 @@ TYPES = ("Real", "Integer", "Boolean", "String")
 ALGORITHMS = ("jacobi", "gauss-seidel")
 EXTRAPOLATIONS = ("none", "linear")
 HOLDS = ("end", "mean")
+START_INPUTS = ("outputs", "zero")
 
 
 def _q(ns, tag):
@@ -154,7 +155,11 @@ class MasterSettings:
     * ``period`` [s]: optional; summary.json then reports each signal's
       min/max/mean over the last full period;
     * ``record``: extra outputs (``<component>.<variable>``) written to
-      results.csv besides every connected output.
+      results.csv besides every connected output;
+    * ``start_inputs``: what the connected inputs hold over the first step:
+      ``outputs`` (their sources' outputs after initialisation, the default) or
+      ``zero`` (0 and false, whatever the sources say: what fmpy's simulate_ssp
+      does, so that its runs can be reproduced; fmus/README.md).
     """
     step_size: float = 1.0e-3
     algorithm: str = "gauss-seidel"
@@ -168,6 +173,7 @@ class MasterSettings:
     output_interval: float | None = None
     period: float | None = None
     record: list = field(default_factory=list)
+    start_inputs: str = "outputs"
 
 
 @dataclass
@@ -470,6 +476,10 @@ def _read_default_experiment(root, system, ctx):
     ms.hold = m.get("hold", ms.hold)
     if ms.hold not in HOLDS:
         ctx.fail(where, f"hold={ms.hold!r} is not known", f"use one of: {', '.join(HOLDS)}", M)
+    ms.start_inputs = m.get("startInputs", ms.start_inputs)
+    if ms.start_inputs not in START_INPUTS:
+        ctx.fail(where, f"startInputs={ms.start_inputs!r} is not known",
+                 f"use one of: {', '.join(START_INPUTS)}", M)
     if m.get("outputInterval") is not None:
         ms.output_interval = ctx.number(m, "outputInterval", where, positive=True, cls=M)
     if m.get("period") is not None:
@@ -593,6 +603,8 @@ def system_to_element(system: System) -> ET.Element:
         mattrs["outputInterval"] = _fmt(float(ms.output_interval))
     if ms.period is not None:
         mattrs["period"] = _fmt(float(ms.period))
+    if ms.start_inputs != "outputs":  # the default is not written: existing files stay as they are
+        mattrs["startInputs"] = ms.start_inputs
     me = ET.SubElement(ann, _q(NS_HEMO, "Master"), mattrs)
     if ms.order:
         order = ET.SubElement(me, _q(NS_HEMO, "Order"))

@@ -65,6 +65,7 @@ from .tree_unit import TreeUnit
 
 RESOURCE_DIR = "hemo_fmu"  # folder inside the FMU's resources/
 CONFIG_FILE = "unit.json"
+START_VALUES_KEY = "start_values"  # in CONFIG_FILE: {variable: value} set at instantiate
 SCENARIO_FILE = "scenario.json"
 
 _CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
@@ -167,6 +168,20 @@ class UnitAdapter(abc.ABC):
                   getter=lambda: getattr(params_of(), name),
                   setter=lambda v: setattr(params_of(), name, float(v)),
                   description=description, unit=unit)
+
+    def apply_start_values(self):
+        """Set the values ``unit.json`` lists under ``start_values`` ({variable: value}; written by
+        ``start_values.with_start_values`` into the FMUs of an .ssp archive, so that a master
+        that applies no parameter bindings starts the system as designed).  Called by each
+        adapter once its variables are registered."""
+        values = self.config.get(START_VALUES_KEY, {})
+        settable = {v.name: v for v in self.slave.vars.values() if v.setter is not None}
+        for name, value in values.items():
+            if name not in settable:
+                raise ValueError(f"resources/{RESOURCE_DIR}/{CONFIG_FILE}: {START_VALUES_KEY}: "
+                                 f"{name!r} is not a parameter or input of this FMU. Fix: write "
+                                 "start values only for its settable variables")
+            settable[name].setter(value)
 
     def model_description(self, root):
         """pythonfmu's modelDescription.xml element with the variables' units declared."""
@@ -294,6 +309,7 @@ class TreeAdapter(UnitAdapter):
                              f"{HOST_NEEDS}")
         slave.default_experiment = DefaultExperiment(start_time=0.0, stop_time=model.run.period,
                                                      step_size=1.0e-3)
+        self.apply_start_values()
         self.log(f"{slave.description}; scenario from resources/{RESOURCE_DIR}/{SCENARIO_FILE}")
 
     def initialize(self):
@@ -372,6 +388,7 @@ class HeartAdapter(UnitAdapter):
                   description="volume ejected into the aorta since the start", unit="m3")
         slave.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10 * params.period,
                                                      step_size=1.0e-3)
+        self.apply_start_values()
         self.log(f"hemo-fmu {__version__}: left heart, period {params.period} s, "
                  f"E_max {params.E_max:.4g} Pa/m3")
 
@@ -430,6 +447,7 @@ class WindkesselAdapter(UnitAdapter):
         self._add("V_in", "output", "continuous", getter=lambda: self.wk.state.V_in,
                   description="volume received since the start", unit="m3")
         slave.default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1.0e-3)
+        self.apply_start_values()
         self.log(f"hemo-fmu {__version__}: 3-element Windkessel R1 {params.R1:.4g}, "
                  f"R2 {params.R2:.4g} Pa s m^-3, C {params.C:.4g} m3/Pa")
 

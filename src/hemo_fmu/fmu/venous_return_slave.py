@@ -106,6 +106,7 @@ class VenousReturnAdapter(UnitAdapter):
             self._add(name, "output", "continuous", getter=getter, description=text, unit=unit)
         slave.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10 * params.period,
                                                      step_size=1.0e-3)
+        self.apply_start_values()
         self.log(f"hemo-fmu {__version__}: venous/pulmonary return with {n} inlet(s)")
 
     def initialize(self):
