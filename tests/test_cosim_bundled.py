@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 import zipfile
 
@@ -130,9 +131,13 @@ def test_command_line_writes_and_runs_a_system(fmu_dir, work, capsys):
                  "--step", "5e-3"]) == 0
     archive = fmu_dir / "heart_aortic_bifurcation.ssp"
     assert capsys.readouterr().out.split() == [str(ssd), str(archive)]
-    with zipfile.ZipFile(archive) as zf:  # the SSP archive beside the FMUs: system, FMUs, values
+    with zipfile.ZipFile(archive) as zf:  # the SSP archive beside the FMUs: system, values, and
+        # one FMU per component (its own start values are the component's bound values)
         assert {"SystemStructure.ssd", "resources/heart_aortic_bifurcation.ssv", "resources/heart.fmu",
-                "resources/windkessel.fmu", "resources/fmu_aortic_bifurcation.fmu"} == set(zf.namelist())
+                "resources/wk_1.fmu", "resources/wk_2.fmu", "resources/tree.fmu"} == set(zf.namelist())
+        sources = re.findall(r'source="([^"]+\.fmu)"', zf.read("SystemStructure.ssd").decode())
+        assert sorted(sources) == ["resources/heart.fmu", "resources/tree.fmu", "resources/wk_1.fmu",
+                                   "resources/wk_2.fmu"]
     text = ssd.read_text()
     assert 'stepSize="0.005"' in text and 'stopTime="0.8"' in text
     out = work / "cli_out"

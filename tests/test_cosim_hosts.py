@@ -7,14 +7,18 @@ masters"):
   each component and starts from the bound start values: equal to our Jacobi run to ~1e-11
   mmHg from the first step (the bound is 1e-6 mmHg);
 * Ecos (ecospy) applies the parameter sets of the one name given to its init (every component's
-  set is named ``PARAMETER_SET``) and runs Jacobi: equal to ours to ~1e-11 mmHg;
-* fmpy's simulate_ssp ignores the archive's bindings (it applies a parameter set its caller
-  passes: the archive's .ssv) and starts every connection at 0, so its first step differs;
-  that start transient decays, and once it has, the runs agree (aortic bifurcation, 16 beats:
-  below 1e-6 mmHg); the closed loop forgets it only on its slow volume-redistribution time
-  and the 13-unit system costs 19 s a beat in fmpy, so there the decay is what is checked.
+  set is named ``PARAMETER_SET``) and runs Jacobi: equal to ours to ~1e-11 mmHg; without a
+  name it applies none, and the archive's FMUs start from their own (= the bound) values;
+* fmpy's simulate_ssp applies none of the archive's bindings (the archive's FMUs carry the
+  bound values as their own start values, so it needs no parameter set), and every connector
+  starts at 0: its first step sees 0 on every connected input, then it runs Jacobi.  That is
+  our master with ``start_inputs="zero"``: equal to it to ~1e-11 mmHg on every system.  The
+  zero start moves no blood into or out of a system (the step-mean flows start at 0 either
+  way); its transient decays, and once periodic fmpy's run is our designed Jacobi run to
+  1e-6 mmHg (aortic bifurcation: in fmpy itself, 16 beats; the circle of Willis and the
+  closed loop, whose transients decay over 16 and 75 beats, through our zero-start run).
 
-Compared: the tree's inlet pressure (the aortic root) after every step.  Slow: about 5 minutes.
+Compared: the tree's inlet pressure (the aortic root) after every step.  Slow: about 4 minutes.
 """
 from __future__ import annotations
 
@@ -33,11 +37,10 @@ MMHG = 133.322387415
 H = 1.0e-3
 T = 0.8
 SIGNAL = ("tree", "inlet.P")
-# beats each master runs: (libcosim and Ecos, fmpy).  fmpy needs 16 beats on the aortic
-# bifurcation for its start transient to fall below 1e-6 mmHg; in the closed loop it decays
-# on the loop's slow volume-redistribution time (3e-4 mmHg after 18 beats), and the 13-unit
-# system takes 19 s a beat: there fmpy runs 8 beats / 1 beat and the decay is checked
-BEATS = {"heart_aortic_bifurcation": (2, 16), "closed_loop": (2, 8), "heart_circle_of_willis": (1, 1)}
+# beats libcosim and Ecos run, and beats after which fmpy's zero-start transient is below
+# 1e-6 mmHg (measured decay per beat after the first few: 0.52, 0.46, 0.89)
+BEATS = {"heart_aortic_bifurcation": 2, "closed_loop": 2, "heart_circle_of_willis": 1}
+PERIODIC_AFTER = {"heart_aortic_bifurcation": 16, "heart_circle_of_willis": 16, "closed_loop": 75}
 PER_BEAT = int(round(T / H))
 
 
@@ -57,12 +60,15 @@ def work(tmp_path_factory):
 _OURS = {}
 
 
-def _ours(fmu_dir, work, name, beats):
-    """Our Jacobi run's inlet pressure after every step (cached per system and length)."""
-    if (name, beats) not in _OURS:
-        ssd = write_ssp(name, work / f"{name}_{beats}.ssd", fmu_dir=fmu_dir, cycles=beats, algorithm="jacobi")
-        _OURS[(name, beats)] = np.asarray(run_cosim(ssd, None, progress=False)[".".join(SIGNAL)])[1:]
-    return _OURS[(name, beats)]
+def _ours(fmu_dir, work, name, beats, start_inputs="outputs"):
+    """Our Jacobi run's inlet pressure after every step.  A shorter run is the first part of a
+    longer one (same steps), so one run per system and start serves every length."""
+    key = (name, start_inputs)
+    if key not in _OURS or len(_OURS[key]) < beats * PER_BEAT:
+        ssd = write_ssp(name, work / f"{name}_{start_inputs}_{beats}.ssd", fmu_dir=fmu_dir, cycles=beats,
+                        algorithm="jacobi", start_inputs=start_inputs)
+        _OURS[key] = np.asarray(run_cosim(ssd, None, progress=False)[".".join(SIGNAL)])[1:]
+    return _OURS[key][:beats * PER_BEAT]
 
 
 def _archive(fmu_dir, work, name, beats):
@@ -88,14 +94,17 @@ def _libcosim(archive, n):
     return out
 
 
-def _ecos(archive, n):
+def _ecos(archive, n, parameter_set=PARAMETER_SET):
     tbb = Path(sys.prefix) / "lib" / "libtbb.so.12"  # pip's tbb, which ecospy's library links
     if tbb.is_file():
         ctypes.CDLL(str(tbb), mode=ctypes.RTLD_GLOBAL)
     from ecospy import EcosSimulation
 
     sim = EcosSimulation(ssp_path=str(archive), step_size=H)
-    sim.init(parameter_set=PARAMETER_SET)
+    if parameter_set is None:
+        sim.init()  # no set: every FMU runs with its own start values
+    else:
+        sim.init(parameter_set=parameter_set)
     out = np.zeros(n)
     try:
         for k in range(n):
@@ -106,78 +115,76 @@ def _ecos(archive, n):
     return out
 
 
-def _fmpy(archive, name, n):
+def _fmpy(archive, n):
+    """fmpy's simulate_ssp as a user calls it: the archive, a step and a stop time, nothing else.
+    Its row at t holds the values after the step from t (our row at t + h)."""
     from fmpy.ssp.simulation import simulate_ssp
-    from fmpy.ssp.ssd import read_ssv
 
-    params = read_ssv(str(archive), resource=f"resources/{name}.ssv")
-    r = simulate_ssp(str(archive), stop_time=(n - 0.5) * H, step_size=H, parameter_set=params)
-    return r
+    r = simulate_ssp(str(archive), stop_time=(n - 0.5) * H, step_size=H)
+    return np.asarray(r[".".join(SIGNAL)])
 
 
 def _max_mmhg(a, b):
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) / MMHG
 
 
+def _beat_maxima(a, b):
+    return np.abs(np.asarray(a) - np.asarray(b)).reshape(-1, PER_BEAT).max(axis=1) / MMHG
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(BEATS))
 def test_libcosim_and_ecos_run_the_archive_as_our_jacobi(fmu_dir, work, name):
-    beats = BEATS[name][0]
+    beats = BEATS[name]
     n = beats * PER_BEAT
     ours = _ours(fmu_dir, work, name, beats)
     archive = _archive(fmu_dir, work, name, beats)
-    lc, ec = _libcosim(archive, n), _ecos(archive, n)
+    lc, ec, ec_own = _libcosim(archive, n), _ecos(archive, n), _ecos(archive, n, parameter_set=None)
     print(f"\n{name}: max |dP| over {beats} beats: libcosim {_max_mmhg(lc, ours):.2e} mmHg, "
-          f"Ecos {_max_mmhg(ec, ours):.2e} mmHg")
+          f"Ecos {_max_mmhg(ec, ours):.2e} mmHg, Ecos without a parameter set {_max_mmhg(ec_own, ours):.2e} mmHg")
     assert _max_mmhg(lc, ours) < 1e-6
     assert _max_mmhg(ec, ours) < 1e-6
+    assert _max_mmhg(ec_own, ours) < 1e-6  # the archive's FMUs start from the bound values
     assert np.max(ours) / MMHG > 60.0  # the heart ejects: a real pulse, not a flat line
 
 
-def _fmpy_beat_maxima(fmu_dir, work, name, beats):
-    """fmpy's run of the archive against ours: max |dP| [mmHg] in each beat."""
-    n = beats * PER_BEAT
-    ours = _ours(fmu_dir, work, name, beats)
-    theirs = np.asarray(_fmpy(_archive(fmu_dir, work, name, beats), name, n)[".".join(SIGNAL)])
-    assert len(theirs) == n
-    d = np.abs(theirs - ours).reshape(beats, PER_BEAT).max(axis=1) / MMHG
-    print(f"\n{name}: fmpy vs our Jacobi, max |dP| per beat [mmHg]: "
-          + " ".join(f"{x:.1e}" for x in d))
-    return d
-
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(BEATS))
+def test_fmpy_simulate_ssp_is_our_jacobi_from_zero_inputs(fmu_dir, work, name):
+    """One beat of the archive in fmpy (no parameter set passed) against our master with
+    start_inputs="zero" (the bound is 1e-6 mmHg; measured ~1e-11), and against our designed
+    run, from which fmpy's first beat differs visibly (its zero start)."""
+    theirs = _fmpy(_archive(fmu_dir, work, name, 1), PER_BEAT)
+    assert len(theirs) == PER_BEAT
+    zero, designed = _ours(fmu_dir, work, name, 1, "zero"), _ours(fmu_dir, work, name, 1)
+    print(f"\n{name}, beat 1: fmpy vs our zero-start Jacobi {_max_mmhg(theirs, zero):.1e} mmHg, "
+          f"vs our designed Jacobi {_max_mmhg(theirs, designed):.1e} mmHg")
+    assert _max_mmhg(theirs, zero) < 1e-6
+    assert _max_mmhg(theirs, designed) > 1.0
+    assert np.max(theirs) / MMHG > 60.0  # the Windkessels' bound values apply: a real pulse
 
 
 @pytest.mark.slow
-def test_fmpy_agrees_once_its_zero_start_has_decayed(fmu_dir, work):
+def test_fmpy_reaches_our_designed_jacobi_once_periodic(fmu_dir, work):
+    """The aortic bifurcation in fmpy itself: its zero-start transient decays, and in beat 16
+    it is our designed Jacobi run to 1e-6 mmHg."""
     name = "heart_aortic_bifurcation"
-    d = _fmpy_beat_maxima(fmu_dir, work, name, BEATS[name][1])
-    assert d[0] > 1.0  # fmpy's zero start is visible in the first beat ...
-    assert d[-1] < 1e-6  # ... and gone once periodic
+    beats = PERIODIC_AFTER[name]
+    d = _beat_maxima(_fmpy(_archive(fmu_dir, work, name, beats), beats * PER_BEAT),
+                     _ours(fmu_dir, work, name, beats))
+    print(f"\n{name}: fmpy vs our Jacobi, max |dP| per beat [mmHg]: " + " ".join(f"{x:.1e}" for x in d))
+    assert d[0] > 1.0 and d[-1] < 1e-6
 
 
 @pytest.mark.slow
-def test_fmpy_start_transient_decays_in_the_closed_loop(fmu_dir, work):
-    name = "closed_loop"
-    d = _fmpy_beat_maxima(fmu_dir, work, name, BEATS[name][1])
-    assert d[0] > 1.0 and d[-1] < 1e-2 and d[-1] < 0.5 * d[3] and d[-1] < 1e-4 * d[0]
-
-
-@pytest.mark.slow
-def test_fmpy_applies_the_parameters_of_the_archive_ssv(fmu_dir, work):
-    """The 13-unit system in fmpy for one beat: every Windkessel runs with its bound values (its
-    capacitor starts at the bound P_C0, not at the FMU's default 0), and fmpy's start transient
-    is already shrinking over the beat."""
-    name = "heart_circle_of_willis"
-    archive = _archive(fmu_dir, work, name, 1)
-    r = _fmpy(archive, name, PER_BEAT)
-    from fmpy.ssp.ssd import read_ssv
-
-    bound = {p.name: float(p.value) for p in read_ssv(str(archive), resource=f"resources/{name}.ssv").parameters
-             if p.type == "Real"}
-    wks = sorted({c.split(".")[0] for c in r.dtype.names if c.startswith("wk_")})
-    assert len(wks) == 11
-    for wk in wks:
-        assert abs(r[f"{wk}.P_C"][0] - bound[f"{wk}.P_C0"]) < 0.01 * bound[f"{wk}.P_C0"], wk
-    ours = _ours(fmu_dir, work, name, 1)
-    d = np.abs(np.asarray(r[".".join(SIGNAL)]) - ours) / MMHG
-    assert d[-100:].max() < 0.1 * d.max()
+@pytest.mark.parametrize("name", ["heart_circle_of_willis", "closed_loop"])
+def test_the_zero_start_transient_decays_to_the_designed_run(fmu_dir, work, name):
+    """fmpy's start (our zero-start run, equal to fmpy above) against the designed run: the
+    difference decays every beat and is below 1e-6 mmHg once periodic.  In the closed loop the
+    zero start moves no blood in or out (the step-mean flows start at 0 either way), so the
+    loop returns to the same periodic state, on its slow volume-redistribution time."""
+    beats = PERIODIC_AFTER[name]
+    d = _beat_maxima(_ours(fmu_dir, work, name, beats, "zero"), _ours(fmu_dir, work, name, beats))
+    print(f"\n{name}: zero-start vs designed, max |dP| per beat [mmHg]: " + " ".join(f"{x:.1e}" for x in d))
+    assert d[0] > 1.0 and d[-1] < 1e-6
+    assert np.all(d[8:] < d[7:-1])  # decaying, beat after beat

@@ -5,6 +5,7 @@ each integrates its state exactly with its input held over the macro step h, so 
 algorithm is a known recursion in (x_k, y_k):
 
 * Jacobi:                x+ = x - wh y,           y+ = y + wh x
+* Jacobi, zero start:    x1 = x0, y1 = y0 (both inputs 0 over the first step), then Jacobi
 * Gauss-Seidel [x, y]:   x+ = x - wh y,           y+ = y + wh x+
 * Gauss-Seidel [y, x]:   y+ = y + wh x,           x+ = x - wh y+
 * Jacobi, extrapolated:  x+ = x - wh (3y - y-)/2, y+ = y + wh (3x - x-)/2   (from the 2nd step)
@@ -45,9 +46,12 @@ def _recursion(kind, h, n):
     x[0], y[0] = 1.0, 0.0
     wh = W * h
     for k in range(n):
-        if kind == "jacobi":
+        if kind == "jacobi" or (kind == "jacobi_zero" and k > 0):
             x[k + 1] = x[k] + h * (-W * y[k])
             y[k + 1] = y[k] + h * (W * x[k])
+        elif kind == "jacobi_zero":  # the first step: every connected input is 0
+            x[k + 1] = x[k] + h * (-W * 0.0)
+            y[k + 1] = y[k] + h * (W * 0.0)
         elif kind == "gs_xy":
             x[k + 1] = x[k] + h * (-W * y[k])
             y[k + 1] = y[k] + h * (W * x[k + 1])
@@ -75,6 +79,7 @@ def _recursion(kind, h, n):
 
 @pytest.mark.parametrize("kind,master,tol", [
     ("jacobi", dict(algorithm="jacobi"), 1e-12),
+    ("jacobi_zero", dict(algorithm="jacobi", start_inputs="zero"), 1e-12),
     ("gs_xy", dict(algorithm="gauss-seidel", order=["x", "y"]), 1e-12),
     ("gs_yx", dict(algorithm="gauss-seidel", order=["y", "x"]), 1e-12),
     ("extrapolated", dict(algorithm="jacobi", extrapolation="linear"), 1e-12),

@@ -32,7 +32,7 @@ def test_round_trip_keeps_everything(linear_fmu, tmp_path):
     s = oscillator_system(linear_fmu, step=2.5e-3, stop_time=0.5, algorithm="gauss-seidel",
                           order=["y", "x"], extrapolation="linear", iterate=True, tolerance=1e-9,
                           absolute_tolerance=1e-12, max_iterations=7, hold="end", output_interval=5e-3,
-                          period=0.25, record=["x.steps", "y.positive"])
+                          period=0.25, record=["x.steps", "y.positive"], start_inputs="zero")
     s.connections[0].extrapolate = False
     s.components[0].bindings.append(ParameterBinding([Parameter("k", "Integer", 3),
                                                       Parameter("enable", "Boolean", True)],
@@ -201,7 +201,8 @@ def test_bad_master_settings(linear_fmu, tmp_path):
     text = path.read_text()
     for old, new, fragment in (('algorithm="gauss-seidel"', 'algorithm="newton"', "algorithm"),
                                ('stepSize="0.01"', 'stepSize="-1"', "stepSize"),
-                               ('hold="mean"', 'hold="start"', "hold")):
+                               ('hold="mean"', 'hold="start"', "hold"),
+                               ('hold="mean"', 'hold="mean" startInputs="none"', "startInputs")):
         assert old in text
         path.write_text(text.replace(old, new))
         with pytest.raises(MasterSettingsError, match=fragment):
