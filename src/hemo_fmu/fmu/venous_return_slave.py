@@ -2,8 +2,9 @@
 
 Built like the other units (see build.py and slaves.py, whose ``UnitAdapter`` it
 reuses): a generated slave script with a module name unique to the FMU forwards
-every call to ``VenousReturnAdapter``; errors in a step are logged at error
-status and returned as a failed step; the FMU state is the unit's full snapshot.
+every call to ``VenousReturnAdapter``; a failed step is fmi2Error with the reason
+logged (fmi2Discard when the held inflows drained a compartment within the step: a
+shorter step moves less); the FMU state is the unit's full snapshot.
 
 Variables (SI):
 
@@ -105,6 +106,7 @@ class VenousReturnAdapter(UnitAdapter):
             self._add(name, "output", "continuous", getter=getter, description=text, unit=unit)
         slave.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10 * params.period,
                                                      step_size=1.0e-3)
+        self.apply_start_values()
         self.log(f"hemo-fmu {__version__}: venous/pulmonary return with {n} inlet(s)")
 
     def initialize(self):
