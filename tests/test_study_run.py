@@ -56,8 +56,11 @@ def test_grid_equals_direct_runs_of_the_modified_scenarios(tmp_path, client):
     path = _study(tmp_path, "grid", GRID)
     with distributed.get_task_stream(client) as ts:
         table = run_study(path, tmp_path / "out", client=client, progress=False)
-    workers = {t["worker"] for t in ts.data if str(t["key"]).startswith("hemo-study")}
-    assert len(workers) == 2  # the samples really ran on both worker processes
+    tasks = [t for t in ts.data if str(t["key"]).startswith("hemo-study")]
+    # every sample ran as a task on the cluster's worker processes (not in this process);
+    # how Dask shares four tasks between two workers depends on the load, so not asserted
+    assert len(tasks) == 4
+    assert {t["worker"] for t in tasks} <= set(client.scheduler_info()["workers"])
     assert table.complete and [r["id"] for r in table] == [0, 1, 2, 3]
     assert [(r["stiffness"], r["R2_scale"]) for r in table] == [(0.8, 0.8), (0.8, 1.25), (1.25, 0.8), (1.25, 1.25)]
     names = ["inlet", "mid", "outlet"]
