@@ -7,7 +7,7 @@ libcosim as witness, the master's share, the circle of Willis' wall times, the c
 Without arguments everything but ``settle`` runs (about 4 minutes on one core).  The FMUs are
 built into a temporary folder unless --fmu-dir names a folder that has them.  ``settle`` runs
 the closed loop 60 beats from the model defaults and prints the periodic state used as the
-bundled closed loop's initial state (hemo_fmu.cosim.bundled.CLOSED_LOOP_*).
+bundled closed loop's initial state (hemo_fmu.systems.bundled.CLOSED_LOOP_*).
 """
 from __future__ import annotations
 
@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from hemo_fmu.cosim import run_cosim
-from hemo_fmu.cosim.bundled import (BUNDLED_SYSTEMS, BundledSystem, build_fmus, bundled_system,
+from hemo_fmu.systems.bundled import (BUNDLED_SYSTEMS, BundledSystem, build_fmus, bundled_system,
                                     scenarios_dir, windkessel_values, write_ssp)
-from hemo_fmu.cosim.monolithic import rms, run_bundled_monolithic, stroke_volume
+from hemo_fmu.systems.monolithic import rms, run_bundled_monolithic, stroke_volume
 from hemo_fmu.scenario import load_scenario
 
 MMHG = 133.322387415
@@ -187,9 +187,9 @@ def settle(fmu_dir, work, beats=60):
     """The closed loop from the model defaults, run to its periodic state: the initial state
     for CLOSED_LOOP_* (the venous pressures at a beat start, the heart's volume, P_C)."""
     base = BundledSystem("closed_loop", "fmu_aortic_bifurcation.toml", "settling run", cycles=beats, venous=True)
-    from hemo_fmu.cosim.bundled import make_system
+    from hemo_fmu.systems.bundled import make_system
     from hemo_fmu.cosim import write_ssd
-    from hemo_fmu.cosim.bundled import fmu_files
+    from hemo_fmu.systems.bundled import fmu_files
     system = make_system(base, {role: str(Path(fmu_dir) / f) for role, f in fmu_files(base).items()})
     r = run_cosim(write_ssd(system, work / "settle.ssd"), None, progress=False)
     V = _loop_volume(r, base)

@@ -64,9 +64,30 @@ distribution = {{ kind = "uniform", low = 0.8, high = 1.2 }}
     return path
 
 
+def _warm(runner):
+    """Load the compiled kernel in a worker (numba cache) with a tiny run, so that the
+    figures below measure the samples, not each worker's first load of the solver."""
+    import copy
+
+    from hemo_fmu import HemoError, Simulation
+    model = copy.deepcopy(runner.model) if hasattr(runner, "model") else None
+    if model is None:
+        return 0.0
+    t0 = time.perf_counter()
+    for v in model.vessels:
+        v.n_cells = 2
+    model.run.max_cycles = 1
+    model.run.period = min(model.run.period, 0.01)
+    try:
+        Simulation(model).run()
+    except HemoError:
+        pass
+    return time.perf_counter() - t0
+
+
 def bench(path, n_workers, out):
     from hemo_fmu.study import load_study, make_runner, run_study
-    from hemo_fmu.study.execute import _warm, open_client
+    from hemo_fmu.study.execute import open_client
     t0 = time.perf_counter()
     client, cluster = open_client(workers=n_workers)
     try:

@@ -84,7 +84,7 @@ def test_a_duplicate_yaml_key_is_refused(tmp_path):
 
 def test_an_absurd_ssp_experiment_is_refused_with_its_estimate(tmp_path, capsys):
     from hemo_fmu.cosim.ssp import write_ssd
-    from hemo_fmu.cosim.testing import build_linear_fmu, oscillator_system
+    from support.linear_fmu import build_linear_fmu, oscillator_system
     fmu = build_linear_fmu(tmp_path / "linear.fmu")
     path = write_ssd(oscillator_system(fmu, step=1e-3, stop_time=1e9), tmp_path / "long.ssd")
     assert main(["cosim", str(path), "--out", str(tmp_path / "o")]) == 2
@@ -96,7 +96,7 @@ def test_an_absurd_ssp_experiment_is_refused_with_its_estimate(tmp_path, capsys)
 def test_an_fmu_without_binaries_is_named_before_the_run(tmp_path, capsys):
     import zipfile
     from hemo_fmu.cosim.ssp import write_ssd
-    from hemo_fmu.cosim.testing import build_linear_fmu, oscillator_system
+    from support.linear_fmu import build_linear_fmu, oscillator_system
     fmu = build_linear_fmu(tmp_path / "linear.fmu")
     stripped = tmp_path / "stripped.fmu"
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(stripped, "w") as dst:
@@ -113,7 +113,7 @@ def test_an_fmu_without_binaries_is_named_before_the_run(tmp_path, capsys):
 def test_a_component_name_with_a_dot_is_named(tmp_path):
     from hemo_fmu.cosim.errors import SSPError
     from hemo_fmu.cosim.ssp import write_ssd
-    from hemo_fmu.cosim.testing import build_linear_fmu, oscillator_system
+    from support.linear_fmu import build_linear_fmu, oscillator_system
     from hemo_fmu.cosim.validate import load_system
     system = oscillator_system(build_linear_fmu(tmp_path / "linear.fmu"), step=0.01, stop_time=0.1)
     system.components[0].name = "x.1"

@@ -27,9 +27,9 @@ import numpy as np
 import pytest
 
 from hemo_fmu.cosim import FMUFailure, Parameter, load_system, read_ssd, run_cosim, write_ssd
-from hemo_fmu.cosim.bundled import (BUNDLED_SYSTEMS, build_fmus, bundled_system, fmu_files,
+from hemo_fmu.systems.bundled import (BUNDLED_SYSTEMS, build_fmus, bundled_system, fmu_files,
                                     make_system, scenarios_dir, windkessel_values, write_ssp)
-from hemo_fmu.cosim.monolithic import rms, run_bundled_monolithic, stroke_volume
+from hemo_fmu.systems.monolithic import rms, run_bundled_monolithic, stroke_volume
 from hemo_fmu.scenario import load_scenario
 
 MMHG = 133.322387415

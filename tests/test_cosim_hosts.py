@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from hemo_fmu.cosim import run_cosim
-from hemo_fmu.cosim.bundled import (BUNDLED_SYSTEMS, PARAMETER_SET, build_fmus, bundled_system,
+from hemo_fmu.systems.bundled import (BUNDLED_SYSTEMS, PARAMETER_SET, build_fmus, bundled_system,
                                     write_ssp, write_ssp_archive)
 
 MMHG = 133.322387415

@@ -1,6 +1,6 @@
 """The master's algorithms on tiny FMUs, against the recursions they must reproduce exactly.
 
-Two linear units make the harmonic oscillator x' = -w y, y' = w x (hemo_fmu.cosim.testing):
+Two linear units make the harmonic oscillator x' = -w y, y' = w x (tests/support/linear_fmu.py):
 each integrates its state exactly with its input held over the macro step h, so every
 algorithm is a known recursion in (x_k, y_k):
 
@@ -24,7 +24,7 @@ import pytest
 
 from hemo_fmu.cosim import (Connection, FMUFailure, Parameter, ParameterBinding, load_system,
                             run_cosim, write_ssd)
-from hemo_fmu.cosim.testing import build_linear_fmu, oscillator_system
+from support.linear_fmu import build_linear_fmu, oscillator_system
 
 W = 2.0 * math.pi
 

@@ -1,6 +1,6 @@
 """SSP 1.0 files and validation: round trips, and every bad system is a named error before anything runs.
 
-The systems here use the tiny test FMU of hemo_fmu.cosim.testing (dx/dt = a x + b k u),
+The systems here use the tiny test FMU of tests/support/linear_fmu.py (dx/dt = a x + b k u),
 built once from scratch with pythonfmu.
 """
 from __future__ import annotations
@@ -16,7 +16,7 @@ from hemo_fmu.cosim import (CapabilityError, Connection, Connector, ConnectorKin
                             SSPError, TypeMismatchError, UnconnectedInputError,
                             UnknownComponentError, UnknownConnectorError, UnknownParameterError,
                             load_system, read_ssd, run_cosim, write_ssd, write_ssv)
-from hemo_fmu.cosim.testing import build_linear_fmu, oscillator_system, strip_start
+from support.linear_fmu import build_linear_fmu, oscillator_system, strip_start
 
 
 @pytest.fixture(scope="session")

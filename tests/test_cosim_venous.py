@@ -21,7 +21,7 @@ MMHG = 133.322387415
 
 @pytest.fixture(scope="module")
 def venous_fmu(tmp_path_factory):
-    from hemo_fmu.fmu.venous_return_slave import build_venous_return
+    from hemo_fmu.fmu import build_venous_return
     return build_venous_return(tmp_path_factory.mktemp("venous") / "venous_return.fmu", n_inlets=2)
 
 
@@ -77,7 +77,7 @@ def test_fmu_validates(venous_fmu):
 
 
 def test_fmu_equals_the_model_and_rolls_back_exactly(venous_fmu):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     fmu = FmuInstance(venous_fmu, instance_name="venous")
     fmu.initialize(0.0)

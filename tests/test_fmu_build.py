@@ -9,7 +9,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from test_fmu_support import WK, fmus, write_scenario  # noqa: F401
+from support.fmus import WK, fmus, write_scenario  # noqa: F401
 
 
 def _module_name(path):
@@ -46,7 +46,7 @@ def test_model_description_is_complete(fmus):
 
 def test_tree_fmu_carries_its_scenario_and_waveforms(tmp_path):
     from hemo_fmu.fmu import build_fmu
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     src = tmp_path / "src"
     (src / "data").mkdir(parents=True)
@@ -113,7 +113,7 @@ def test_module_names_are_unique_per_fmu(tmp_path, fmus):
 def test_two_fmus_and_two_instances_stay_independent(tmp_path, fmus):
     """Two different tree FMUs and two instances of one FMU, all alive in one process."""
     from hemo_fmu.fmu import TreeUnit, build_fmu
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
     import hemo_fmu
 
     stiff_toml = tmp_path / "aorta_test.toml"

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from hemo_fmu.lumped.units import MMHG, ML
-from test_fmu_support import WK, fmus, run_fmu_system, run_in_process, write_scenario  # noqa: F401
+from support.fmus import WK, fmus, run_fmu_system, run_in_process, write_scenario  # noqa: F401
 
 
 def test_cosim_equals_in_process_at_1ms(fmus):

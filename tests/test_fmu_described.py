@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from test_fmu_support import fmus  # noqa: F401
+from support.fmus import fmus  # noqa: F401
 
 WHICH = ["heart", "windkessel", "venous_return", "aorta_test"]
 

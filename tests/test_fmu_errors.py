@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from hemo_fmu.lumped.units import MMHG
-from test_fmu_support import WK, fmus  # noqa: F401
+from support.fmus import WK, fmus  # noqa: F401
 
 
 def test_tree_failure_is_reported_and_recoverable(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     inst = FmuInstance(fmus["aorta_test"], "tree-err").initialize(**{"root.P_src": 1.6e4})
     try:
@@ -48,7 +48,7 @@ def test_tree_failure_is_reported_and_recoverable(fmus):
 
 
 def test_heart_and_windkessel_failures_are_reported(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     heart = FmuInstance(fmus["heart"], "heart-err").initialize()
     wk = FmuInstance(fmus["windkessel"], "wk-err").initialize(**WK)
@@ -68,7 +68,7 @@ def test_bad_parameter_at_initialisation_names_itself(fmus):
     """Errors at exitInitializationMode reach the host as fmi2Error with the message."""
     from fmpy.fmi1 import FMICallException
 
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     inst = FmuInstance(fmus["aorta_test"], "init-err")
     with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
@@ -82,7 +82,7 @@ def test_heart_period_zero_is_named_at_initialisation(fmus):
     die later as a division by zero inside fmi2GetReal)."""
     from fmpy.fmi1 import FMICallException
 
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     inst = FmuInstance(fmus["heart"], "period-zero")
     with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
@@ -92,7 +92,7 @@ def test_heart_period_zero_is_named_at_initialisation(fmus):
 
 
 def test_errors_reach_the_host_with_logging_off_other_messages_need_it(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     quiet = FmuInstance(fmus["heart"], "quiet", logging_on=False).initialize()
     loud = FmuInstance(fmus["heart"], "loud", logging_on=True).initialize()
@@ -110,7 +110,7 @@ def test_errors_reach_the_host_with_logging_off_other_messages_need_it(fmus):
 
 
 def test_heart_keeps_running_after_recovery(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     heart = FmuInstance(fmus["heart"], "heart-rec").initialize()
     try:
@@ -128,7 +128,7 @@ def test_heart_keeps_running_after_recovery(fmus):
 
 
 def test_fixed_parameter_cannot_change_after_initialisation(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     inst = FmuInstance(fmus["aorta_test"], "fixed").initialize(**{"blood.rho": 1050.0})
     try:

@@ -22,7 +22,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from test_fmu_support import fmus  # noqa: F401
+from support.fmus import fmus  # noqa: F401
 
 
 def _config(path):
@@ -58,7 +58,7 @@ def _as_other_code(src, dest, version):
 
 def test_fmus_of_two_code_versions_each_run_their_own_copy(fmus, tmp_path):
     import hemo_fmu
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     other_fmu, code, other = _as_other_code(fmus["heart"], tmp_path / "heart_999.fmu", "9.9.9")
     a = FmuInstance(fmus["heart"], "heart-a").initialize()

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hemo_fmu.lumped.units import MMHG
-from test_fmu_support import WK, fmus  # noqa: F401
+from support.fmus import WK, fmus  # noqa: F401
 
 # inputs held during the test steps and the outputs compared, per FMU
 CASES = {
@@ -27,7 +27,7 @@ def _steps(inst, t0, n, h, names):
 
 @pytest.mark.parametrize("which", sorted(CASES))
 def test_rollback_is_bit_exact(fmus, which):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     values, names = CASES[which]
     h = 1.0e-3
@@ -61,7 +61,7 @@ def test_rollback_is_bit_exact(fmus, which):
 
 def test_tree_state_includes_tunable_parameters(fmus):
     """A parameter changed after the snapshot is rolled back with it (state = arrays + values)."""
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     inst = FmuInstance(fmus["aorta_test"], "tun").initialize(**{"root.P_src": 1.6e4})
     try:

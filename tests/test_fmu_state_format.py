@@ -14,7 +14,7 @@ import pytest
 
 from hemo_fmu.fmu.state_format import (MAGIC, StateFormatError, check_layout, decode_state,
                                        encode_state)
-from test_fmu_support import fmus, write_scenario  # noqa: F401
+from support.fmus import fmus, write_scenario  # noqa: F401
 
 IDENT = "hemotree_test_0123456789ab"
 
@@ -107,7 +107,7 @@ def test_layout_mismatch_names_the_field():
 
 
 def test_fmu_serialises_data_not_pickle(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     inst = FmuInstance(fmus["windkessel"], "wk").initialize(**{"inlet.Q": 8e-5})
     try:
@@ -126,7 +126,7 @@ def test_fmu_serialises_data_not_pickle(fmus):
 _HOST = textwrap.dedent("""
     import json, sys
     from fmpy.fmi1 import FMICallException
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
     heart, wk, case = sys.argv[1], sys.argv[2], sys.argv[3]
     inst = FmuInstance(heart, "heart").initialize()
     inst.step(0.0, 1e-3)

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from hemo_fmu.cosim.ssp import write_ssd
-from hemo_fmu.cosim.testing import build_linear_fmu, oscillator_system
+from support.linear_fmu import build_linear_fmu, oscillator_system
 
 REPO = Path(__file__).resolve().parents[1]
 CCA = REPO / "scenarios" / "cca.toml"

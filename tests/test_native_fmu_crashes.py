@@ -1,7 +1,7 @@
 """The project's FMU binary (native/fmi2_python) survives the call sequences that crashed
 pythonfmu 0.7.0's wrapper.
 
-Each case runs in its own Python process (tests/native_fmu_host.py, a bare ctypes host)
+Each case runs in its own Python process (tests/support/native_fmu_host.py, a bare ctypes host)
 under glibc's strictest heap checks (MALLOC_CHECK_=3 MALLOC_PERTURB_=165: a freed block is
 overwritten, a corrupted heap aborts), so a use-after-free, a double release or a hook at
 exit shows as a non-zero exit code.  The probe FMU is tiny and pure Python: its slave class
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-HOST = Path(__file__).with_name("native_fmu_host.py")
+HOST = Path(__file__).parent / "support" / "native_fmu_host.py"
 RUNS = 50
 HEAP_CHECKS = {"MALLOC_CHECK_": "3", "MALLOC_PERTURB_": "165"}
 MEMCHECK_KINDS = ("Invalid ", "Conditional jump", "Use of uninitialised", "Syscall param", "Mismatched free",

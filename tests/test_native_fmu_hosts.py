@@ -62,7 +62,7 @@ def ecos(tmp_path_factory):
 @pytest.fixture(scope="module")
 def system_folder(tmp_path_factory):
     """An SSP folder (SystemStructure.ssd + resources/*.fmu) of the bundled system, Jacobi."""
-    from hemo_fmu.cosim.bundled import build_fmus, bundled_system, write_ssp
+    from hemo_fmu.systems.bundled import build_fmus, bundled_system, write_ssp
 
     root = tmp_path_factory.mktemp("ecos_system") / "system"
     build_fmus(bundled_system(SYSTEM), root / "resources")

@@ -169,7 +169,7 @@ def test_a_changed_study_is_not_mixed_with_old_results(tmp_path):
 
 def test_cli_hook_exit_codes_and_outputs(tmp_path, capsys):
     import argparse
-    from hemo_fmu.study.cli import add_study_arguments, study_main
+    from hemo_fmu.cli.study import add_study_arguments, study_main
     parser = argparse.ArgumentParser(prog="hemo-fmu")
     sub = parser.add_subparsers(dest="command")
     add_study_arguments(sub.add_parser("study"))  # as hemo_fmu.cli wires it

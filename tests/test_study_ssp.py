@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from hemo_fmu.cosim import run_cosim
-from hemo_fmu.cosim.bundled import build_fmus, bundled_system, write_ssp
+from hemo_fmu.systems.bundled import build_fmus, bundled_system, write_ssp
 from hemo_fmu.cosim.ssp import Parameter, read_ssd
 from hemo_fmu.cosim.validate import validate
 from hemo_fmu.study import StudyError, feature_columns, run_study, sample_features
@@ -60,7 +60,7 @@ def _direct(ssd, overrides, cycles):
             p.value = value
         if not params:  # not bound in the .ssd (the FMU's start value): bind it
             c.bindings[0].parameters.append(Parameter(name, "Real", value))
-    res = run_cosim(None, None, progress=False, system=validate(system), quiet=True)
+    res = run_cosim(None, None, system=validate(system))
     t = res.t
     last = t >= t[-1] - T - 1e-9
     P = np.column_stack([res[f"tree.{p}.P"][last] for p in PROBES])

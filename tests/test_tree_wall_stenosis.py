@@ -58,7 +58,7 @@ def test_tapered_gamma_is_scaled_to_the_value_set():
 
 def test_fmu_builds_and_its_area_ratio_parameter_acts(tmp_path):
     from hemo_fmu.fmu import build_fmu
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     fmu = build_fmu(SCEN / "cca_stenosis.toml", tmp_path / "cca_stenosis.fmu")
     drops = []

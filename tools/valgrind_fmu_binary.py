@@ -2,7 +2,7 @@
 
 A measurement tool, not a test (valgrind makes each run take a minute or more).  It
 builds the probe FMU of tests/test_native_fmu_crashes.py, runs each scenario of
-tests/native_fmu_host.py under memcheck (PYTHONMALLOC=malloc, so that Python's own
+tests/support/native_fmu_host.py under memcheck (PYTHONMALLOC=malloc, so that Python's own
 allocator does not hide blocks), and counts the error records whose stacks (the error
 itself, or where the block was freed or allocated) pass through the FMU's library.
 Errors inside CPython that the library has nothing to do with (CPython is not clean
@@ -50,7 +50,7 @@ def probe_folders(root: Path, pythonfmu_binary: bool) -> dict:
 def run(scenario: str, folder: Path, rounds: int, log: Path) -> tuple[int, list[str]]:
     env = dict(os.environ, PYTHONMALLOC="malloc")
     done = subprocess.run(["valgrind", "--tool=memcheck", "--num-callers=50", "--error-limit=no",
-                           f"--log-file={log}", sys.executable, str(TESTS / "native_fmu_host.py"),
+                           f"--log-file={log}", sys.executable, str(TESTS / "support" / "native_fmu_host.py"),
                            scenario, str(folder), str(rounds)], env=env, capture_output=True, text=True)
     return done.returncode, error_records(log.read_text())
 

@@ -88,7 +88,7 @@ def run_fmu_system(fmus, T=1.6, h=1.0e-3):
 
     Returns an array (n, 4): root P [Pa], root Q [m^3/s], mid P [Pa], P_lv [Pa] after each step.
     """
-    from hemo_fmu.fmu.host import FmuInstance
+    from .fmu_host import FmuInstance
 
     heart = FmuInstance(fmus["heart"], "heart").initialize()
     tree = FmuInstance(fmus["aorta_test"], "tree").initialize()
@@ -153,10 +153,3 @@ def run_in_process(scenario, T=1.6, h=1.0e-3, external_outlet=True, sample_every
             rows.append((v["root.P"], v["root.Q"], v["mid.P"], heart.P_lv))
     return np.array(rows)
 
-
-def test_support_scenario_loads(tmp_path):
-    import hemo_fmu
-
-    model = hemo_fmu.load_scenario(write_scenario(tmp_path))
-    assert [p.external for p in model.ports] == [True, True]
-    assert model.vessels[0].n_cells == 40

@@ -24,7 +24,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from .ssp import Component, Connection, Connector, MasterSettings, Parameter, ParameterBinding, System
+from hemo_fmu.cosim.ssp import Component, Connection, Connector, MasterSettings, Parameter, ParameterBinding, System
 
 LINEAR_MODULE = "hemo_cosim_test_linear"  # unique slave module name (pythonfmu imports by name)
 
@@ -98,7 +98,7 @@ def build_linear_fmu(out_path) -> Path:
     """Build the HemoCosimTestLinear FMU at ``out_path`` (state handling on)."""
     from pythonfmu import FmuBuilder
 
-    from ..fmu.native import install_native_binaries
+    from hemo_fmu.fmu.native import install_native_binaries
 
     out_path = Path(out_path).resolve()
     out_path.parent.mkdir(parents=True, exist_ok=True)

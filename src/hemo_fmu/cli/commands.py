@@ -12,17 +12,13 @@ the exit code says how it ended (the same for every subcommand):
 from __future__ import annotations
 
 import argparse
-import math
-import os
-import signal
 import sys
-import threading
-import time
 from pathlib import Path
 
-from .errors import HemoError, ScenarioError, SimulationError
-
-EXIT_DONE, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+from ..errors import ScenarioError, SimulationError
+from .console import (EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, ProgressBar, announce_compile,
+                      run_command, solver_is_cached)
+from .console import console_main as _console_main
 
 EXAMPLES = {
     "run": """examples:
@@ -48,91 +44,21 @@ EXAMPLES = {
 
 
 def load_model(path, command="run"):
-    """A Model from a TOML scenario or an openBF YAML model, chosen by the file suffix."""
-    from .filetypes import require_kind
-    path = Path(path)
-    accepted = ("scenario", "openbf") if command == "run" else ("scenario",)
-    what = "a TOML scenario or an openBF YAML model" if command == "run" else "a TOML scenario"
-    require_kind(path, f"hemo-fmu {command}", accepted, what)
-    if path.suffix.lower() in (".yaml", ".yml"):
-        from .openbf import load_openbf
-        return load_openbf(path)
-    if path.suffix.lower() != ".toml":
-        raise ScenarioError(path, "file", f"unknown scenario type {path.suffix!r}",
-                            "give a .toml scenario or an openBF .yaml model")
-    from .scenario import load_scenario
-    return load_scenario(path)
-
-
-def _clock(seconds):
-    if not math.isfinite(seconds):
-        return "?"
-    s = int(round(seconds))
-    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
-
-
-class ProgressBar:
-    """A one-line progress bar on stderr (a plain line per update when not a terminal), with
-    the elapsed time and an estimate of the rest.  For a periodic run the estimate is an upper
-    bound (the run stops as soon as it converges)."""
-
-    def __init__(self, label, stream=None, width=30, bound=False):
-        stream = stream or sys.stderr
-        self.label, self.stream, self.width, self.bound = label, stream, width, bound
-        self.tty = stream.isatty()
-        self.t0 = time.perf_counter()
-        self._last_plain = -math.inf
-        self._first = None  # (done, elapsed) at the first update: the first cycle includes
-        # loading (or compiling) the solver, so the rate is measured from there on
-
-    def __call__(self, done, total, diff):
-        elapsed = time.perf_counter() - self.t0
-        if self._first is None:
-            self._first = (done, elapsed)
-        d0, e0 = self._first
-        # no estimate from the first update alone: it includes loading the solver
-        left = (elapsed - e0) / (done - d0) * (total - done) if done > d0 else math.nan
-        filled = int(self.width * done / total)
-        bar = "#" * filled + "." * (self.width - filled)
-        extra = "" if diff is None else f"  cycle-to-cycle {diff:.3g} mmHg"
-        estimate = "" if done >= total or not math.isfinite(left) else \
-            f", {'at most ' if self.bound else ''}{_clock(left)} left"
-        line = f"{self.label} [{bar}] {done}/{total}{extra}  {_clock(elapsed)} elapsed{estimate}"
-        if self.tty:
-            self.stream.write("\r" + line + " " * 4 + ("\n" if done == total else ""))
-        elif done == total or elapsed - self._last_plain >= 5.0 or done == 1:
-            # not a terminal (a log file): one line every 5 s at most
-            self._last_plain = elapsed
-            self.stream.write(line + "\n")
-        self.stream.flush()
-
-    def close(self):
-        if self.tty:
-            self.stream.write("\n")
-
-
-def solver_is_cached() -> bool:
-    """Does numba's on-disk cache hold the compiled kernel (a run after the first)?"""
-    from . import kernel
-    custom = os.environ.get("NUMBA_CACHE_DIR")
-    folder = Path(custom) if custom else Path(kernel.__file__).parent / "__pycache__"
-    pattern = "**/kernel.*.nbi" if custom else "kernel.*.nbi"
-    return folder.is_dir() and any(folder.glob(pattern))
-
-
-def announce_compile(stream=None):
-    """Say so before the solver is compiled (the first run after installing: about a minute)."""
-    stream = stream or sys.stderr
-    if not solver_is_cached():
-        print("hemo-fmu: compiling the solver (first run only, about a minute)...", file=stream, flush=True)
+    """The Model of a ``run`` (a TOML scenario or an openBF YAML model) or of a ``build``
+    (a TOML scenario only: a tree FMU carries its TOML); a file of another kind is named."""
+    from ..filetypes import require_kind
+    from ..load import load_model as load
+    if command != "run":
+        require_kind(path, f"hemo-fmu {command}", ("scenario",), "a TOML scenario")
+    return load(path, f"hemo-fmu {command}")
 
 
 def cmd_run(args):
-    from .cost import check_run_cost
-    from .outputs import check_output_dir, clean_leftovers
-    from .paths import resolve_input
-    from .results import write_results
-    from .simulation import Simulation
+    from ..cost import check_run_cost
+    from ..outputs import check_output_dir, clean_leftovers
+    from ..paths import resolve_input
+    from ..results import write_results
+    from ..simulation import Simulation
     out = check_output_dir(args.out, "run")
     scenario = resolve_input(args.scenario, (".toml", ".yaml", ".yml"))
     model = load_model(scenario)
@@ -163,8 +89,8 @@ def cmd_run(args):
         result = sim.run(progress=progress)
     except SimulationError as exc:  # the line names the scenario, as every error does
         raise SimulationError(f"{scenario}: {exc}", exc.time) from None
-    if progress and progress.tty and not result.interrupted:
-        progress.close()
+    if progress is not None:
+        progress.close()  # ends the bar's line when the run converged before max_cycles
     out = write_results(result, model, scenario, out, plot=args.plot, title=model.name)
     if result.interrupted:
         what = (f"{result.cycles} cycles done, the last complete one written" if result.periodic
@@ -188,14 +114,14 @@ def cmd_run(args):
 
 
 def cmd_build(args):
-    from .fmu.build import build_all, build_fmu
-    from .outputs import check_output_file, is_hemo_fmu_fmu
-    from .paths import resolve_input
+    from ..fmu.build import build_all, build_fmu
+    from ..outputs import check_output_file, is_hemo_fmu_fmu
+    from ..paths import resolve_input
     if args.all:
         if args.scenario:
             raise ScenarioError("hemo-fmu build", "--all", f"given together with {args.scenario!r}",
                                 "give a scenario or --all, not both")
-        from .outputs import check_collection_dir
+        from ..outputs import check_collection_dir
         if args.output:
             check_collection_dir(args.output)
         for path in build_all(args.output or "fmus", portable=args.portable):
@@ -204,7 +130,7 @@ def cmd_build(args):
     if not args.scenario:
         raise ScenarioError("hemo-fmu build", "SCENARIO", "missing", "give a scenario file or --all")
     scenario = resolve_input(args.scenario)
-    from .cost import check_model_size
+    from ..cost import check_model_size
     # the wrong kind of file, or a network too big to allocate, is named before anything is built
     check_model_size(load_model(scenario, "build"), scenario)
     out = args.output or str(Path("fmus") / (Path(scenario).stem + ".fmu"))
@@ -214,8 +140,8 @@ def cmd_build(args):
 
 
 def cmd_scenarios(args):
-    from .filetypes import DESCRIPTIONS, file_kind
-    from .paths import bundled_files, bundled_scenarios_dir
+    from ..filetypes import DESCRIPTIONS, file_kind
+    from ..paths import bundled_files, bundled_scenarios_dir
     print(f"bundled inputs in {bundled_scenarios_dir()} (run one by name: hemo-fmu run cca --out DIR)")
     for p in bundled_files():
         kind = file_kind(p)
@@ -230,14 +156,14 @@ def _add(sub, name, help, **kw):
 
 def cmd_doctor(args):
     """Say whether a Python can host the FMU (what it lacks, and the pip command)."""
-    from .fmu.doctor import diagnose
+    from ..fmu.doctor import diagnose
     ok, line = diagnose(args.fmu, args.python)
     print(line, file=sys.stdout if ok else sys.stderr)
     return 0 if ok else 1
 
 
 def build_parser():
-    from . import __version__
+    from .. import __version__
     top_examples = "examples:\n" + "\n".join(
         line for k in ("run", "build", "cosim", "study") for line in EXAMPLES[k].splitlines()[1:2])
     parser = argparse.ArgumentParser(
@@ -274,9 +200,9 @@ def build_parser():
     doctor.add_argument("fmu")
     doctor.add_argument("--python", help="the host's Python executable")
     doctor.set_defaults(func=cmd_doctor)
-    from .cosim.cli import add_subcommands
+    from .cosim import add_subcommands
     add_subcommands(sub, _add)  # hemo-fmu cosim SYSTEM.ssd, hemo-fmu ssp NAME|--all
-    from .study.cli import add_study_arguments, study_main
+    from .study import add_study_arguments, study_main
     study = _add(sub, "study", "run a parameter study (sweep, cohort, Sobol) on Dask")
     add_study_arguments(study)
     study.set_defaults(func=study_main)
@@ -287,50 +213,9 @@ def build_parser():
 
 def console_main():
     """Entry point of the ``hemo-fmu`` script and of ``python -m hemo_fmu``."""
-    try:
-        return main()
-    except BrokenPipeError:  # `hemo-fmu scenarios | head`: the reader left, nothing is wrong
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 0
-
-
-def _sigterm_as_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
-def exit_code(exc: HemoError) -> int:
-    """1 for a run that failed while running, 2 for bad input found before it."""
-    from .cosim.errors import CosimError
-    from .study.execute import StudyRunError
-    if isinstance(exc, (SimulationError, CosimError, StudyRunError)) and not getattr(exc, "bad_input", False):
-        return EXIT_FAILED
-    return EXIT_BAD_INPUT
-
-
-def error_line(exc) -> str:
-    return f"hemo-fmu: error: {exc}"
+    return _console_main(main)
 
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
-    previous = signal.getsignal(signal.SIGTERM)
-    if previous in (signal.SIG_DFL, None) and threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _sigterm_as_interrupt)  # SIGTERM ends a run like Ctrl-C
-    else:
-        previous = "kept"
-    try:
-        return args.func(args)
-    except HemoError as exc:
-        print(error_line(exc), file=sys.stderr)
-        return exit_code(exc)
-    except KeyboardInterrupt:
-        print("hemo-fmu: interrupted; nothing complete to keep", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    finally:
-        if previous != "kept":
-            signal.signal(signal.SIGTERM, previous or signal.SIG_DFL)
-
-
-if __name__ == "__main__":
-    sys.exit(console_main())
+    return run_command(args.func, args)

@@ -1,6 +1,7 @@
 """The ``cosim`` and ``ssp`` subcommands, for the hemo-fmu command line.
 
-Wiring (cli.build_parser): ``from .cosim.cli import add_subcommands; add_subcommands(sub)``.
+Wiring (commands.build_parser): ``from .cosim import add_subcommands; add_subcommands(sub)``;
+``python -m hemo_fmu.cosim`` runs ``main`` (the two subcommands without the rest of the CLI).
 
 * ``hemo-fmu cosim SYSTEM.ssd --out DIR [--plot] [--quiet]``: run an SSP system;
 * ``hemo-fmu ssp NAME [-o OUT.ssd] [--fmu-dir DIR] [--build] [--cycles N] [--step H]
@@ -10,30 +11,37 @@ Wiring (cli.build_parser): ``from .cosim.cli import add_subcommands; add_subcomm
 """
 from __future__ import annotations
 
-from pathlib import Path
+import argparse
+import sys
+
+from .console import EXIT_DONE, EXIT_INTERRUPTED, ProgressBar, run_command
 
 
 def cmd_cosim(args):
-    import sys
-
+    from ..cosim.run import CosimInterrupted, check_experiment, print_report, run_cosim
+    from ..cosim.validate import load_system
     from ..filetypes import require_kind
     from ..outputs import check_output_dir
-    from .run import CosimInterrupted, print_report, run_cosim
     check_output_dir(args.out, "cosim")
     require_kind(args.system, "hemo-fmu cosim", ("ssp",), "an SSP system (.ssd)")
+    system = load_system(args.system)  # every named SSPError before anything runs
+    bar = None
+    if not args.quiet:
+        print(f"{system.system.name}: {check_experiment(system, args.system)}", file=sys.stderr, flush=True)
+        bar = ProgressBar(system.system.name)
     try:
-        result = run_cosim(args.system, args.out, plot=args.plot, progress=not args.quiet)
+        result = run_cosim(args.system, args.out, plot=args.plot, progress=bar, system=system)
     except CosimInterrupted as exc:
         print(f"hemo-fmu: interrupted at t = {exc.end_time:.6g} s; the results so far are in "
               f"{exc.out_dir} (summary.json status \"interrupted\")", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     print_report(result)
-    return 0
+    return EXIT_DONE
 
 
 def cmd_ssp(args):
     from ..errors import ScenarioError
-    from .bundled import BUNDLED_SYSTEMS, write_ssp, write_ssp_archive
+    from ..systems.bundled import BUNDLED_SYSTEMS, write_ssp, write_ssp_archive
 
     master = {}
     if args.step is not None:
@@ -58,7 +66,7 @@ def cmd_ssp(args):
         for name, out in zip(BUNDLED_SYSTEMS, outs):
             print(write_ssp(name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles, **master))
             print(write_ssp_archive(name, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
-        return 0
+        return EXIT_DONE
     if not args.name:
         raise ScenarioError("hemo-fmu ssp", "NAME", "missing",
                             f"give a bundled system ({', '.join(BUNDLED_SYSTEMS)}) or --all")
@@ -69,7 +77,7 @@ def cmd_ssp(args):
     print(write_ssp(args.name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles,
                     **master))
     print(write_ssp_archive(args.name, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
-    return 0
+    return EXIT_DONE
 
 
 def add_subcommands(sub, add=None):
@@ -97,3 +105,13 @@ def add_subcommands(sub, add=None):
     ssp.add_argument("--extrapolate", action="store_true", help="linear extrapolation of stale inputs")
     ssp.set_defaults(func=cmd_ssp)
     return sub
+
+
+def main(argv=None) -> int:
+    """``python -m hemo_fmu.cosim cosim SYSTEM.ssd --out DIR`` / ``... ssp NAME``: the
+    subcommands without the rest of the CLI (same arguments and exit codes as
+    ``hemo-fmu cosim`` / ``hemo-fmu ssp``)."""
+    parser = argparse.ArgumentParser(prog="python -m hemo_fmu.cosim")
+    add_subcommands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return run_command(args.func, args)

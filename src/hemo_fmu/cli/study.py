@@ -1,8 +1,8 @@
 """The ``hemo-fmu study`` command: a thin shell over ``run_study``.
 
-Wiring into hemo_fmu.cli::
+Wiring into hemo_fmu.cli.commands::
 
-    from .study.cli import add_study_arguments, study_main
+    from .study import add_study_arguments, study_main
     p = subparsers.add_parser("study", help="run a parameter study on Dask")
     add_study_arguments(p)
     p.set_defaults(func=study_main)        # study_main(args) -> exit code
@@ -15,6 +15,7 @@ import argparse
 import sys
 
 from ..errors import HemoError, ScenarioError
+from .console import EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, error_line, exit_code, sigterm_as_interrupt
 
 
 def add_study_arguments(parser):
@@ -40,10 +41,9 @@ def study_main(args) -> int:
     result (also when some failed), 1 when samples remain to run (--max-samples, lost
     workers) or the cluster failed, 2 on bad input (study file, options, --out), 130 when
     interrupted.  Every error is one line on stderr."""
-    from ..cli import EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, error_line, exit_code
     from ..filetypes import require_kind
     from ..paths import resolve_input
-    from .execute import run_study
+    from ..study.execute import run_study
     try:
         if args.workers is not None and args.workers < 0:
             raise ScenarioError("hemo-fmu study", "--workers", f"{args.workers} is negative",
@@ -63,6 +63,9 @@ def study_main(args) -> int:
 
 
 def main(argv=None) -> int:
+    """``python -m hemo_fmu.study``: the ``study`` command without the rest of the CLI."""
     parser = argparse.ArgumentParser(prog="hemo-fmu study", description="Run a parameter study on Dask.")
     add_study_arguments(parser)
-    return study_main(parser.parse_args(argv))
+    args = parser.parse_args(argv)
+    with sigterm_as_interrupt():
+        return study_main(args)

@@ -1,13 +1,14 @@
-"""Co-simulation of FMI 2.0 FMUs described as SSP 1.0 systems.
+"""Co-simulation of FMI 2.0 FMUs described as SSP 1.0 systems, over fmpy.
 
-* ``run_cosim(ssd_path, out_dir, plot=False, progress=True)``: validate, run, write
+* ``run_cosim(ssd_path, out_dir, plot=False, progress=None)``: validate, run, write
   results.csv / summary.json (see run.py);
 * ``load_system(ssd_path)``: read and check a system (named SSPErrors, nothing runs);
 * ``read_ssd`` / ``write_ssd`` / ``read_ssv`` / ``write_ssv``: SSP 1.0 files (ssp.py);
 * ``Master``: the fixed-step Jacobi / Gauss-Seidel master with extrapolation and
   iteration with rollback (master.py);
-* ``write_ssp(system_name, out_path, ...)``: the bundled systems (bundled.py);
-* ``run_monolithic``: the same heart + tree + 0D units in one process (monolithic.py).
+
+This package knows SSP files and FMUs only: the project's own systems (``write_ssp``) and
+the monolithic reference they are checked against live in ``hemo_fmu.systems``, above it.
 """
 from .errors import (CapabilityError, ConnectorKindError, CosimError, DuplicateConnectionError,
                      FMUFailure, MasterSettingsError, MissingFMUError, MissingParameterSetError,
@@ -29,13 +30,3 @@ __all__ = [
     "MasterSettingsError", "CapabilityError", "CosimError", "FMUFailure",
 ]
 
-
-def __getattr__(name):
-    # the bundled systems and the monolithic reference import the solver and the FMU builders
-    if name in ("write_ssp", "BUNDLED_SYSTEMS", "bundled_system"):
-        from . import bundled
-        return getattr(bundled, name)
-    if name == "run_monolithic":
-        from .monolithic import run_monolithic
-        return run_monolithic
-    raise AttributeError(name)

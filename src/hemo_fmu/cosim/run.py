@@ -36,6 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..progress import checked as checked_progress
+from ..progress import close as close_progress
 from .errors import CosimError, FMUFailure
 from .master import Master
 from .validate import ValidatedSystem, load_system
@@ -198,30 +200,22 @@ class CosimInterrupted(KeyboardInterrupt):
         self.out_dir, self.end_time = out_dir, end_time
 
 
-def _progress_bar(label):
-    try:
-        from ..cli import ProgressBar
-        return ProgressBar(label)
-    except Exception:  # pragma: no cover - the CLI module is always there in the package
-        return None
-
-
-def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSystem | None = None,
-              quiet=False) -> CosimResult:
+def run_cosim(ssd_path, out_dir, plot=False, progress=None,
+              system: ValidatedSystem | None = None) -> CosimResult:
     """Run the SSP system ``ssd_path`` and write its results into ``out_dir`` (None: write nothing).
 
     Validation (every named SSPError) happens before any FMU is loaded or any file is
     written.  An FMU failure raises FMUFailure after the partial results and the summary
-    (``complete: false``) are written.  ``progress``: True for a progress bar on stderr,
-    False for none, or a callable ``progress(done, total, None)``.
+    (``complete: false``) are written.  ``progress``: None (or False) for none, or a
+    ``hemo_fmu.progress.Progress``, called as ``progress(done, total, None)`` after every
+    macro step (the command line passes its progress bar); this function prints nothing.
     """
     from ..outputs import check_output_dir, make_dir
     out = check_output_dir(out_dir, "cosim") if out_dir is not None else None
     vsys = system if system is not None else load_system(ssd_path)
     s = vsys.system
-    estimate = check_experiment(vsys, ssd_path)
-    if progress is True and not quiet:
-        print(f"{s.name}: {estimate}", file=sys.stderr, flush=True)
+    check_experiment(vsys, ssd_path)
+    bar = checked_progress(progress, "run_cosim")
     master = Master(vsys)
     # recorded columns: reals first, then integers/booleans, in the order of the master's buffers
     sig_r = sorted((g for g in master.signals if g.type == "Real"), key=lambda g: g.index)
@@ -237,12 +231,6 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSys
         make_dir(out, "cosim")  # marks an earlier result too, so that its leftovers are known
         previous = _set_aside_previous(out)
         make_dir(out, "cosim")
-    if progress is True:
-        bar = None if quiet else _progress_bar(s.name)
-    elif callable(progress):
-        bar = progress
-    else:
-        bar = None
     summary = _summary_head(vsys, ssd_path, master, columns)
     beat = {"last": _time.perf_counter()}
 
@@ -276,8 +264,8 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=True, system: ValidatedSys
         logs = master.logs()
         master.free()
         writer.close()
-        if bar is not None and hasattr(bar, "close") and getattr(bar, "tty", False) and status != "complete":
-            bar.close()
+        if bar is not None and status != "complete":
+            close_progress(bar)
     data = writer.data
     _finish_summary(summary, vsys, master, data, columns, sig_r + sig_i, status, error,
                     writer.t_write, t_write_in_loop)

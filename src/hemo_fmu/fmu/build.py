@@ -213,6 +213,22 @@ def build_windkessel(out_path=None, portable=False, **params) -> Path:
                   {"kind": "windkessel", "params": params}, out_path, portable=portable)
 
 
+def build_venous_return(out_path=None, n_inlets=None, portable=False, **params) -> Path:
+    """The venous-return FMU (default fmus/venous_return.fmu) with ``n_inlets`` inflows
+    (default 2); keyword arguments override VenousReturnParameters defaults (SI)."""
+    from ..lumped.venous_return import VenousReturnParameters
+    from .venous_return_slave import DEFAULT_INLETS, IDENTIFIER
+
+    VenousReturnParameters(**params).check()
+    n_inlets = int(DEFAULT_INLETS if n_inlets is None else n_inlets)
+    if n_inlets < 1:
+        raise ValueError(f"n_inlets = {n_inlets} must be >= 1")
+    out_path = Path(out_path) if out_path is not None else DEFAULT_OUT_DIR / "venous_return.fmu"
+    config = {"kind": "venous_return", "n_inlets": n_inlets, "params": params}
+    return _build(IDENTIFIER, "VenousReturnAdapter", f"venous and pulmonary return ({n_inlets} inlets)",
+                  config, out_path, adapter_module="fmu.venous_return_slave", portable=portable)
+
+
 def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None, portable=False) -> list[Path]:
     """Build heart.fmu, windkessel.fmu, venous_return.fmu and one tree FMU per scenario into out_dir.
 
@@ -222,7 +238,6 @@ def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None, portable=False) -> list[P
     an existing file of the same name is replaced only if hemo-fmu built it.
     """
     from ..outputs import OutputError, atomic_move, check_output_file, is_hemo_fmu_fmu
-    from .venous_return_slave import build_venous_return
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(out_dir, "is a file, not a directory", "give a directory for the FMUs", "-o")
@@ -357,5 +372,5 @@ def _build(identifier, adapter, what, config, out_path, scenario=None, files=(),
     return out_path
 
 
-__all__ = ["build_fmu", "build_heart", "build_windkessel", "build_all", "bundled_tree_scenarios",
+__all__ = ["build_fmu", "build_heart", "build_windkessel", "build_venous_return", "build_all", "bundled_tree_scenarios",
            "repo_scenarios_dir"]

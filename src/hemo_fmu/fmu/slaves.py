@@ -399,7 +399,5 @@ class WindkesselAdapter(UnitAdapter):
         self.wk.set_state(snapshot)
 
 
-ADAPTERS = {"tree": "TreeAdapter", "heart": "HeartAdapter", "windkessel": "WindkesselAdapter"}
-
-__all__ = ["UnitAdapter", "TreeAdapter", "HeartAdapter", "WindkesselAdapter", "ADAPTERS",
+__all__ = ["UnitAdapter", "TreeAdapter", "HeartAdapter", "WindkesselAdapter",
            "state_to_bytes", "state_from_bytes", "RESOURCE_DIR", "CONFIG_FILE", "SCENARIO_FILE"]

@@ -1,7 +1,7 @@
 """The venous/pulmonary return FMU: ``VenousReturn`` (hemo_fmu.lumped.venous_return) over FMI 2.0.
 
-Built like the other units (see build.py and slaves.py, whose ``UnitAdapter`` it
-reuses): a generated slave script with a module name unique to the FMU forwards
+Built like the other units (``build.build_venous_return``; slaves.py's ``UnitAdapter`` is
+reused here): a generated slave script with a module name unique to the FMU forwards
 every call to ``VenousReturnAdapter``; errors in a step are logged at error
 status and returned as a failed step; the FMU state is the unit's full snapshot.
 
@@ -25,7 +25,6 @@ over the same step), which makes the loop conserve volume to round-off.
 from __future__ import annotations
 
 from dataclasses import fields
-from pathlib import Path
 
 from pythonfmu.default_experiment import DefaultExperiment
 
@@ -125,19 +124,4 @@ class VenousReturnAdapter(UnitAdapter):
         self.unit.set_state(snapshot)
 
 
-def build_venous_return(out_path=None, n_inlets=DEFAULT_INLETS, portable=False, **params) -> Path:
-    """Build the venous-return FMU (default fmus/venous_return.fmu) with ``n_inlets`` inflows;
-    keyword arguments override VenousReturnParameters defaults (SI)."""
-    from .build import _build
-
-    VenousReturnParameters(**params).check()
-    n_inlets = int(n_inlets)
-    if n_inlets < 1:
-        raise ValueError(f"n_inlets = {n_inlets} must be >= 1")
-    out_path = Path(out_path) if out_path is not None else Path("fmus") / "venous_return.fmu"
-    config = {"kind": "venous_return", "n_inlets": n_inlets, "params": params}
-    return _build(IDENTIFIER, "VenousReturnAdapter", f"venous and pulmonary return ({n_inlets} inlets)",
-                  config, out_path, adapter_module="fmu.venous_return_slave", portable=portable)
-
-
-__all__ = ["VenousReturnAdapter", "build_venous_return", "IDENTIFIER", "DEFAULT_INLETS"]
+__all__ = ["VenousReturnAdapter", "IDENTIFIER", "DEFAULT_INLETS"]

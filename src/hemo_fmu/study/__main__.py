@@ -1,7 +1,8 @@
-"""``python -m hemo_fmu.study STUDY.toml --out DIR [--workers N | --scheduler ADDRESS] [--plot]``."""
+"""``python -m hemo_fmu.study STUDY.toml --out DIR [--workers N | --scheduler ADDRESS] [--plot]``
+(the command line lives in hemo_fmu.cli, above this package)."""
 import sys
 
-from .cli import main
+from ..cli.study import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -112,25 +112,6 @@ def _preflight():
     return hemo_fmu.__version__
 
 
-def _warm(runner):
-    """Load the compiled kernel in a worker (numba cache) with a tiny run."""
-    import copy
-    from ..simulation import Simulation
-    model = copy.deepcopy(runner.model) if hasattr(runner, "model") else None
-    if model is None:
-        return 0.0
-    t0 = time.perf_counter()
-    for v in model.vessels:
-        v.n_cells = 2
-    model.run.max_cycles = 1
-    model.run.period = min(model.run.period, 0.01)
-    try:
-        Simulation(model).run()
-    except HemoError:
-        pass
-    return time.perf_counter() - t0
-
-
 class Progress:
     """A progress bar over samples on stderr (one line per 5 % when not a terminal)."""
 

@@ -1,7 +1,7 @@
 """Runners: what a study samples.  A runner turns parameter values into one periodic run.
 
 The study machinery (sampling, Dask, storage, features, indices) talks to a
-runner only through the small interface of ``Runner``:
+runner only through the small interface of ``Runner`` (base.py):
 
 * ``probe_names``: the probes whose last cycle each sample returns;
 * ``run_sample(values) -> SampleOutput``: apply the values to a copy of the
@@ -23,43 +23,12 @@ accepts ``heart.*`` and ``<component>.<parameter>`` parameters.
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..model import DISTAL, PROXIMAL
 from .apply import apply_parameters, apply_run_overrides, resolve_targets
+from .base import Runner, SampleOutput
 from .spec import StudyError
-
-
-@dataclass
-class SampleOutput:
-    """The last cycle of one sample at every probe (SI units)."""
-    times: np.ndarray  # (n + 1,) s from the start of the last cycle; the last point closes it
-    P: np.ndarray  # (n + 1, n_probes) Pa
-    Q: np.ndarray  # m^3/s
-    A: np.ndarray  # m^2
-    converged: bool
-    cycles: int
-    cycle_difference_mmHg: float | None
-    distance: object = None  # callable (probe a, probe b) -> path length [m], or None
-
-
-class Runner(ABC):
-    kind = "abstract"
-    probe_names: list
-
-    @abstractmethod
-    def run_sample(self, values: dict) -> SampleOutput:
-        """Run one sample; values maps parameter names to their values."""
-
-    def describe(self) -> dict:
-        return {"kind": self.kind, "probes": list(self.probe_names)}
-
-    def identity(self) -> bytes:
-        """Bytes of the base's data beyond its main file (part of the results' fingerprint)."""
-        return b""
 
 
 class ScenarioRunner(Runner):

@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SimulationError
-from .runners import Runner, SampleOutput
+from .base import Runner, SampleOutput
 from .spec import INFLOW_TYPES, PORT_TYPES, VESSEL_TYPES, ParameterError, StudyError
 
 MMHG = 133.322387415
@@ -237,7 +237,7 @@ class SSPRunner(Runner):
         from ..cosim.run import run_cosim
         vsys, T = self.system_for(values)
         try:
-            result = run_cosim(None, None, progress=False, system=vsys, quiet=True)
+            result = run_cosim(None, None, system=vsys)
         except FMUFailure as exc:
             raise SimulationError(str(exc), getattr(exc, "time", None)) from None
         except CosimError as exc:

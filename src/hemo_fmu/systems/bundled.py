@@ -27,17 +27,18 @@ them would break that balance).
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..cosim.ssp import (Component, Connection, Connector, MasterSettings, Parameter, ParameterBinding,
+                  System, write_ssd, write_ssv)
+from ..errors import ScenarioError
 from ..lumped.heart import HeartParameters
 from ..paths import fmus_dir, scenarios_dir, systems_dir
 from ..scenario import load_scenario
-from ..errors import ScenarioError
-from .ssp import (Component, Connection, Connector, MasterSettings, Parameter, ParameterBinding,
-                  System, write_ssd, write_ssv)
 
 # Every component's (single, inline) parameter binding is one ParameterSet of this name: libcosim
 # applies the first binding of each component whatever its name, Ecos applies the sets of the one
@@ -118,8 +119,7 @@ def wk_component_name(port_name: str) -> str:
 
 def build_fmus(bs: BundledSystem, fmu_dir, force=False) -> dict:
     """Build the FMUs a bundled system needs into fmu_dir (only the missing ones unless force)."""
-    from ..fmu import build_fmu, build_heart, build_windkessel
-    from ..fmu.venous_return_slave import build_venous_return
+    from ..fmu import build_fmu, build_heart, build_venous_return, build_windkessel
 
     fmu_dir = Path(fmu_dir)
     files = fmu_files(bs)
@@ -283,7 +283,7 @@ def write_ssp(system_name, out_path=None, fmu_dir=None, build=False, force_build
     system, _ = _system_with_fmus(bs, out_path.resolve().parent, fmu_dir, build, force_build,
                                   cycles, master)
     comment = (f"{bs.name}: {bs.description}.\n"
-               f"Written by hemo_fmu.cosim.bundled.write_ssp (hemo-fmu ssp {bs.name}); do not edit by hand.\n"
+               f"Written by hemo_fmu.systems.bundled.write_ssp (hemo-fmu ssp {bs.name}); do not edit by hand.\n"
                "The FMUs are build outputs (hemo-fmu build, all bundled FMUs) in the folder the sources\n"
                "point at; run the system with hemo-fmu cosim (README.md, Co-simulation).\n"
                "Master settings: the hemo:Master annotation of the DefaultExperiment (Gauss-Seidel\n"
@@ -348,21 +348,15 @@ def bind_input_start_values(system: System, fmu_paths: dict):
     """Add to every component's parameter set the start value of each connected input: its
     source's output after initialisation (instantiated with the bound values, repeated until
     no start value changes, as a master propagates them)."""
-    from ..fmu.host import FmuInstance
-
     starts = {}
     for _ in range(len(system.components) + 1):
         outputs = {}
         for comp in system.components:
             values = {p.name: p.value for p in comp.parameter_values()}
             values.update({name: v for (c, name), v in starts.items() if c == comp.name})
-            inst = FmuInstance(fmu_paths[comp.name], comp.name, logging_on=False)
-            try:
-                inst.initialize(**values)
-                wanted = [c.start_connector for c in system.connections if c.start_element == comp.name]
-                outputs.update({(comp.name, n): v for n, v in zip(wanted, inst.get_list(wanted))})
-            finally:
-                inst.free()
+            wanted = [c.start_connector for c in system.connections if c.start_element == comp.name]
+            outputs.update({(comp.name, n): v for n, v in
+                            zip(wanted, initial_outputs(fmu_paths[comp.name], comp.name, values, wanted))})
         new = {(c.end_element, c.end_connector): outputs[(c.start_element, c.start_connector)]
                for c in system.connections}
         if new == starts:
@@ -382,6 +376,42 @@ def bind_input_start_values(system: System, fmu_paths: dict):
             comp.bindings.append(ParameterBinding(params, name=PARAMETER_SET))
 
 
+def initial_outputs(fmu_path, instance_name, values: dict, names: list) -> list:
+    """The values of ``names`` after initialisation of the FMU ``fmu_path`` with ``values``
+    set by name in initialisation mode (Boolean variables as booleans, the rest as Reals)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmu_path))
+    variables = {v.name: v for v in md.modelVariables}
+    unzipped = extract(str(fmu_path))
+    try:
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+        fmu.instantiate(loggingOn=False)
+        try:
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            for name, value in values.items():
+                vr = [variables[name].valueReference]
+                if variables[name].type == "Boolean":
+                    fmu.setBoolean(vr, [bool(value)])
+                else:
+                    fmu.setReal(vr, [float(value)])
+            fmu.exitInitializationMode()
+            return [fmu.getBoolean([variables[n].valueReference])[0] if variables[n].type == "Boolean"
+                    else fmu.getReal([variables[n].valueReference])[0] for n in names]
+        finally:
+            # fmi2FreeInstance only: fmpy's freeInstance() also unloads the shared library,
+            # which can crash the process later, during garbage collection
+            try:
+                fmu.terminate()
+            finally:
+                fmu.fmi2FreeInstance(fmu.component)
+    finally:
+        shutil.rmtree(unzipped, ignore_errors=True)
+
+
 def write_all(out_dir=None, fmu_dir=None, build=False) -> list:
     """Write every bundled system's .ssd (default into scenarios/)."""
     out_dir = Path(out_dir) if out_dir is not None else systems_dir()
@@ -389,6 +419,6 @@ def write_all(out_dir=None, fmu_dir=None, build=False) -> list:
 
 
 __all__ = ["BUNDLED_SYSTEMS", "BundledSystem", "bundled_system", "write_ssp", "write_all",
-           "write_ssp_archive", "bind_input_start_values", "PARAMETER_SET",
+           "write_ssp_archive", "bind_input_start_values", "initial_outputs", "PARAMETER_SET",
            "make_system", "build_fmus", "windkessel_values", "heart_parameters", "venous_parameters", "fmu_files", "wk_component_name", "scenarios_dir",
            "default_fmu_dir"]

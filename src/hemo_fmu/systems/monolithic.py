@@ -173,7 +173,7 @@ def rms(a, b):
 
 def run_bundled_monolithic(system_name, t_end, dt=2.5e-5, record_dt=1.0e-3, progress=None):
     """The monolithic twin of a bundled system (same scenario, heart, Windkessel and venous
-    parameters as its .ssd, hemo_fmu.cosim.bundled)."""
+    parameters as its .ssd, hemo_fmu.systems.bundled)."""
     from ..lumped.venous_return import VenousReturn
     from ..scenario import load_scenario
     from .bundled import (bundled_system, heart_parameters, scenarios_dir, venous_parameters,
