@@ -14,7 +14,7 @@ Top level
                             the working directory (openBF looks in both). The period is the
                             file's last time (openBF: ``cardiac_period = input_data[end, 1]``).
                             Times that step back (digitised files) are read as openBF reads
-                            them (``openbf_lookup_table``).
+                            them (``hemo_fmu.waveforms.openbf_lookup_table``).
                             The inlet is the proximal end of the one vessel with ``sn = 1``
                             (openBF: "the inlet vessel is the one whose sn node is 1").
     write_results           subset of P, Q, u, A -> Model.write_results (what to write)
@@ -96,12 +96,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import check_model, check_vessel
 from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls, Vessel,
                     Waveform)
 from .physics import characteristic_impedance
-from .scenario import _check_ends, _check_vessel_values, _Reader, check_names, read_waveform_table
 from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS
+from .reader import Reader
+# openbf_lookup_table belongs to this reader's interface too (how openBF reads its inlet files)
+from .waveforms import openbf_lookup_table, read_waveform_table  # noqa: F401
 
 _TOP_KEYS = {"project_name", "inlet_file", "write_results", "blood", "solver", "network"}
 _BLOOD_KEYS = {"rho", "mu"}
@@ -122,58 +125,6 @@ def openbf_wall_thickness(R0):
     """openBF's default wall thickness h0 [m] for a lumen radius R0 [m]."""
     R0 = np.asarray(R0, dtype=float)
     return R0 * (H0_A * np.exp(H0_B * R0) + H0_C * np.exp(H0_D * R0))
-
-
-def _openbf_value(t, v, x):
-    """openBF's inlet lookup (src/boundary_conditions.jl ``inlet_from_data``): linear
-    interpolation on the first row interval, in file order, with t[i] <= x <= t[i+1]."""
-    for i in range(len(t) - 1):
-        if t[i] <= x <= t[i + 1]:
-            return v[i] + (x - t[i]) * (v[i + 1] - v[i]) / (t[i + 1] - t[i])
-    return None
-
-
-def openbf_lookup_table(t, v, eps=1e-9):
-    """A sorted table whose linear interpolation equals openBF's lookup of (t, v).
-
-    openBF's inlet files may be digitised curves whose times step back here and
-    there (circle_of_willis_inlet.dat does, 4 times by up to 1.4 ms); openBF then
-    uses, for each time, the first interval in file order that brackets it.  That
-    is a piecewise-linear function with breakpoints at the sorted file times and,
-    where two intervals overlap, small jumps; the returned table reproduces it
-    exactly except within ``eps`` seconds of a jump.  A sorted table is returned
-    unchanged.
-    """
-    t = np.asarray(t, dtype=float)
-    v = np.asarray(v, dtype=float)
-    if np.all(np.diff(t) > 0):
-        return t, v
-    xs = np.unique(t)
-    out_t, out_v = [], []
-    for k, x in enumerate(xs):
-        value = _openbf_value(t, v, x)
-        if value is None:  # outside every interval: not an openBF-readable table
-            return t, v
-        if k > 0:
-            # the linear piece used on (x_{k-1}, x_k), evaluated at its right end
-            mid = 0.5 * (xs[k - 1] + x)
-            i = next(i for i in range(len(t) - 1) if t[i] <= mid <= t[i + 1])
-            slope = (v[i + 1] - v[i]) / (t[i + 1] - t[i])
-            at = v[i] + (x - t[i]) * slope
-            if abs(at - value) > 1e-12 * (abs(value) + abs(at)) and x - eps > out_t[-1]:
-                out_t.append(x - eps)
-                out_v.append(at - eps * slope)
-        out_t.append(x)
-        out_v.append(value)
-        if k + 1 < len(xs):
-            mid = 0.5 * (x + xs[k + 1])
-            i = next(i for i in range(len(t) - 1) if t[i] <= mid <= t[i + 1])
-            right = v[i] + (x + eps - t[i]) * (v[i + 1] - v[i]) / (t[i + 1] - t[i])
-            at = v[i] + (x - t[i]) * (v[i + 1] - v[i]) / (t[i + 1] - t[i])
-            if abs(at - value) > 1e-12 * (abs(value) + abs(at)):
-                out_t.append(x + eps)
-                out_v.append(right)
-    return np.array(out_t), np.array(out_v)
 
 
 def openbf_cells(L, M=None):
@@ -243,8 +194,8 @@ def read_yaml(path):
         raise ScenarioError(str(path), "file", f"is not valid YAML ({exc})", "fix the YAML syntax") from None
 
 
-class _Table(_Reader):
-    """The scenario reader's typed access for one YAML mapping: errors name the file and the
+class _Table(Reader):
+    """The typed reader (hemo_fmu.reader) for one YAML mapping: errors name the file and the
     key, and an unknown key is an openBF key this import does not support."""
 
     def __init__(self, source, table, path, allowed, what):
@@ -419,7 +370,7 @@ def load_openbf(path) -> Model:
         sn, tn = r.integer("sn"), r.integer("tn")
         if sn == tn:
             r.fail("tn", f"sn = tn = {sn}", "give the vessel two different nodes")
-        _check_vessel_values(source, k, v)
+        check_vessel(source, k, v)  # before its outlet derives R1 = Z0 from it
         vessels.append(v)
         tables.append(r)
         nodes.append((sn, tn))
@@ -466,6 +417,4 @@ def load_openbf(path) -> Model:
     model = Model(name=project, blood=blood, vessels=vessels, ports=ports, junctions=junctions,
                   probes=probes, run=run, source=path, plot_vessel=vessels[0].name,
                   write_results=list(write_results))
-    _check_ends(source, model)
-    check_names(source, model)
-    return model
+    return check_model(source, model)

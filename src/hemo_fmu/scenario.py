@@ -3,22 +3,27 @@
 The format is documented in README.md ("Scenario format").  Every problem is a
 ScenarioError naming the file, the field and the fix, raised before anything
 runs or is written.  Unknown keys are errors too: a misspelt ``R2`` must not
-silently become a default.
+silently become a default.  The typed reader is reader.py, the waveforms
+waveforms.py, the checks of the whole model checks.py (shared with the openBF
+reader); ``hemo_fmu.load.load_model`` picks this reader or openBF's by the file.
 """
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from .checks import check_model, check_vessel
 from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls,
-                    Stenosis, Vessel, Waveform)
+                    Stenosis, Vessel)
 from .physics import characteristic_impedance
 from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, cfl_problem
+from .reader import Reader as _Reader
+from .reader import check_name, check_unique, read_toml, table_array
 from .steady import INITIAL_STATES
+from .waveforms import load_waveform
 
 PORT_TYPES = ("flow", "pressure", "reflective", "thevenin", "windkessel")
 _TOP_KEYS = {"scenario", "blood", "run", "vessels", "ports", "junctions", "probes", "output",
@@ -31,61 +36,7 @@ _VESSEL_KEYS = {"name", "length", "A0", "radius", "A0_proximal", "A0_distal", "r
                 "Gamma", "Gamma_proximal", "Gamma_distal", "phi", "phi_proximal", "phi_distal"}
 _PORT_KEYS = {"name", "at", "type", "waveform", "value", "R", "P_src", "valve", "open", "Rt",
               "R1", "R2", "R_total", "C", "P_out", "P_C0", "external", "description"}
-_WAVEFORM_KEYS = {"file", "kind", "amplitude", "duration", "period", "scale", "constant", "lookup"}
 DEFAULT_CELL_SIZE = 1.0e-3  # m
-
-
-class _Reader:
-    """Typed access to one TOML table, with errors (``error``) that name file and field."""
-
-    def __init__(self, source, table, path, allowed, error=ScenarioError):
-        self.source, self.table, self.path, self.error = source, table, path, error
-        if not isinstance(table, dict):
-            raise error(source, path, f"{table!r} is not a table", f"write [{path}] as a TOML table")
-        unknown = set(table) - allowed
-        if unknown:
-            key = sorted(unknown)[0]
-            self.fail(key, "unknown key", f"remove it or use one of: {', '.join(sorted(allowed))}")
-
-    def fail(self, key, problem, fix):
-        field = f"{self.path}.{key}" if self.path else key
-        raise self.error(self.source, field, problem, fix)
-
-    def has(self, key):
-        return key in self.table
-
-    def number(self, key, default=None, positive=False, nonnegative=False, unit=""):
-        if key not in self.table:
-            if default is None:
-                self.fail(key, "missing", f"give {key} as a number in {unit or 'SI units'}")
-            return default
-        value = self.table[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            self.fail(key, f"{value!r} is not a finite number", f"give {key} as a number in {unit or 'SI units'}")
-        if positive and value <= 0:
-            self.fail(key, f"{value} must be > 0", f"give a positive {key} in {unit or 'SI units'}")
-        if nonnegative and value < 0:
-            self.fail(key, f"{value} must be >= 0", f"give a non-negative {key} in {unit or 'SI units'}")
-        return float(value)
-
-    def string(self, key, default=None, choices=None):
-        if key not in self.table:
-            if default is None:
-                self.fail(key, "missing", f"give {key} as a string" +
-                          (f" (one of {', '.join(choices)})" if choices else ""))
-            return default
-        value = self.table[key]
-        if not isinstance(value, str):
-            self.fail(key, f"{value!r} is not a string", f"write {key} as a quoted string")
-        if choices and value not in choices:
-            self.fail(key, f"{value!r} is not known", f"use one of: {', '.join(choices)}")
-        return value
-
-    def boolean(self, key, default):
-        value = self.table.get(key, default)
-        if not isinstance(value, bool):
-            self.fail(key, f"{value!r} is not true/false", f"write {key} = true or false")
-        return value
 
 
 def _linear(a, b, length):
@@ -195,70 +146,6 @@ def _wall_viscosity(r, length):
     return lambda z: gamma_from_wall_viscosity(phi_of(z), h_of(z))
 
 
-def _check_table_period(r, t, period):
-    """A table holds one period: its last time is the period, or one sample short of it."""
-    step = float(np.max(np.diff(t))) if len(t) > 1 else 0.0
-    if period < float(t[-1]) * (1 - 1e-9) or period - float(t[-1]) > 1.5 * step + 1e-12:
-        r.fail("period", f"{period:g} s does not match the table, whose times run from {t[0]:g} to "
-               f"{t[-1]:g} s", f"give period = {t[-1]:g} (or leave it out), or a table of one whole period")
-
-
-def load_waveform(source, spec, field, base_dir):
-    """A waveform from its TOML spec: {file=...}, {kind="half_sine", ...} or {constant=...}."""
-    if not isinstance(spec, dict):
-        raise ScenarioError(source, field, f"{spec!r} is not a table",
-                            'write e.g. waveform = { file = "inlet.dat" }')
-    r = _Reader(source, spec, field, _WAVEFORM_KEYS)
-    scale = r.number("scale", default=1.0)
-    if r.has("file"):
-        path = (Path(base_dir) / r.string("file")).resolve()
-        # lookup = "openbf": read a digitised table whose times step back as openBF does
-        lookup = r.string("lookup", default="sorted", choices=("sorted", "openbf"))
-        t, v = read_waveform_table(path, source, f"{field}.file", openbf_lookup=lookup == "openbf")
-        period = r.number("period", default=float(t[-1]), positive=True, unit="s")
-        _check_table_period(r, t, period)
-        return Waveform("table", times=t, values=v, period=period, scale=scale, source=str(path))
-    if r.has("constant"):
-        return Waveform("constant", amplitude=r.number("constant"), scale=scale)
-    kind = r.string("kind", choices=("half_sine",))
-    return Waveform(kind, amplitude=r.number("amplitude", unit="m^3/s or Pa"),
-                    duration=r.number("duration", positive=True, unit="s"),
-                    period=r.number("period", default=0.0, nonnegative=True, unit="s"), scale=scale)
-
-
-def read_waveform_table(path, source, field, openbf_lookup=False):
-    """Two columns t [s], value [SI], one period, times increasing from 0.
-
-    With ``openbf_lookup`` the times may step back (digitised curves): the table is
-    replaced by the sorted one that gives the same values as openBF's lookup
-    (see openbf.openbf_lookup_table).
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(source, field, f"waveform file {path} does not exist",
-                            "give a path relative to the scenario file")
-    try:
-        data = np.loadtxt(path, ndmin=2)
-    except ValueError as exc:
-        raise ScenarioError(source, field, f"waveform file {path} is malformed ({exc})",
-                            "write two numeric columns: t [s] and the value in SI units") from None
-    if data.shape[1] != 2 or data.shape[0] < 2:
-        raise ScenarioError(source, field, f"waveform file {path} has shape {data.shape}",
-                            "write at least two rows of two columns: t [s] and the value")
-    t, v = data[:, 0], data[:, 1]
-    if not np.all(np.isfinite(data)):
-        raise ScenarioError(source, field, f"waveform file {path} contains NaN or inf",
-                            "replace the non-finite values")
-    if openbf_lookup and t[0] == 0.0 and np.all(t >= 0.0):
-        from .openbf import openbf_lookup_table
-        t, v = openbf_lookup_table(t, v)
-    if np.any(np.diff(t) <= 0) or t[0] < 0:
-        raise ScenarioError(source, field, f"times in {path} are not increasing from t >= 0",
-                            "sort the rows by time, one period starting at t = 0 (or, for a "
-                            'digitised openBF inlet file, read it as openBF does: lookup = "openbf")')
-    return t, v
-
-
 def _split_end(r, key, vessels):
     text = r.string(key)
     vessel, _, end = text.partition(":")
@@ -360,65 +247,6 @@ def _read_run(source, table):
     return ctl
 
 
-def _check_ends(source, model):
-    """Every end has exactly one law: a port or a junction; everything is one connected network."""
-    owner = {}
-    for k, p in enumerate(model.ports):
-        key = (p.vessel, p.end)
-        if key in owner:
-            raise ScenarioError(source, f"ports[{k}].at", f"{p.vessel}:{p.end} already used by {owner[key]}",
-                                "give each vessel end one port or one junction")
-        owner[key] = f"port {p.name!r}"
-    for k, j in enumerate(model.junctions):
-        for key in j.ends:
-            if key in owner:
-                raise ScenarioError(source, f"junctions[{k}].ends",
-                                    f"{key[0]}:{key[1]} already used by {owner[key]}",
-                                    "give each vessel end one port or one junction")
-            owner[key] = f"junction {j.name!r}"
-    for k, st in enumerate(model.stenoses):
-        for key in st.ends:
-            if key in owner:
-                raise ScenarioError(source, f"stenoses[{k}].ends",
-                                    f"{key[0]}:{key[1]} already used by {owner[key]}",
-                                    "give each vessel end one port, one junction or one stenosis")
-            owner[key] = f"stenosis {st.name!r}"
-    for k, v in enumerate(model.vessels):
-        for end in (PROXIMAL, DISTAL):
-            if (v.name, end) not in owner:
-                raise ScenarioError(source, f"vessels[{k}] ({v.name}:{end})",
-                                    "this vessel end has neither a port nor a junction",
-                                    f'add a [[ports]] entry with at = "{v.name}:{end}" or list it in a junction or stenosis')
-    _check_connected(source, model)
-    driven = [p for p in model.ports if p.kind in ("flow", "pressure", "thevenin")]
-    if not driven:
-        raise ScenarioError(source, "ports", "the network has no inlet (no flow, pressure or Thevenin port)",
-                            "add a port of type flow, pressure or thevenin")
-
-
-def _check_connected(source, model):
-    names = [v.name for v in model.vessels]
-    parent = {n: n for n in names}
-
-    def find(n):
-        while parent[n] != n:
-            parent[n] = parent[parent[n]]
-            n = parent[n]
-        return n
-
-    for j in list(model.junctions) + list(model.stenoses):
-        first = j.ends[0][0]
-        for vessel, _ in j.ends[1:]:
-            parent[find(vessel)] = find(first)
-    groups = {}
-    for n in names:
-        groups.setdefault(find(n), []).append(n)
-    if len(groups) > 1:
-        pieces = sorted(groups.values(), key=len)
-        raise ScenarioError(source, "junctions", f"the network is disconnected: {pieces[0]} is not "
-                            f"joined to {pieces[-1][0]!r}", "join every piece through junctions or run them as separate scenarios")
-
-
 def _read_junction(source, table, k, vessels):
     r = _Reader(source, table, f"junctions[{k}]", {"name", "ends", "description"})
     name = r.string("name", default=f"junction_{k}")
@@ -485,55 +313,6 @@ def junctions_from_nodes(source, vessel_tables, names):
     return [Junction(name=f"node {node}", ends=ends) for node, ends in at_node.items() if len(ends) > 1]
 
 
-def read_toml(path, what="scenario", error=ScenarioError) -> dict:
-    """The tables of a TOML file, or a named error for a missing file or bad syntax."""
-    path = Path(path)
-    if not path.is_file():
-        raise error(str(path), "file", "does not exist", f"give the path of a {what} .toml file")
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise error(str(path), "file", f"is not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
-                    f"{exc.start})", "save the file as UTF-8 (TOML files are UTF-8)") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise error(str(path), "file", f"is not valid TOML ({exc})", "fix the TOML syntax") from None
-
-
-def table_array(top, data, key):
-    """``data[key]`` as a list of tables ([[key]]), or a named error (``ports = 5``)."""
-    value = data.get(key, [])
-    if not isinstance(value, list) or not all(isinstance(t, dict) for t in value):
-        top.fail(key, f"{value!r} is not an array of tables", f"write each entry as a [[{key}]] table")
-    return value
-
-
-# Names reach file paths (the scenario name), CSV headers ("<probe>:P") and the "vessel:end"
-# syntax, so they are restricted: no control characters (a newline), no quotes, commas,
-# slashes or backslashes, no blanks at either end; vessel and probe names take no ":" either.
-_UNSAFE_NAME_CHARS = set(',"\'/\\') | {chr(c) for c in range(32)} | {chr(127)}
-
-
-def check_name(source, field, name, colon=True):
-    """Raise a named ScenarioError when ``name`` cannot safely be a name (see above)."""
-    bad = sorted({c for c in name if c in _UNSAFE_NAME_CHARS or (not colon and c == ":")})
-    if not name.strip() or name != name.strip() or bad or name in (".", ".."):
-        what = "is empty" if not name.strip() else (
-            f"contains {', '.join(repr(c) for c in bad)}" if bad else "is not a usable name")
-        extra = "" if colon else " or colons"
-        raise ScenarioError(source, field, f"{name!r} {what}",
-                            f"use letters, digits, spaces, '-', '_', '.' (no commas, quotes, slashes{extra})")
-
-
-def check_names(source, model):
-    """Every name of ``model`` is safe (check_name) and unique within its kind."""
-    check_name(source, "scenario.name", model.name, colon=False)
-    for what, items, colon in (("vessels", model.vessels, False), ("ports", model.ports, True),
-                               ("probes", model.probes, False), ("junctions", model.junctions, True)):
-        for k, item in enumerate(items):
-            check_name(source, f"{what}[{k}].name", item.name, colon)
-        _unique(source, what, [item.name for item in items])
-
-
 def _read_plot_probes(out, probe_names):
     """[output] plot_probes: the probes probes.png draws (a readable few of many)."""
     if not out.has("plot_probes"):
@@ -575,16 +354,16 @@ def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
         check_name(source, f"vessels[{k}].name", v.name, colon=False)
         if v.name in vessels:
             raise ScenarioError(source, f"vessels[{k}].name", f"{v.name!r} is used twice", "give each vessel a unique name")
-        _check_vessel_values(source, k, v)
+        check_vessel(source, k, v)  # before ports derive values from it (R1 = Z0)
         vessels[v.name] = v
     ports = [_read_port(source, t, k, vessels, base_dir, blood) for k, t in enumerate(data.get("ports", []))]
-    _unique(source, "ports", [p.name for p in ports])
+    check_unique(source, "ports", [p.name for p in ports])
     junctions = [_read_junction(source, t, k, vessels) for k, t in enumerate(data.get("junctions", []))]
     junctions += junctions_from_nodes(source, vessel_tables, list(vessels))
     stenoses = [_read_stenosis(source, t, k, vessels) for k, t in enumerate(data.get("stenoses", []))]
-    _unique(source, "stenoses", [s.name for s in stenoses])
+    check_unique(source, "stenoses", [s.name for s in stenoses])
     probes = [_read_probe(source, t, k, vessels) for k, t in enumerate(data.get("probes", []))]
-    _unique(source, "probes", [p.name for p in probes])
+    check_unique(source, "probes", [p.name for p in probes])
     run = _read_run(source, data.get("run", {}))
     out = _Reader(source, data.get("output", {}), "output", {"plot_vessel", "plot_probes"})
     plot_vessel = out.string("plot_vessel", default=next(iter(vessels)))
@@ -595,24 +374,4 @@ def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
                   vessels=list(vessels.values()), ports=ports, junctions=junctions, probes=probes,
                   stenoses=stenoses,
                   run=run, source=Path(source), plot_vessel=plot_vessel, plot_probes=plot_probes)
-    _check_ends(source, model)
-    check_names(source, model)
-    return model
-
-
-def _check_vessel_values(source, k, v):
-    z = np.linspace(0.0, v.length, 5)
-    if np.any(~np.isfinite(v.A0(z))) or np.any(v.A0(z) <= 0):
-        raise ScenarioError(source, f"vessels[{k}].A0", "the rest area is not positive along the vessel",
-                            "give positive areas/radii (m^2 / m)")
-    if np.any(~np.isfinite(v.beta(z))) or np.any(v.beta(z) <= 0):
-        raise ScenarioError(source, f"vessels[{k}].beta", "beta is not positive along the vessel",
-                            "give a positive beta [Pa/m] or positive E [Pa] and h [m]")
-
-
-def _unique(source, what, names):
-    seen = set()
-    for k, n in enumerate(names):
-        if n in seen:
-            raise ScenarioError(source, f"{what}[{k}].name", f"{n!r} is used twice", "give each a unique name")
-        seen.add(n)
+    return check_model(source, model)

@@ -27,8 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ScenarioError
-from ..scenario import _Reader as _TableReader
-from ..scenario import read_toml, table_array
+from ..reader import Reader, read_toml, table_array
 from ..steady import INITIAL_STATES
 
 DESIGNS = ("grid", "list", "random", "lhs", "sobol")
@@ -174,8 +173,8 @@ class Study:
         return h.hexdigest()
 
 
-class _Reader(_TableReader):
-    """The scenario reader's typed access, raising StudyError, plus lists and integers."""
+class _Reader(Reader):
+    """The typed reader (hemo_fmu.reader), raising StudyError, plus lists and integers."""
 
     def __init__(self, source, table, path, allowed):
         super().__init__(source, table, path, allowed, error=StudyError)
