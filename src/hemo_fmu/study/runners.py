@@ -16,7 +16,7 @@ checked) and shipped to the workers by pickling, so it must not hold open
 files or compiled state; the scenario runner holds the base Model itself, so
 workers need no access to the scenario files.
 
-``ScenarioRunner`` runs network scenarios with ``Simulation``;
+``ScenarioRunner`` runs network models (TOML scenarios, openBF YAML models) with ``Simulation``;
 ``ssp_runner.SSPRunner`` runs SSP systems (.ssd) with the cosim master and
 accepts ``heart.*`` and ``<component>.<parameter>`` parameters.
 """
@@ -32,13 +32,14 @@ from .spec import StudyError
 
 
 class ScenarioRunner(Runner):
-    """A network scenario (TOML) run to periodic state by ``Simulation`` for each sample."""
+    """A network model (a TOML scenario or an openBF YAML model, ``load_model``) run to
+    periodic state by ``Simulation`` for each sample."""
     kind = "scenario"
 
     def __init__(self, study, model=None):
-        from ..scenario import load_scenario
+        from ..load import load_model
         self.study = study
-        base = model if model is not None else load_scenario(study.base)
+        base = model if model is not None else load_model(study.base, "a study's base")
         self.model = apply_run_overrides(base, study.run)
         if self.model.run.end_time is not None:
             raise StudyError(study.base, "run.end_time", "the base scenario is a transient run of fixed length",

@@ -7,7 +7,7 @@ keys are errors.
 
 A study file names
 
-* ``[study]``: ``base`` (a scenario .toml or an SSP system .ssd), the
+* ``[study]``: ``base`` (a TOML scenario, an openBF YAML model or an SSP system .ssd), the
   ``design`` (grid | list | random | lhs | sobol), ``samples`` and ``seed``;
 * ``[run]``: optional overrides of the base's run controls (max_cycles,
   tolerance, cfl, output_dt, initial) and a uniform ``cell_size`` re-meshing;
