@@ -13,8 +13,9 @@ Facts asserted (tolerances stated at each test):
 * the master's own code takes under 10 % of the loop's wall time;
 * a failing real FMU stops the run naming the component, the time and the FMU's message.
 
-The FMUs are built from scratch into a temporary folder (about 2 s); the 50-beat closed
-loop takes about 25-40 s.
+The FMUs are built from scratch into a temporary folder; their first instances compile the
+kernel of the code copy they carry (once per version of the code, about a minute), and the
+50-beat closed loop takes about 25-40 s: the module is marked slow.
 """
 from __future__ import annotations
 
@@ -31,6 +32,8 @@ from hemo_fmu.systems.bundled import (BUNDLED_SYSTEMS, build_fmus, bundled_syste
                                     make_system, scenarios_dir, windkessel_values, write_ssp)
 from hemo_fmu.systems.monolithic import rms, run_bundled_monolithic, stroke_volume
 from hemo_fmu.scenario import load_scenario
+
+pytestmark = pytest.mark.slow
 
 MMHG = 133.322387415
 T = 0.8  # heart period of the bundled systems
@@ -298,7 +301,6 @@ def test_closed_loop_keeps_its_blood_volume(fmu_dir, work):
     assert 100 < P2.max() < 160 and 60 < P2.min() < 100
 
 
-@pytest.mark.slow
 def test_closed_loop_50_beats_constant_volume_and_periodic(fmu_dir, work):
     """Over the 50 beats of the bundled experiment: volume constant to 1e-12 relative, and the
     last beats periodic (beat-to-beat RMS of the aortic pressure < 0.05 mmHg, mean pressure

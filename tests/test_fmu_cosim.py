@@ -129,18 +129,3 @@ def test_windkessel_fmu_step_response(fmus):
     # volume balance: received = stored + passed on
     stored = WK["C"] * (res["P_C"] - res["P_C"][0])
     assert np.max(np.abs(res["V_in"] - stored - res["V_ven"])) <= 1e-12 * res["V_in"][-1]
-
-
-def test_cosim_step_overhead_is_recorded(fmus, capsys):
-    """Not a speed assertion (shared machine): the per-macro-step cost is printed for the report."""
-    import time
-
-    t0 = time.perf_counter()
-    run_fmu_system(fmus, T=0.4, h=1.0e-3)
-    t_fmu = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    run_in_process(fmus["scenario"], T=0.4, h=1.0e-3)
-    t_in = time.perf_counter() - t0
-    print(f"\n[per macro step] 3 FMUs via fmpy: {t_fmu / 400 * 1e6:.0f} us, in-process: "
-          f"{t_in / 400 * 1e6:.0f} us")  # shown with pytest -s; the suite prints nothing stray
-    assert t_fmu > 0 and t_in > 0

@@ -3,11 +3,13 @@ or pickled bytes are refused with the reason (never executed)."""
 from __future__ import annotations
 
 import json
+import os
 import pickle
 import struct
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -155,8 +157,10 @@ def test_fmu_refuses_bad_state_bytes_with_a_status_and_the_reason(fmus, case, re
     """Through fmpy: fmi2DeSerializeFMUstate returns fmi2Error (the project's FMU binary turns
     the refusal, a Python exception, into fmi2Error, not fmi2Fatal: the instance lives on) and
     logs why.  In a subprocess, so that a crash would show as a failure of this test only."""
+    tests = str(Path(__file__).resolve().parent)  # the subprocess imports tests/support too
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (tests, os.environ.get("PYTHONPATH")) if p))
     out = subprocess.run([sys.executable, "-c", _HOST, str(fmus["heart"]), str(fmus["windkessel"]), case],
-                         capture_output=True, text=True, timeout=300)
+                         capture_output=True, text=True, timeout=300, env=env)
     line = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
     assert line, out.stdout + out.stderr
     result = json.loads(line[-1])

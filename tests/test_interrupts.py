@@ -20,6 +20,8 @@ import pytest
 from hemo_fmu.cosim.ssp import write_ssd
 from support.linear_fmu import build_linear_fmu, oscillator_system
 
+pytestmark = pytest.mark.slow  # every test runs a command in a subprocess and signals it
+
 REPO = Path(__file__).resolve().parents[1]
 CCA = REPO / "scenarios" / "cca.toml"
 
@@ -100,7 +102,6 @@ def test_cosim_is_interrupted_not_failed(tmp_path, long_system, sig):
     assert float(rows[-1].split(",")[0]) == pytest.approx(summary["end_time_s"])
 
 
-@pytest.mark.slow
 def test_a_killed_cosim_leaves_its_rows_and_a_dead_running_summary(tmp_path, long_system):
     proc = _start(["cosim", str(long_system), "--out", "co"], tmp_path)
     _wait_for(proc, "/2000000 ")
@@ -118,7 +119,6 @@ def test_a_killed_cosim_leaves_its_rows_and_a_dead_running_summary(tmp_path, lon
     assert summary["pid"] == proc.pid  # a reader sees that this process is gone
 
 
-@pytest.mark.slow
 def test_study_stops_with_one_line_and_keeps_its_samples(tmp_path):
     study = tmp_path / "many.toml"
     study.write_text(f'''[study]

@@ -114,6 +114,7 @@ def host(scenario, fmu_dir, rounds, runs=1):
     return codes, report
 
 
+@pytest.mark.slow  # many rounds of a host process
 def test_normal_exit_after_hosting_fmus_never_crashes(probe):
     codes, report = host("exit", probe["plain"], 1, runs=RUNS)
     assert codes == [0] * RUNS, report

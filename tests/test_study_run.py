@@ -52,6 +52,7 @@ def _strip(rows):
     return [{k: v for k, v in r.items() if k not in ("wall_time_s", "cpu_time_s")} for r in rows]
 
 
+@pytest.mark.slow  # a two-worker Dask cluster
 def test_grid_equals_direct_runs_of_the_modified_scenarios(tmp_path, client):
     path = _study(tmp_path, "grid", GRID)
     with distributed.get_task_stream(client) as ts:
@@ -86,6 +87,7 @@ def test_grid_equals_direct_runs_of_the_modified_scenarios(tmp_path, client):
     assert table.column("stiffness").tolist() == [0.8, 0.8, 1.25, 1.25]
 
 
+@pytest.mark.slow  # a two-worker Dask cluster
 def test_failing_sample_is_recorded_and_the_others_complete(tmp_path, client):
     params = [{"name": "stiffness", "type": "E", "values": [1.0, 0.01, -1.0, 1.1]},
               {"name": "inflow", "type": "inflow", "values": [1.0, 10.0, 1.0, 1.0]}]
@@ -113,6 +115,7 @@ def _stats(out):
     return {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in (out / "samples").glob("[0-9]*.npz")}
 
 
+@pytest.mark.slow  # a two-worker Dask cluster
 def test_resume_after_a_sample_limit(tmp_path, client):
     path = _study(tmp_path, "limit", GRID)
     part = run_study(path, tmp_path / "out", client=client, progress=False, max_samples=2)

@@ -43,6 +43,7 @@ def _compare_thread_counts(integrator):
             assert np.array_equal(samples, ref_samples, equal_nan=True)
 
 
+@pytest.mark.slow  # on a 2-core machine it runs in a process started with 3 numba threads
 @pytest.mark.parametrize("integrator", ["hancock", "ab2"])
 def test_threads_give_bit_identical_results(integrator):
     if numba.config.NUMBA_NUM_THREADS >= 3:

@@ -1,4 +1,4 @@
-"""Grid convergence on a smooth problem: MUSCL + Rusanov + AB2 is second order.
+"""Grid convergence on a smooth problem: MUSCL + Rusanov is second order with either integrator.
 
 A uniform vessel (the review's A0 = 3.22 cm^2, beta = 1.87e6 Pa/m, c0 = 3.98 m/s),
 L = 0.75 m, inviscid, non-reflecting outlet (R_t = 0), driven by the smooth (C^1)
@@ -10,15 +10,16 @@ round-off in the scheme's eyes.
 
 Richardson self-convergence on nested grids N, 2N, 4N, 8N (N = 300: 160..1280 cells
 per pulse length): e_h = ||A_h - R(A_h/2)||_1 (R: average of the two fine cells in each
-coarse cell), observed order p = log2(e_h / e_h/2).  Required (the brief): p >= 1.8 for
-every pair.
+coarse cell), observed order p = log2(e_h / e_h/2).  Required: p >= 1.8 for every pair.
 
-At the default CFL 0.4 this fails (measured 1.55, 1.78; 1.77 for 1200/2400/4800): the AB2 time stepping is
-unstable for the grid-scale mode wherever minmod picks the upwind one-sided slope (see
-test_stability.py for the diagnosis); the noise it grows from round-off is clipped by
-the limiter at ~ A'' dz^2, the size of the truncation error, and spoils the
-convergence.  At CFL 0.2 (inside AB2's stability interval) the same grids give
-1.85, 1.90 (1.92 with 4800): the reconstruction, fluxes, ports and time stepping are second order.
+It runs for each integrator (conftest) at its default CFL (hancock 0.9, ab2 0.25, the
+limits of hemo_fmu.integrators) and at CFL 0.2.  Why ab2 stops at 0.25: at CFL 0.4 (no
+longer accepted) AB2 gave 1.55, 1.78 (1.77 for 1200/2400/4800), being unstable for the
+grid-scale mode wherever minmod picks the upwind one-sided slope (see test_stability.py
+for the diagnosis); the noise it grows from round-off is clipped by the limiter at
+~ A'' dz^2, the size of the truncation error, and spoils the convergence.  At CFL 0.2
+(inside AB2's stability interval) the same grids give 1.85, 1.90 (1.92 with 4800): the
+reconstruction, fluxes, ports and time stepping are second order.
 """
 from __future__ import annotations
 

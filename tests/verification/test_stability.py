@@ -6,16 +6,17 @@ by (1 + 1e-15).  That change (5e-21 m^2 in the pulse) is below the round-off of 
 stored area (eps A0 = 7e-20 m^2), so a stable scheme gives two runs that differ by
 round-off only.  Allowed: 1000 eps A0 (accumulated round-off over ~2400 steps).
 
-Diagnosis of the failure at the default CFL (0.4): in a smooth monotone stretch of
-the solution minmod returns the smaller one-sided difference; where that is the upwind
-one the linearised scheme is the semi-discrete Beam-Warming scheme, whose grid-scale
-mode (theta = pi) has the real eigenvalue -4 c/dz.  AB2 (kernel.advance) is stable on
-the negative real axis only for lambda dt >= -1, i.e. for CFL <= 0.25.  Above that the
-sawtooth grows from round-off until the limiter clips it at ~ A'' dz^2.  Measured
-(1200 cells): growth of the 1e-15 perturbation to 1.8e-10 m^2 (3.5e-5 of the pulse)
-at CFL 0.4 and 0.3, 8e-11 at 0.28, 4e-16 at 0.26, and ~2e-18 (round-off) at CFL
-<= 0.25.  simulation.CFL_LIMIT = 0.5 and the default 0.4 come from the blow-up of
-the zero-slope (first-order) sawtooth, whose eigenvalue is -2 c/dz.
+It runs for each integrator (conftest) at its default CFL, hancock 0.9 and ab2 0.25
+(hemo_fmu.integrators, which holds the limits), and at CFL 0.2.  Why ab2's limit is 0.25:
+in a smooth monotone stretch of the solution minmod returns the smaller one-sided
+difference; where that is the upwind one the linearised scheme is the semi-discrete
+Beam-Warming scheme, whose grid-scale mode (theta = pi) has the real eigenvalue -4 c/dz.
+AB2 is stable on the negative real axis only for lambda dt >= -1, i.e. for CFL <= 0.25.
+Above that the sawtooth grows from round-off until the limiter clips it at ~ A'' dz^2.
+Measured with ab2 (1200 cells): growth of the 1e-15 perturbation to 1.8e-10 m^2 (3.5e-5 of
+the pulse) at CFL 0.4 and 0.3, 8e-11 at 0.28, 4e-16 at 0.26, and ~2e-18 (round-off) at
+CFL <= 0.25.  MUSCL-Hancock, one predictor-corrector step, keeps the perturbation at
+round-off up to CFL 1.0 (benchmarks/cfl_limit.py); 0.9 keeps a margin.
 """
 from __future__ import annotations
 
