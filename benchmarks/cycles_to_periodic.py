@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from hemo_fmu import Simulation, load_scenario
-from hemo_fmu.openbf import load_openbf
+from hemo_fmu.load import load_model
 from hemo_fmu.physics import MMHG
 
 REPO = Path(__file__).resolve().parents[1]
@@ -33,10 +33,6 @@ def periodic_models():
     tomls = [p for p in sorted((REPO / "scenarios").glob("*.toml"))
              if not p.name.startswith("study_") and load_scenario(p).run.end_time is None]
     return tomls + sorted((REPO / "scenarios" / "data").glob("*/*.yaml"))
-
-
-def load_model(path: Path):
-    return load_openbf(path) if path.suffix in (".yaml", ".yml") else load_scenario(path)
 
 
 def run_from(model, initial, tolerance_factor=1.0, max_cycles=None):

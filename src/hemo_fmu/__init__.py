@@ -14,9 +14,10 @@ if __name__ != "hemo_fmu":
 
     cache_privately(__name__, __path__[0])
 from .errors import HemoError, ScenarioError, SimulationError  # noqa: E402
+from .load import load_model  # noqa: E402
 from .scenario import load_scenario  # noqa: E402
 from .simulation import RunResult, Simulation  # noqa: E402
 
 __version__ = "0.1.0"
-__all__ = ["HemoError", "ScenarioError", "SimulationError", "load_scenario", "RunResult",
+__all__ = ["HemoError", "ScenarioError", "SimulationError", "load_model", "load_scenario", "RunResult",
            "Simulation", "__version__"]

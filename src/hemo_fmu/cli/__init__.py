@@ -10,10 +10,10 @@ doctor | scenarios``.
 The package imports the subsystems (scenario, simulation, fmu, cosim, systems, study);
 none of them imports it (tests/test_layers.py checks this on the import graph).
 """
-from .commands import build_parser, console_main, load_model, main
+from .commands import build_parser, console_main, main
 from .console import (EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, ProgressBar,
                       announce_compile, error_line, exit_code, solver_is_cached)
 
-__all__ = ["main", "console_main", "build_parser", "load_model", "ProgressBar", "announce_compile",
+__all__ = ["main", "console_main", "build_parser", "ProgressBar", "announce_compile",
            "solver_is_cached", "error_line", "exit_code", "EXIT_DONE", "EXIT_FAILED",
            "EXIT_BAD_INPUT", "EXIT_INTERRUPTED"]

@@ -43,7 +43,7 @@ EXAMPLES = {
 }
 
 
-def load_model(path, command="run"):
+def model_of(path, command="run"):
     """The Model of a ``run`` (a TOML scenario or an openBF YAML model) or of a ``build``
     (a TOML scenario only: a tree FMU carries its TOML); a file of another kind is named."""
     from ..filetypes import require_kind
@@ -61,7 +61,7 @@ def cmd_run(args):
     from ..simulation import Simulation
     out = check_output_dir(args.out, "run")
     scenario = resolve_input(args.scenario, (".toml", ".yaml", ".yml"))
-    model = load_model(scenario)
+    model = model_of(scenario)
     if args.cycles is not None:
         if args.cycles < 1:
             raise ScenarioError(scenario, "--cycles", f"{args.cycles} is not >= 1", "give a positive number of cycles")
@@ -132,7 +132,7 @@ def cmd_build(args):
     scenario = resolve_input(args.scenario)
     from ..cost import check_model_size
     # the wrong kind of file, or a network too big to allocate, is named before anything is built
-    check_model_size(load_model(scenario, "build"), scenario)
+    check_model_size(model_of(scenario, "build"), scenario)
     out = args.output or str(Path("fmus") / (Path(scenario).stem + ".fmu"))
     check_output_file(out, ".fmu", is_hemo_fmu_fmu)
     print(build_fmu(scenario, out, portable=args.portable))
