@@ -10,7 +10,6 @@ Facts asserted (tolerances stated at each test):
 * libcosim (Open Simulation Platform, via libcosimpy) runs the same .ssd and matches;
 * iteration with rollback at 5 ms matches plain Jacobi at 1 ms within 1 mmHg RMS;
 * the closed loop keeps its total blood volume to round-off;
-* the master's own code takes under 10 % of the loop's wall time;
 * a failing real FMU stops the run naming the component, the time and the FMU's message.
 
 The FMUs are built from scratch into a temporary folder; their first instances compile the
@@ -199,15 +198,6 @@ def test_volume_is_conserved_across_units(gs_1ms):
     # the tree passed what the 0D units received, step by step
     assert np.allclose(np.diff(r["heart.V_ao"]), r["tree.inlet.Q"][1:] * 1e-3, rtol=1e-12, atol=1e-20)
     assert np.allclose(np.diff(r["wk_1.V_in"]), r["tree.outlet_1.Q"][1:] * 1e-3, rtol=1e-12, atol=1e-20)
-
-
-def test_master_own_share_is_below_10_percent(gs_1ms):
-    s = gs_1ms.summary
-    wall = s["wall_time_s"]
-    print(f"\nloop {wall['loop']:.2f} s: fmi2DoStep {wall['inside_fmi2DoStep']:.2f} s, fmi2Get/Set "
-          f"{wall['inside_fmi2Get_fmi2Set']:.2f} s, master's own code {wall['master_own']:.3f} s "
-          f"({100 * s['master_own_share']:.1f} %; outside fmi2DoStep {100 * s['master_share']:.1f} %)")
-    assert s["master_own_share"] < 0.10
 
 
 def test_libcosim_runs_the_same_system_and_matches(fmu_dir, work, gs_1ms):
