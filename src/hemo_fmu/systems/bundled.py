@@ -15,7 +15,7 @@ ports (one source); the heart and venous return use their defaults unless the
 system overrides them.  Component names: ``tree``, ``heart``, ``wk_<n>`` for
 the tree port ``outlet_<n>`` (``wk_<port>`` for other names), ``venous``.
 
-Coupling (see the FMU issue's port design): the heart exports its Thevenin
+Coupling (fmus/README.md, "The port convention"): the heart exports its Thevenin
 source (aorta.P_src = P_lv, aorta.R = R_av, aorta.open), each Windkessel its
 (P_C, R1); the tree solves the ports implicitly and returns step-mean flows.
 The master runs Gauss-Seidel in the order tree -> heart -> Windkessels ->
