@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from hemo_fmu.study import (ishigami, ishigami_indices, make_design, saltelli_matrices, sobol_indices,
-                            study_from_dict, study_sobol_indices)
+from hemo_fmu.study import make_design, saltelli_matrices, sobol_indices, study_from_dict, study_sobol_indices
 from hemo_fmu.study.sobol import saltelli_split
+from support.ishigami import ishigami, ishigami_indices
 
 PI = math.pi
 

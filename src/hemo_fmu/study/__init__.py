@@ -8,14 +8,15 @@
     table.sobol                            # Sobol' indices (Saltelli designs)
 
 Modules: spec (study files), sampling (designs), apply (parameter changes on a
-Model), runners (what a sample runs), features (last-cycle summaries),
-execute (Dask), storage (resumable results), sobol (indices), plots, cli.
+Model), base and runners (what a sample runs), features (last-cycle summaries),
+execute (Dask), storage (resumable results), sobol (indices), plots; the
+``hemo-fmu study`` command is hemo_fmu.cli.study.
 """
 from .execute import StudyRunError, StudyTable, run_one, run_study
 from .features import PROBE_FEATURES, feature_columns, foot_time, sample_features
 from .runners import Runner, SampleOutput, ScenarioRunner, make_runner, probe_distance
 from .sampling import Design, make_design, saltelli_matrices
-from .sobol import ishigami, ishigami_indices, sobol_indices, study_sobol_indices
+from .sobol import sobol_indices, study_sobol_indices
 from .spec import ParameterError, Study, StudyError, load_study, study_from_dict
 from .storage import ResultStore, read_table, read_waveforms
 
@@ -23,5 +24,5 @@ __all__ = ["run_study", "run_one", "StudyTable", "StudyRunError", "load_study", 
            "Study", "StudyError", "ParameterError", "make_design", "Design", "saltelli_matrices",
            "Runner", "ScenarioRunner", "SampleOutput", "make_runner", "probe_distance",
            "PROBE_FEATURES", "feature_columns", "foot_time", "sample_features", "sobol_indices",
-           "study_sobol_indices", "ishigami", "ishigami_indices", "ResultStore", "read_table",
+           "study_sobol_indices", "ResultStore", "read_table",
            "read_waveforms"]
