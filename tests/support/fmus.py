@@ -152,4 +152,3 @@ def run_in_process(scenario, T=1.6, h=1.0e-3, external_outlet=True, sample_every
         if (k + 1) % sample_every == 0:
             rows.append((v["root.P"], v["root.Q"], v["mid.P"], heart.P_lv))
     return np.array(rows)
-

@@ -29,4 +29,3 @@ __all__ = [
     "DuplicateConnectionError", "UnconnectedInputError", "UnknownParameterError",
     "MasterSettingsError", "CapabilityError", "CosimError", "FMUFailure",
 ]
-
