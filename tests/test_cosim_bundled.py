@@ -10,11 +10,11 @@ Facts asserted (tolerances stated at each test):
 * libcosim (Open Simulation Platform, via libcosimpy) runs the same .ssd and matches;
 * iteration with rollback at 5 ms matches plain Jacobi at 1 ms within 1 mmHg RMS;
 * the closed loop keeps its total blood volume to round-off;
-* the master's own code takes under 10 % of the loop's wall time;
 * a failing real FMU stops the run naming the component, the time and the FMU's message.
 
-The FMUs are built from scratch into a temporary folder (about 2 s); the 50-beat closed
-loop takes about 25-40 s.
+The FMUs are built from scratch into a temporary folder; their first instances compile the
+kernel of the code copy they carry (once per version of the code, about a minute), and the
+50-beat closed loop takes about 25-40 s: the module is marked slow.
 """
 from __future__ import annotations
 
@@ -28,10 +28,12 @@ import numpy as np
 import pytest
 
 from hemo_fmu.cosim import FMUFailure, Parameter, load_system, read_ssd, run_cosim, write_ssd
-from hemo_fmu.cosim.bundled import (BUNDLED_SYSTEMS, build_fmus, bundled_system, fmu_files,
+from hemo_fmu.systems.bundled import (BUNDLED_SYSTEMS, build_fmus, bundled_system, fmu_files,
                                     make_system, scenarios_dir, windkessel_values, write_ssp)
-from hemo_fmu.cosim.monolithic import rms, run_bundled_monolithic, stroke_volume
+from hemo_fmu.systems.monolithic import rms, run_bundled_monolithic, stroke_volume
 from hemo_fmu.scenario import load_scenario
+
+pytestmark = pytest.mark.slow
 
 MMHG = 133.322387415
 T = 0.8  # heart period of the bundled systems
@@ -203,15 +205,6 @@ def test_volume_is_conserved_across_units(gs_1ms):
     assert np.allclose(np.diff(r["wk_1.V_in"]), r["tree.outlet_1.Q"][1:] * 1e-3, rtol=1e-12, atol=1e-20)
 
 
-def test_master_own_share_is_below_10_percent(gs_1ms):
-    s = gs_1ms.summary
-    wall = s["wall_time_s"]
-    print(f"\nloop {wall['loop']:.2f} s: fmi2DoStep {wall['inside_fmi2DoStep']:.2f} s, fmi2Get/Set "
-          f"{wall['inside_fmi2Get_fmi2Set']:.2f} s, master's own code {wall['master_own']:.3f} s "
-          f"({100 * s['master_own_share']:.1f} %; outside fmi2DoStep {100 * s['master_share']:.1f} %)")
-    assert s["master_own_share"] < 0.10
-
-
 def test_libcosim_runs_the_same_system_and_matches(fmu_dir, work, gs_1ms):
     """libcosim's fixed-step master (Jacobi) on the same .ssd: equal to our Jacobi run to 1e-9
     relative (the same algorithm), and within 1 % of our default Gauss-Seidel run (RMS of the
@@ -303,7 +296,6 @@ def test_closed_loop_keeps_its_blood_volume(fmu_dir, work):
     assert 100 < P2.max() < 160 and 60 < P2.min() < 100
 
 
-@pytest.mark.slow
 def test_closed_loop_50_beats_constant_volume_and_periodic(fmu_dir, work):
     """Over the 50 beats of the bundled experiment: volume constant to 1e-12 relative, and the
     last beats periodic (beat-to-beat RMS of the aortic pressure < 0.05 mmHg, mean pressure

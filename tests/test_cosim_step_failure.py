@@ -1,7 +1,7 @@
 """A component whose step fails stops `hemo-fmu cosim`: exit code 1, the component, the time and
 its log named, the results up to the failure kept and marked incomplete.
 
-The system is heart -> one-vessel tree -> Windkessel (the FMUs of test_fmu_support) with a
+The system is heart -> one-vessel tree -> Windkessel (the FMUs of tests/support/fmus.py) with a
 legal but absurd heart: E_max = 3e10 Pa/m^3 (225 mmHg/mL, 86 times the default) drives the
 aortic root into supersonic flow in the first milliseconds (measured: at t = 9 ms; 2e10
 still runs), so the tree FMU's step fails with fmi2Error after the first steps have run.
@@ -18,7 +18,7 @@ import pytest
 
 from hemo_fmu.cosim.ssp import (Component, Connection, Connector, MasterSettings, Parameter,
                                 ParameterBinding, System, write_ssd)
-from test_fmu_support import WK, fmus  # noqa: F401
+from support.fmus import WK, fmus  # noqa: F401
 
 
 def _system(fmus, folder, E_max=None):

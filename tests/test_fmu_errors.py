@@ -15,7 +15,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 from hemo_fmu.units import MMHG
-from test_fmu_support import WK, fmus  # noqa: F401
+from support.fmus import WK, fmus  # noqa: F401
 
 REFUSED = "fmi2DoStep refused: an earlier call returned fmi2Error"
 
@@ -33,7 +33,7 @@ def _blow_up_tree(inst):
 
 
 def test_tree_failure_is_an_error_the_instance_refuses_to_go_on_until_restored(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     inst = FmuInstance(fmus["aorta_test"], "tree-err").initialize(**{"root.P_src": 1.6e4})
     try:
@@ -69,7 +69,7 @@ def test_tree_failure_is_an_error_the_instance_refuses_to_go_on_until_restored(f
 
 
 def test_a_deserialised_state_or_a_reset_ends_the_error_state(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     fresh = FmuInstance(fmus["aorta_test"], "fresh").initialize(**{"root.P_src": 1.6e4})
     inst = FmuInstance(fmus["aorta_test"], "tree-err2").initialize(**{"root.P_src": 1.6e4})
@@ -96,7 +96,7 @@ def test_a_deserialised_state_or_a_reset_ends_the_error_state(fmus):
 
 
 def test_heart_and_windkessel_failures_are_errors(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     heart = FmuInstance(fmus["heart"], "heart-err").initialize()
     wk = FmuInstance(fmus["windkessel"], "wk-err").initialize(**WK)
@@ -117,7 +117,7 @@ def test_bad_parameter_at_initialisation_names_itself(fmus):
     """Errors at exitInitializationMode reach the host as fmi2Error with the message."""
     from fmpy.fmi1 import FMICallException
 
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     inst = FmuInstance(fmus["aorta_test"], "init-err")
     with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
@@ -131,7 +131,7 @@ def test_heart_period_zero_is_named_at_initialisation(fmus):
     die later as a division by zero inside fmi2GetReal)."""
     from fmpy.fmi1 import FMICallException
 
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     inst = FmuInstance(fmus["heart"], "period-zero")
     with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
@@ -141,7 +141,7 @@ def test_heart_period_zero_is_named_at_initialisation(fmus):
 
 
 def test_errors_reach_the_host_with_logging_off_other_messages_need_it(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     quiet = FmuInstance(fmus["heart"], "quiet", logging_on=False).initialize()
     loud = FmuInstance(fmus["heart"], "loud", logging_on=True).initialize()
@@ -161,7 +161,7 @@ def test_errors_reach_the_host_with_logging_off_other_messages_need_it(fmus):
 def test_a_step_that_drains_the_ventricle_is_discarded_and_a_shorter_one_succeeds(fmus):
     """1 m^3/s out of the aortic valve drains the ventricle's 135 mL in 0.14 ms: a 1 ms step is
     fmi2Discard (the unit is unchanged), a 10 us step moves 10 mL and succeeds."""
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     heart = FmuInstance(fmus["heart"], "heart-rec").initialize()
     try:
@@ -188,7 +188,7 @@ def test_a_step_that_drains_the_ventricle_is_discarded_and_a_shorter_one_succeed
 
 
 def test_fixed_parameter_cannot_change_after_initialisation(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     inst = FmuInstance(fmus["aorta_test"], "fixed").initialize(**{"blood.rho": 1050.0})
     try:
@@ -205,7 +205,7 @@ _PYTHONFMU_WRAPPER_PROBE = r'''
 import sys, zipfile
 from pathlib import Path
 import pythonfmu
-from hemo_fmu.fmu.host import FmuInstance
+from support.fmu_host import FmuInstance
 src, out = Path(sys.argv[1]), Path(sys.argv[2])
 lib = Path(pythonfmu.__file__).parent / "resources/binaries/linux64/libpythonfmu-export.so"
 with zipfile.ZipFile(src) as a, zipfile.ZipFile(out, "w") as b:

@@ -8,7 +8,7 @@ import pytest
 from fmpy import read_model_description
 
 from hemo_fmu.fmu.start_values import with_start_values
-from test_fmu_support import WK, fmus  # noqa: F401
+from support.fmus import WK, fmus  # noqa: F401
 
 VALUES = {**WK, "P_C0": 9000.0, "R1": 2.0e7, "inlet.Q": 1.0e-5, "P_out": 500.0}
 
@@ -22,7 +22,7 @@ def _run(inst, n=200, h=1e-3):
 
 
 def test_a_copy_with_start_values_declares_them_and_runs_as_the_original_with_them_set(fmus, tmp_path):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     copy = with_start_values(fmus["windkessel"], VALUES, tmp_path / "wk_1.fmu")
     starts = {v.name: v.start for v in read_model_description(str(copy)).modelVariables}

@@ -3,18 +3,20 @@ or pickled bytes are refused with the reason (never executed)."""
 from __future__ import annotations
 
 import json
+import os
 import pickle
 import struct
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hemo_fmu.fmu.state_format import (MAGIC, StateFormatError, check_layout, decode_state,
                                        encode_state)
-from test_fmu_support import fmus, write_scenario  # noqa: F401
+from support.fmus import fmus, write_scenario  # noqa: F401
 
 IDENT = "hemotree_test_0123456789ab"
 
@@ -107,7 +109,7 @@ def test_layout_mismatch_names_the_field():
 
 
 def test_fmu_serialises_data_not_pickle(fmus):
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     inst = FmuInstance(fmus["windkessel"], "wk").initialize(**{"inlet.Q": 8e-5})
     try:
@@ -126,7 +128,7 @@ def test_fmu_serialises_data_not_pickle(fmus):
 _HOST = textwrap.dedent("""
     import json, sys
     from fmpy.fmi1 import FMICallException
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
     heart, wk, case = sys.argv[1], sys.argv[2], sys.argv[3]
     inst = FmuInstance(heart, "heart").initialize()
     inst.step(0.0, 1e-3)
@@ -155,8 +157,10 @@ def test_fmu_refuses_bad_state_bytes_with_a_status_and_the_reason(fmus, case, re
     """Through fmpy: fmi2DeSerializeFMUstate returns fmi2Error (the project's FMU binary turns
     the refusal, a Python exception, into fmi2Error, not fmi2Fatal: the instance lives on) and
     logs why.  In a subprocess, so that a crash would show as a failure of this test only."""
+    tests = str(Path(__file__).resolve().parent)  # the subprocess imports tests/support too
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (tests, os.environ.get("PYTHONPATH")) if p))
     out = subprocess.run([sys.executable, "-c", _HOST, str(fmus["heart"]), str(fmus["windkessel"]), case],
-                         capture_output=True, text=True, timeout=300)
+                         capture_output=True, text=True, timeout=300, env=env)
     line = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
     assert line, out.stdout + out.stderr
     result = json.loads(line[-1])

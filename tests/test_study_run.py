@@ -52,6 +52,7 @@ def _strip(rows):
     return [{k: v for k, v in r.items() if k not in ("wall_time_s", "cpu_time_s")} for r in rows]
 
 
+@pytest.mark.slow  # a two-worker Dask cluster
 def test_grid_equals_direct_runs_of_the_modified_scenarios(tmp_path, client):
     path = _study(tmp_path, "grid", GRID)
     with distributed.get_task_stream(client) as ts:
@@ -89,6 +90,7 @@ def test_grid_equals_direct_runs_of_the_modified_scenarios(tmp_path, client):
     assert table.column("stiffness").tolist() == [0.8, 0.8, 1.25, 1.25]
 
 
+@pytest.mark.slow  # a two-worker Dask cluster
 def test_failing_sample_is_recorded_and_the_others_complete(tmp_path, client):
     params = [{"name": "stiffness", "type": "E", "values": [1.0, 0.01, -1.0, 1.1]},
               {"name": "inflow", "type": "inflow", "values": [1.0, 10.0, 1.0, 1.0]}]
@@ -116,6 +118,7 @@ def _stats(out):
     return {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in (out / "samples").glob("[0-9]*.npz")}
 
 
+@pytest.mark.slow  # a two-worker Dask cluster
 def test_resume_after_a_sample_limit(tmp_path, client):
     path = _study(tmp_path, "limit", GRID)
     part = run_study(path, tmp_path / "out", client=client, progress=False, max_samples=2)
@@ -172,7 +175,7 @@ def test_a_changed_study_is_not_mixed_with_old_results(tmp_path):
 
 def test_cli_hook_exit_codes_and_outputs(tmp_path, capsys):
     import argparse
-    from hemo_fmu.study.cli import add_study_arguments, study_main
+    from hemo_fmu.cli.study import add_study_arguments, study_main
     parser = argparse.ArgumentParser(prog="hemo-fmu")
     sub = parser.add_subparsers(dest="command")
     add_study_arguments(sub.add_parser("study"))  # as hemo_fmu.cli wires it

@@ -464,8 +464,6 @@ class WindkesselAdapter(UnitAdapter):
         self.wk.set_state(snapshot)
 
 
-ADAPTERS = {"tree": "TreeAdapter", "heart": "HeartAdapter", "windkessel": "WindkesselAdapter"}
-
 __all__ = ["UnitAdapter", "StepFailed", "created_by_project_binary", "TreeAdapter",
-           "HeartAdapter", "WindkesselAdapter", "ADAPTERS", "state_to_bytes", "state_from_bytes",
+           "HeartAdapter", "WindkesselAdapter", "state_to_bytes", "state_from_bytes",
            "RESOURCE_DIR", "CONFIG_FILE", "MODEL_FILE"]

@@ -1,7 +1,7 @@
 """Runners: what a study samples.  A runner turns parameter values into one periodic run.
 
 The study machinery (sampling, Dask, storage, features, indices) talks to a
-runner only through the small interface of ``Runner``:
+runner only through the small interface of ``Runner`` (base.py):
 
 * ``probe_names``: the probes whose last cycle each sample returns;
 * ``run_sample(values) -> SampleOutput``: apply the values to a copy of the
@@ -16,60 +16,30 @@ checked) and shipped to the workers by pickling, so it must not hold open
 files or compiled state; the scenario runner holds the base Model itself, so
 workers need no access to the scenario files.
 
-``ScenarioRunner`` runs network scenarios with ``Simulation``;
+``ScenarioRunner`` runs network models (TOML scenarios, openBF YAML models) with ``Simulation``;
 ``ssp_runner.SSPRunner`` runs SSP systems (.ssd) with the cosim master and
 accepts ``heart.*`` and ``<component>.<parameter>`` parameters.
 """
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..model import DISTAL, PROXIMAL
 from .apply import apply_parameters, apply_run_overrides, resolve_targets
+from .base import Runner, SampleOutput
 from .spec import StudyError
 
 
-@dataclass
-class SampleOutput:
-    """The last cycle of one sample at every probe (SI units)."""
-    times: np.ndarray  # (n + 1,) s from the start of the last cycle; the last point closes it
-    P: np.ndarray  # (n + 1, n_probes) Pa
-    Q: np.ndarray  # m^3/s
-    A: np.ndarray  # m^2
-    converged: bool
-    cycles: int
-    cycle_difference_mmHg: float | None
-    distance: object = None  # callable (probe a, probe b) -> path length [m], or None
-
-
-class Runner(ABC):
-    kind = "abstract"
-    probe_names: list
-
-    @abstractmethod
-    def run_sample(self, values: dict) -> SampleOutput:
-        """Run one sample; values maps parameter names to their values."""
-
-    def describe(self) -> dict:
-        return {"kind": self.kind, "probes": list(self.probe_names)}
-
-    def identity(self) -> bytes:
-        """Bytes of the base's data beyond its main file (part of the results' fingerprint)."""
-        return b""
-
-
 class ScenarioRunner(Runner):
-    """A network scenario (TOML) run to periodic state by ``Simulation`` for each sample."""
+    """A network model (a TOML scenario or an openBF YAML model, ``load_model``) run to
+    periodic state by ``Simulation`` for each sample."""
     kind = "scenario"
 
     def __init__(self, study, model=None):
-        from ..scenario import load_scenario
+        from ..load import load_model
         self.study = study
-        base = model if model is not None else load_scenario(study.base)
+        base = model if model is not None else load_model(study.base, "a study's base")
         self.model = apply_run_overrides(base, study.run)
         if self.model.run.end_time is not None:
             raise StudyError(study.base, "run.end_time", "the base scenario is a transient run of fixed length",
