@@ -220,8 +220,8 @@ for _ in range(2):
 
 
 def test_under_pythonfmus_own_wrapper_a_failed_step_is_a_logged_discard(fmus, tmp_path):
-    """The win64 binary the FMUs carry is pythonfmu 0.7.0's wrapper; its linux64 build (the same
-    C++ source) stands in for it here.  That wrapper turns an exception out of do_step into
+    """An FMU packed with pythonfmu 0.7.0's own wrapper (what its builder alone does, e.g. for
+    win64, which hemo-fmu's FMUs no longer carry); its linux64 build is used here.  That wrapper turns an exception out of do_step into
     fmi2Fatal after releasing the instance's references, so under it the slaves do not raise:
     the failed step is fmi2Discard with the reason at error status, the next one too (refused).
     Run in a subprocess, and only its output is read: the wrapper's exit-time defect may abort

@@ -48,7 +48,8 @@ def test_install_puts_the_library_under_the_model_identifier_and_records_the_pyt
         linux = [n for n in names if n.startswith("binaries/linux64/")]
         assert linux == ["binaries/linux64/HemoWindkessel.so"]
         assert z.read(linux[0]) == NATIVE_LIBRARY.read_bytes()
-        assert any(n.startswith("binaries/win64/") for n in names)  # pythonfmu's, kept
+        # pythonfmu's wrappers for other platforms (its win64 dll, with the defects) are left out
+        assert [n for n in names if n.startswith("binaries/")] == linux
         record = dict(line.split("=", 1) for line in z.read(RUNTIME_FILE).decode().splitlines()
                       if "=" in line and not line.startswith("#"))
     assert record["version"] == "%d.%d" % sys.version_info[:2]

@@ -9,7 +9,6 @@ reader); ``hemo_fmu.load.load_model`` picks this reader or openBF's by the file.
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np

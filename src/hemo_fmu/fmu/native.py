@@ -5,7 +5,11 @@ pythonfmu 0.7.0 packs a C++ wrapper as ``binaries/<platform>/<modelIdentifier>.s
 of this package (one library serves every model identifier: it finds the slave through
 ``resources/slavemodule.txt``) and records in ``resources/python_runtime.txt`` which Python
 built the FMU, so that a host without Python (a C++ master) can load and start that Python.
-Other platforms keep pythonfmu's wrapper (see fmus/README.md).
+pythonfmu's wrappers for the other platforms (its win64 dll) are left out: they carry the
+memory-safety defects this binary fixes (crash at exit, double release after an exception,
+logger freed before the slave, non-ASCII resource paths), and no Windows toolchain is here
+to build and test ours; an FMU that declares no win64 binary is refused by a Windows host
+with a clear message instead of crashing it later (see fmus/README.md).
 """
 from __future__ import annotations
 
@@ -75,7 +79,9 @@ def _model_identifier(model_description: bytes) -> str:
 
 
 def _replaced(name: str) -> bool:
-    return name == RUNTIME_FILE or (name.startswith("binaries/linux64/") and name.endswith(".so"))
+    """Entries of pythonfmu's FMU that this module replaces (linux64, the record) or drops
+    (every other platform's wrapper: pythonfmu's, with its defects)."""
+    return name == RUNTIME_FILE or name.startswith("binaries/")
 
 
 def _entry(name: str, mode: int) -> zipfile.ZipInfo:

@@ -28,7 +28,8 @@ What every adapter does the same way (``UnitAdapter``):
   ``StepTooLongError`` (a held flow drained a compartment of the heart or the
   venous return), is logged and returned as False: **fmi2Discard**, so that a
   master may restore its state and retry with a shorter step.  Under pythonfmu's
-  own wrapper (the win64 binary the FMUs still carry) an exception out of
+  own wrapper (which the FMUs no longer carry, but which a user may pack them
+  with, e.g. pythonfmu's builder run by hand for win64) an exception out of
   ``do_step`` is fmi2Fatal after the wrapper released the instance's references,
   so there every failed step is logged and returned as False (fmi2Discard), and
   the instance refuses further steps until a state is restored;
@@ -94,7 +95,7 @@ def created_by_project_binary() -> bool:
     """Is the slave being constructed by this project's FMU binary?  Its Python half creates
     the slave from a function compiled under the name ``PROJECT_BINARY_CODE``; pythonfmu's
     wrapper calls the class from C++.  (The FMU carries one binary per platform: ours on
-    linux64, pythonfmu's on win64.)"""
+    linux64 only; pythonfmu's builder alone would pack its own.)"""
     frame = sys._getframe(1)
     while frame is not None:
         if frame.f_code.co_filename == PROJECT_BINARY_CODE:
