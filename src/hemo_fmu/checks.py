@@ -47,26 +47,17 @@ def _check_ends(source, model):
     """Every end has exactly one law (a port, a junction or a stenosis); the network is
     connected and has an inlet."""
     owner = {}
-    for k, p in enumerate(model.ports):
-        key = (p.vessel, p.end)
-        if key in owner:
-            raise ScenarioError(source, f"ports[{k}].at", f"{p.vessel}:{p.end} already used by {owner[key]}",
-                                "give each vessel end one port or one junction")
-        owner[key] = f"port {p.name!r}"
-    for k, j in enumerate(model.junctions):
-        for key in j.ends:
+    claims = [("ports", k, f"port {p.name!r}", [(p.vessel, p.end)], "at") for k, p in enumerate(model.ports)]
+    claims += [("junctions", k, f"junction {j.name!r}", j.ends, "ends") for k, j in enumerate(model.junctions)]
+    claims += [("stenoses", k, f"stenosis {st.name!r}", st.ends, "ends") for k, st in enumerate(model.stenoses)]
+    for table, k, label, ends, key_name in claims:
+        for key in ends:
+            key = tuple(key)
             if key in owner:
-                raise ScenarioError(source, f"junctions[{k}].ends",
-                                    f"{key[0]}:{key[1]} already used by {owner[key]}",
-                                    "give each vessel end one port or one junction")
-            owner[key] = f"junction {j.name!r}"
-    for k, st in enumerate(model.stenoses):
-        for key in st.ends:
-            if key in owner:
-                raise ScenarioError(source, f"stenoses[{k}].ends",
+                raise ScenarioError(source, f"{table}[{k}].{key_name}",
                                     f"{key[0]}:{key[1]} already used by {owner[key]}",
                                     "give each vessel end one port, one junction or one stenosis")
-            owner[key] = f"stenosis {st.name!r}"
+            owner[key] = label
     for k, v in enumerate(model.vessels):
         for end in (PROXIMAL, DISTAL):
             if (v.name, end) not in owner:
