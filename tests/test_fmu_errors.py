@@ -10,6 +10,9 @@ exception that leaves a slave method (e.g. at exitInitializationMode) is fmi2Err
 """
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
@@ -231,8 +234,10 @@ def test_under_pythonfmus_own_wrapper_a_failed_step_is_a_logged_discard(fmus, tm
 
     script = tmp_path / "probe.py"
     script.write_text(_PYTHONFMU_WRAPPER_PROBE)
+    tests = str(Path(__file__).resolve().parent)  # the probe imports tests/support
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [tests, os.environ.get("PYTHONPATH")]))}
     run = subprocess.run([sys.executable, str(script), str(fmus["heart"]), str(tmp_path / "wrapped.fmu")],
-                         capture_output=True, text=True, timeout=300)
+                         capture_output=True, text=True, timeout=300, env=env)
     steps = [line.split(" ", 2)[1:] for line in run.stdout.splitlines() if line.startswith("STEP ")]
     assert len(steps) == 2, run.stdout + run.stderr
     assert steps[0][0] == "discard" and "non-finite input" in steps[0][1] and "wrapped" in steps[0][1]
