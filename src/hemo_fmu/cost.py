@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from .errors import ScenarioError
-from .physics import wave_speed
+from .network import vessel_law
 
 # Beyond these a run is refused up front (they are far above every bundled scenario:
 # sherwin55 has ~6e3 cells and ~1e9 cell-steps to a periodic state).
@@ -59,7 +59,7 @@ def rest_time_step(model):
     best = (math.inf, None, 0.0)
     for k, v in enumerate(model.vessels):
         z = np.linspace(0.0, v.length, 5)
-        c = max(wave_speed(float(a), float(b), model.blood.rho) for a, b in zip(v.A0(z), v.beta(z)))
+        c = float(np.max(vessel_law(v, z, model.blood.rho)[3]))
         dt = model.run.cfl * (v.length / v.n_cells) / c
         if dt < best[0]:
             best = (dt, k, c)

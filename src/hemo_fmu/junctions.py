@@ -1,20 +1,21 @@
 """The general junction: any number of vessel ends meeting at a node, all nodes in one pass.
 
 Conjunction (stent), bifurcation, trifurcation and anastomosis are one solver.
-At a node with ends e = 1..m, in each end's outward orientation (flow out of
-the vessel, into the node), the outgoing invariant w_e fixes
+At a node with ends e = 1..n, in each end's outward orientation (flow out of
+the vessel, into the node), the outgoing invariant w_e fixes (with the end's own
+tube law, physics.py: 4 = 2/m_e for the elastic law)
 
-    q_e(A_e) = A_e (w_e - 4 c_e(A_e))                  (flow into the node)
-    H_e(A_e) = P_e(A_e) + rho/2 (w_e - 4 c_e(A_e))^2   (total pressure)
+    q_e(A_e) = A_e (w_e - (2/m_e) c_e(A_e))                  (flow into the node)
+    H_e(A_e) = P_e(A_e) + rho/2 (w_e - (2/m_e) c_e(A_e))^2   (total pressure)
 
 and the node asks for mass conservation, sum_e q_e = 0, and one total
-pressure, H_e = H_1 for e = 2..m: m equations in the m areas (the review's
+pressure, H_e = H_1 for e = 2..n: n equations in the n areas (the review's
 equations with Q eliminated through the invariants).  Newton uses the analytic
 Jacobian
 
-    dq_e/dA_e = w_e - 5 c_e = u_e - c_e,   dH_e/dA_e = rho c_e (c_e - u_e) / A_e,
+    dq_e/dA_e = u_e - c_e,   dH_e/dA_e = rho c_e (c_e - u_e) / A_e   (every law),
 
-whose arrow structure is solved exactly by elimination in O(m), so no matrix
+whose arrow structure is solved exactly by elimination in O(n), so no matrix
 is built.  Flow may have either sign at every end (loops, reversal).
 
 A node whose first end is marked E_STEN is a stenosis (two ends, a Young-Tsai drop of
@@ -26,8 +27,8 @@ import math
 
 import numba
 
-from .physics import pressure
-from .ports import E_BETA, E_P0, E_SQRTA0, E_STEN
+from .physics import end_state, outward_flow
+from .ports import E_BETA, E_M, E_P0, E_SQRTA0, E_STEN
 from . import stenosis as _stenosis
 
 OK, ERR_JUNCTION = 0, 3
@@ -36,14 +37,9 @@ RTOL = 1e-12
 
 
 @numba.njit(cache=True)
-def _end_terms(a, w, beta, sqrt_a0, p0, rho):
-    """(q, H, dq/dA, dH/dA) of one end at area a."""
-    k = math.sqrt(beta / (2.0 * rho))
-    c = k * math.sqrt(math.sqrt(a))
-    u = w - 4.0 * c
-    q = a * u
-    H = pressure(a, beta, sqrt_a0, p0) + 0.5 * rho * u * u
-    return q, H, u - c, rho * c * (c - u) / a
+def _end_terms(a, w, ep, e, rho):
+    """(q, H, dq/dA, dH/dA) of end e at area a (physics.end_state with the end's law)."""
+    return end_state(a, w, ep[E_BETA, e], ep[E_SQRTA0, e], ep[E_P0, e], ep[E_M, e], rho)
 
 
 @numba.njit(cache=True, inline="always")
@@ -66,8 +62,7 @@ def solve_junctions(t, w_out, UbA, UbQ, ep, node_ptr, node_end, rho, res, info):
         for it in range(MAX_IT):
             # residuals and Jacobian entries, eliminated onto the first end's area
             e1 = node_end[lo]
-            q1, H1, a1, h1 = _end_terms(UbA[e1], w_out[e1], ep[E_BETA, e1],
-                                        ep[E_SQRTA0, e1], ep[E_P0, e1], rho)
+            q1, H1, a1, h1 = _end_terms(UbA[e1], w_out[e1], ep, e1, rho)
             mass = q1
             num = 0.0
             den = a1
@@ -75,8 +70,7 @@ def solve_junctions(t, w_out, UbA, UbQ, ep, node_ptr, node_end, rho, res, info):
             hmax = 0.0
             for m in range(lo + 1, hi):
                 e = node_end[m]
-                q, H, a_e, h_e = _end_terms(UbA[e], w_out[e], ep[E_BETA, e],
-                                            ep[E_SQRTA0, e], ep[E_P0, e], rho)
+                q, H, a_e, h_e = _end_terms(UbA[e], w_out[e], ep, e, rho)
                 mass += q
                 qscale += abs(q)
                 dH = H - H1
@@ -92,8 +86,7 @@ def solve_junctions(t, w_out, UbA, UbQ, ep, node_ptr, node_end, rho, res, info):
             for m in range(lo + 1, hi):
                 e = node_end[m]
                 # same linearisation point as above: UbA[e] is not updated yet
-                q, H, a_e, h_e = _end_terms(UbA[e], w_out[e], ep[E_BETA, e],
-                                            ep[E_SQRTA0, e], ep[E_P0, e], rho)
+                q, H, a_e, h_e = _end_terms(UbA[e], w_out[e], ep, e, rho)
                 de = (h1 * d1 - (H - H1)) / h_e
                 if abs(de) / UbA[e] > step_max:
                     step_max = abs(de) / UbA[e]
@@ -112,6 +105,5 @@ def solve_junctions(t, w_out, UbA, UbQ, ep, node_ptr, node_end, rho, res, info):
             e = node_end[m]
             sgn = 1.0 if e % 2 == 1 else -1.0
             k = math.sqrt(ep[E_BETA, e] / (2.0 * rho))
-            a = UbA[e]
-            UbQ[e] = sgn * a * (w_out[e] - 4.0 * k * math.sqrt(math.sqrt(a)))
+            UbQ[e] = sgn * outward_flow(UbA[e], w_out[e], k, ep[E_M, e])
     return OK

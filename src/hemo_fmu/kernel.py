@@ -27,15 +27,19 @@ import math
 import numba
 import numpy as np
 
-from .physics import pressure, wave_speed
+from .physics import area_power, invariant_factor, pressure, pressure_flux, wave_speed
 from . import ports as _ports
 from . import junctions as _junctions
 
 # Rows of the per-cell parameter array ``cp``.
+# C_BETA, C_SQRTA0: the tube law's stiffness G and A0^m (beta and sqrt(A0) for the elastic
+# law; physics.py); C_M: its exponent m (0.5 elastic, -0.5 Olufsen, the power law's m);
+# C_C0: the wave speed at rest.  A vessel has one law: m is uniform along it.
 (C_BETA, C_SQRTA0, C_A0, C_P0, C_KR, C_DZ, C_DBETA, C_DSQRTA0, C_BAL, C_C0, C_TAPER,
- C_VISC) = range(12)
-N_CELL_PARAMS = 12
+ C_VISC, C_M) = range(13)
+N_CELL_PARAMS = 13
 # Rows of the per-face parameter array ``fp``.
+# F_BETA: the tube law's stiffness G at the face (beta for the elastic law)
 # F_VISC: Gamma / A0 at the face [Pa s m^-1] (Kelvin-Voigt wall; 0 for an elastic wall)
 F_BETA, F_A0, F_VISC = range(3)
 N_FACE_PARAMS = 3
@@ -52,9 +56,9 @@ def _minmod(a, b):
 
 
 @numba.njit(cache=True, inline="always")
-def _momentum_flux(A, Q, beta, rho):
-    """F2 = Q^2/A + beta A^(3/2) / (3 rho)."""
-    return Q * Q / A + beta * A * math.sqrt(A) / (3.0 * rho)
+def _momentum_flux(A, Q, beta, rho, m):
+    """F2 = Q^2/A + the law's pressure flux (beta A^(3/2) / (3 rho) for the elastic law)."""
+    return Q * Q / A + pressure_flux(A, beta, rho, m)
 
 
 # The per-vessel helpers are inlined into their caller (numba IR inlining), which removes
@@ -97,10 +101,14 @@ def _limited_slopes(A, Q, UbA, UbQ, a0_c, a0_f, s, n, f0, e0, dev, slopeA, slope
 
 
 @numba.njit(cache=True, inline="always")
-def _rusanov_face(aL, qL, aR, qR, beta, rho):
-    """Rusanov flux (F_A, F_Q) of one face, its spectral radius and subsonic margin."""
-    sL = math.sqrt(aL)
-    sR = math.sqrt(aR)
+def _rusanov_face(aL, qL, aR, qR, beta, rho, m):
+    """Rusanov flux (F_A, F_Q) of one face, its spectral radius and subsonic margin.
+
+    ``beta``, ``m``: the face's tube law (physics.py): c^2 = beta A^m / (2 rho) and the
+    pressure flux beta A^(m+1) / (2 rho (m+1)).  The callers pass the literal 0.5 for an
+    elastic vessel, so that A^m compiles to the square root of the elastic law."""
+    sL = area_power(aL, m)
+    sR = area_power(aR, m)
     k = beta * (0.5 / rho)
     cL = math.sqrt(k * sL)
     cR = math.sqrt(k * sR)
@@ -110,16 +118,17 @@ def _rusanov_face(aL, qL, aR, qR, beta, rho):
     lam = max(abs(uL) + cL, abs(uR) + cR)
     margin = min(cL - abs(uL), cR - abs(uR))
     fa = 0.5 * (qL + qR) - 0.5 * lam * (aR - aL)
-    third_rho = 1.0 / (3.0 * rho)
+    third_rho = 1.0 / (2.0 * (m + 1.0) * rho)  # 1 / (3 rho) for the elastic law
     fq = (0.5 * (qL * uL + beta * aL * sL * third_rho + qR * uR + beta * aR * sR * third_rho)
           - 0.5 * lam * (qR - qL))
     return fa, fq, lam, margin
 
 
 @numba.njit(cache=True, inline="always")
-def _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB):
+def _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, m):
     """Rusanov flux of each interior face of one vessel, with its spectral radius (LAM) and
-    subsonic margin (SUB); no reductions and unsigned indices, so the loop vectorises."""
+    subsonic margin (SUB); no reductions and unsigned indices, so the loop vectorises.
+    ``m``: the vessel's tube-law exponent (see _law_face_fluxes)."""
     su, fu, one = _U(s), _U(f0), _U(1)
     for j in range(_U(n) - one):
         iL = su + j
@@ -128,11 +137,30 @@ def _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LA
         a0 = a0_f[f]
         fa, fq, lam, margin = _rusanov_face(
             a0 + dev[iL] + 0.5 * slopeA[iL], Q[iL] + 0.5 * slopeQ[iL],
-            a0 + dev[iR] - 0.5 * slopeA[iR], Q[iR] - 0.5 * slopeQ[iR], beta_f[f], rho)
+            a0 + dev[iR] - 0.5 * slopeA[iR], Q[iR] - 0.5 * slopeQ[iR], beta_f[f], rho, m)
         FA[f] = fa
         FQ[f] = fq
         LAM[f] = lam
         SUB[f] = margin
+
+
+@numba.njit(cache=True, inline="always")
+def _law_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, m):
+    """_face_fluxes with the elastic law's m = 1/2 as a constant (inlined: square roots, the
+    hot path as fast as before the tube-law family), or another law's m (powers) in an
+    ordinary call: compiled once, so the other laws cost little compile time."""
+    if m == 0.5:
+        _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, 0.5)
+    else:
+        _face_fluxes_other_law(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM,
+                               SUB, m)
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _face_fluxes_other_law(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM,
+                           SUB, m):
+    """_face_fluxes of a vessel whose law is not the elastic one (see _law_face_fluxes)."""
+    _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, m)
 
 
 @numba.njit(cache=True, inline="always")
@@ -221,7 +249,7 @@ def _locate_bad_cell(A, Q, cp, rho, info):
             info[1] = ERR_NONFINITE
             return
     for i in range(A.shape[0]):
-        if abs(Q[i] / A[i]) >= wave_speed(A[i], cp[C_BETA, i], rho):
+        if abs(Q[i] / A[i]) >= wave_speed(A[i], cp[C_BETA, i], rho, cp[C_M, i]):
             info[0] = i
             info[1] = ERR_SUPERSONIC
             return
@@ -246,11 +274,13 @@ def spatial_fluxes(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
         f0 = s + v
         e0 = 2 * v
         _limited_slopes(A, Q, UbA, UbQ, a0_c, a0_f, s, n, f0, e0, dev, slopeA, slopeQ)
+        m = cp[C_M, s]
         FA[f0] = UbQ[e0]
-        FQ[f0] = _momentum_flux(UbA[e0], UbQ[e0], beta_f[f0], rho)
+        FQ[f0] = _momentum_flux(UbA[e0], UbQ[e0], beta_f[f0], rho, m)
         FA[f0 + n] = UbQ[e0 + 1]
-        FQ[f0 + n] = _momentum_flux(UbA[e0 + 1], UbQ[e0 + 1], beta_f[f0 + n], rho)
-        _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB)
+        FQ[f0 + n] = _momentum_flux(UbA[e0 + 1], UbQ[e0 + 1], beta_f[f0 + n], rho, m)
+        _law_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB,
+                         m)
         lam_max = _face_health(f0, n, LAM, SUB)
         if lam_max < 0.0:
             _locate_bad_cell(A, Q, cp, rho, info)
@@ -288,8 +318,9 @@ def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_h
     """Outgoing invariant at every vessel end, traced back along its characteristic.
 
     In the end's outward orientation (s = -1 proximal, +1 distal) the outgoing
-    invariant is w = s u + 4c; it is carried relative to the local rest value
-    c0 so that a tapered vessel at rest gives exactly w = 4 c0(end).  Its value
+    invariant is w = s u + (2/m) c (4c for the elastic law); it is carried relative to
+    the local rest value c0 so that a tapered vessel at rest gives exactly
+    w = (2/m) c0(end).  Its value
     at t + dt is the value at t at the foot of the characteristic, a distance
     (s u + c) dt inside the vessel, interpolated linearly between the boundary
     state (z = 0) and the cell centres (dz/2, 3dz/2), plus the friction it meets on
@@ -310,23 +341,26 @@ def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_h
             i2 = i1 + 1 if n > 1 else i1
         beta_e = ep[_ports.E_BETA, e]
         c0_e = ep[_ports.E_C0, e]
+        m = ep[_ports.E_M, e]
+        wf = invariant_factor(m)
         ab = UbA[e]
-        cb = wave_speed(ab, beta_e, rho)
+        cb = wave_speed(ab, beta_e, rho, m)
         ub = sgn * UbQ[e] / ab
-        wb = ub + 4.0 * (cb - c0_e)
+        wb = ub + wf * (cb - c0_e)
         a1 = A[i1]
-        w1 = sgn * Q[i1] / a1 + 4.0 * (wave_speed(a1, cp[C_BETA, i1], rho) - cp[C_C0, i1])
+        w1 = sgn * Q[i1] / a1 + wf * (wave_speed(a1, cp[C_BETA, i1], rho, m) - cp[C_C0, i1])
         dz = cp[C_DZ, i1]
         foot = (ub + cb) * dt
         w2 = w1
         if foot > 0.5 * dz:
-            w2 = sgn * Q[i2] / A[i2] + 4.0 * (wave_speed(A[i2], cp[C_BETA, i2], rho) - cp[C_C0, i2])
+            w2 = sgn * Q[i2] / A[i2] + wf * (wave_speed(A[i2], cp[C_BETA, i2], rho, m)
+                                             - cp[C_C0, i2])
         # friction acts along the characteristic too: dw/dt = s du/dt = -s K_R u / A, taken
         # at the end cell; without it the traced state lags the flux by O(dt) in steady flow
         drift = sgn * cp[C_KR, i1] * Q[i1] / (a1 * a1)
-        w_out[e] = _foot_value(wb, w1, w2, foot, dz) + 4.0 * c0_e - dt * drift
+        w_out[e] = _foot_value(wb, w1, w2, foot, dz) + wf * c0_e - dt * drift
         if half:
-            w_half[e] = _foot_value(wb, w1, w2, 0.5 * foot, dz) + 4.0 * c0_e - 0.5 * dt * drift
+            w_half[e] = _foot_value(wb, w1, w2, 0.5 * foot, dz) + wf * c0_e - 0.5 * dt * drift
 
 
 @numba.njit(cache=True)
@@ -357,7 +391,7 @@ def _write_sample(theta, aq_old, aq_new, pr_par, out, k):
     for p in range(aq_old.shape[0]):
         a = (1.0 - theta) * aq_old[p, 0] + theta * aq_new[p, 0]
         q = (1.0 - theta) * aq_old[p, 1] + theta * aq_new[p, 1]
-        out[k, p, 0] = pressure(a, pr_par[p, 0], pr_par[p, 1], pr_par[p, 2])
+        out[k, p, 0] = pressure(a, pr_par[p, 0], pr_par[p, 1], pr_par[p, 2], pr_par[p, 3])
         out[k, p, 1] = q
         out[k, p, 2] = a
         out[k, p, 3] = q / a
@@ -384,19 +418,19 @@ def _solve_boundaries(t_new, w_out, UbA, UbQ, ep, ekind, p_cap, node_ptr, node_e
 
 
 # ---------------------------------------------------------------- MUSCL-Hancock
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _cell_speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho):
     """max(|u| + c) over one vessel's cells and its two boundary states."""
     lam = 0.0
     for i in range(s, s + n):
         a = A[i]
-        sp = abs(Q[i] / a) + wave_speed(a, cp[C_BETA, i], rho)
+        sp = abs(Q[i] / a) + wave_speed(a, cp[C_BETA, i], rho, cp[C_M, i])
         if not (sp <= lam):  # also catches NaN
             lam = sp
     for e in (e0, e0 + 1):
         i = s if e == e0 else s + n - 1
         a = UbA[e]
-        sp = abs(UbQ[e] / a) + wave_speed(a, cp[C_BETA, i], rho)
+        sp = abs(UbQ[e] / a) + wave_speed(a, cp[C_BETA, i], rho, cp[C_M, i])
         if not (sp <= lam):
             lam = sp
     return lam
@@ -410,7 +444,8 @@ def _hancock_half_step(A, Q, cp, beta_f, a0_f, s, n, f0, rho, dt, dev, slopeA, s
     the cell evaluated with its own reconstructed edge states.  In a uniform vessel the
     flux difference is taken through the Jacobian at the cell centre, J(U_i) (U^+ - U^-)
     with dF2/dA = c^2 - u^2 and dF2/dQ = 2u (second order like the exact difference, at
-    one division and one square root per cell instead of three and two).  A tapered
+    one division and one square root per cell instead of three and two; c^2 from the
+    vessel's tube law, with the elastic m = 1/2 as a constant).  A tapered (elastic)
     vessel keeps the exact difference: at rest it cancels the taper source, so the step
     stays well balanced.
     """
@@ -419,15 +454,14 @@ def _hancock_half_step(A, Q, cp, beta_f, a0_f, s, n, f0, rho, dt, dev, slopeA, s
     kr = cp[C_KR]
     su, fu, one = _U(s), _U(f0), _U(1)
     if cp[C_TAPER, s] == 0.0:
-        k2 = beta_f[f0] * (0.5 / rho)  # c^2 = k2 sqrt(A)
-        h = half_dt * inv_dz
-        for j in range(_U(n)):
-            i = su + j
-            a = A[i]
-            u = Q[i] / a
-            c2 = k2 * math.sqrt(a)
-            hA[i] = -h * slopeQ[i]
-            hQ[i] = -h * ((c2 - u * u) * slopeA[i] + 2.0 * u * slopeQ[i]) - half_dt * kr[i] * u
+        k2 = beta_f[f0] * (0.5 / rho)  # c^2 = k2 A^m
+        m = cp[C_M, s]
+        if m == 0.5:  # constant m: inlined square roots (see _law_face_fluxes)
+            _uniform_predictor(A, Q, kr, k2, half_dt * inv_dz, half_dt, su, n, slopeA, slopeQ,
+                               hA, hQ, 0.5)
+        else:
+            _uniform_predictor_other_law(A, Q, kr, k2, half_dt * inv_dz, half_dt, su, n, slopeA,
+                                         slopeQ, hA, hQ, m)
         return
     inv_rho = 1.0 / rho
     for j in range(_U(n)):
@@ -440,13 +474,31 @@ def _hancock_half_step(A, Q, cp, beta_f, a0_f, s, n, f0, rho, dt, dev, slopeA, s
         a = A[i]
         src = -kr[i] * Q[i] / a + _taper_source(a, cp, i, inv_rho)
         hA[i] = -half_dt * slopeQ[i] * inv_dz
-        hQ[i] = half_dt * ((_momentum_flux(aM, qM, beta_f[f], rho)
-                            - _momentum_flux(aP, qP, beta_f[f + one], rho)) * inv_dz + src)
+        hQ[i] = half_dt * ((_momentum_flux(aM, qM, beta_f[f], rho, 0.5)
+                            - _momentum_flux(aP, qP, beta_f[f + one], rho, 0.5)) * inv_dz + src)
+
+
+@numba.njit(cache=True, inline="always")
+def _uniform_predictor(A, Q, kr, k2, h, half_dt, su, n, slopeA, slopeQ, hA, hQ, m):
+    """The Hancock predictor of a uniform vessel through the Jacobian (c^2 = k2 A^m)."""
+    for j in range(_U(n)):
+        i = su + j
+        a = A[i]
+        u = Q[i] / a
+        c2 = k2 * area_power(a, m)
+        hA[i] = -h * slopeQ[i]
+        hQ[i] = -h * ((c2 - u * u) * slopeA[i] + 2.0 * u * slopeQ[i]) - half_dt * kr[i] * u
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _uniform_predictor_other_law(A, Q, kr, k2, h, half_dt, su, n, slopeA, slopeQ, hA, hQ, m):
+    """_uniform_predictor of a vessel whose law is not the elastic one (compiled once)."""
+    _uniform_predictor(A, Q, kr, k2, h, half_dt, su, n, slopeA, slopeQ, hA, hQ, m)
 
 
 @numba.njit(cache=True, inline="always")
 def _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
-                         FA, FQ, LAM, SUB):
+                         FA, FQ, LAM, SUB, m):
     """Rusanov flux of each interior face from the predicted (t + dt/2) edge states."""
     su, fu, one = _U(s), _U(f0), _U(1)
     for j in range(_U(n) - one):
@@ -457,11 +509,19 @@ def _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
         fa, fq, lam, margin = _rusanov_face(
             a0 + dev[iL] + 0.5 * slopeA[iL] + hA[iL], Q[iL] + 0.5 * slopeQ[iL] + hQ[iL],
             a0 + dev[iR] - 0.5 * slopeA[iR] + hA[iR], Q[iR] - 0.5 * slopeQ[iR] + hQ[iR],
-            beta_f[f], rho)
+            beta_f[f], rho, m)
         FA[f] = fa
         FQ[f] = fq
         LAM[f] = lam
         SUB[f] = margin
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _hancock_face_fluxes_other_law(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
+                                   FA, FQ, LAM, SUB, m):
+    """_hancock_face_fluxes of a vessel whose law is not the elastic one (compiled once)."""
+    _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
+                         FA, FQ, LAM, SUB, m)
 
 
 @numba.njit(cache=True, inline="always")
@@ -505,11 +565,16 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
     a0_f = fp[F_A0]
     _limited_slopes(A, Q, UbA_old, UbQ_old, a0_c, a0_f, s, n, f0, e0, dev, slopeA, slopeQ)
     _hancock_half_step(A, Q, cp, beta_f, a0_f, s, n, f0, rho, dt, dev, slopeA, slopeQ, hA, hQ)
-    _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
-                         FA, FQ, LAM, SUB)
+    m = cp[C_M, s]
+    if m == 0.5:  # the elastic law's square roots as constants (see _law_face_fluxes)
+        _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
+                             FA, FQ, LAM, SUB, 0.5)
+    else:
+        _hancock_face_fluxes_other_law(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
+                                       rho, FA, FQ, LAM, SUB, m)
     for e, f in ((e0, f0), (e0 + 1, f0 + n)):
         FA[f] = UbQ_half[e]
-        FQ[f] = _momentum_flux(UbA_half[e], UbQ_half[e], beta_f[f], rho)
+        FQ[f] = _momentum_flux(UbA_half[e], UbQ_half[e], beta_f[f], rho, m)
     lam = _face_health(f0, n, LAM, SUB)
     lam_v[v] = lam
     if lam < 0.0:

@@ -1,8 +1,8 @@
 """Lay a Model out on the flat arrays the kernel steps: cells, faces, ends, nodes, probes.
 
-This is where per-cell parameters are computed once (beta, A0, friction, the
-taper source terms and their well-balancing correction), so the kernel only
-reads arrays.
+This is where per-cell parameters are computed once (the tube law's exponent m,
+stiffness G and A0^m, A0, friction, the taper source terms and their
+well-balancing correction), so the kernel only reads arrays.
 """
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ import numpy as np
 from . import kernel as K
 from . import ports as P
 from .model import DISTAL, PROXIMAL, Model
-from .physics import friction_coefficient
+from .errors import SimulationError
+from .physics import friction_coefficient, law_parameters
 from .stenosis import young_tsai_coefficients
 
 _WF_KINDS = {"table": P.WF_TABLE, "half_sine": P.WF_HALF_SINE, "constant": P.WF_CONSTANT}
@@ -56,23 +57,45 @@ class Layout:
         return f"{names[e // 2]}:{PROXIMAL if e % 2 == 0 else DISTAL}"
 
 
+def vessel_law(vessel, z, rho):
+    """(m, G, A0^m, c0) of a vessel's tube law at the points z (physics.law_parameters)."""
+    law = getattr(vessel, "law", "elastic")
+    A0 = vessel.A0(z)
+    beta = vessel.beta(z) if law != "olufsen" else np.zeros_like(A0)
+    extra = {}
+    if law == "olufsen":
+        extra = {k: getattr(vessel, k) for k in ("k1", "k2", "k3")}
+    elif law == "power":
+        extra = {"P_collapse": vessel.P_collapse}
+    return law_parameters(law, A0, beta, rho, p0=vessel.p0, **extra)
+
+
 def _vessel_params(vessel, blood):
-    """Per-cell and per-face parameter blocks of one vessel."""
+    """Per-cell and per-face parameter blocks of one vessel, and its two ends' law
+    parameters (m, G, A0^m, c0) as a (4, 2) block."""
     n = vessel.n_cells
     dz = vessel.length / n
     zf = np.linspace(0.0, vessel.length, n + 1)
     zc = 0.5 * (zf[1:] + zf[:-1])
-    A0c, betac = vessel.A0(zc), vessel.beta(zc)
-    A0f, betaf = vessel.A0(zf), vessel.beta(zf)
     rho = blood.rho
+    law = getattr(vessel, "law", "elastic")
+    if law != "elastic" and vessel.is_tapered():
+        raise SimulationError(
+            f"vessel {vessel.name!r}: a tapered vessel with the {law!r} tube law is not "
+            "supported (the well-balanced taper source is the elastic law's). Fix: give the "
+            "vessel one radius (and stiffness), or split it into uniform vessels")
+    A0c, A0f = vessel.A0(zc), vessel.A0(zf)
+    mc, betac, A0mc, c0c = vessel_law(vessel, zc, rho)
+    mf, betaf, A0mf, c0f = vessel_law(vessel, zf, rho)
     cp = np.zeros((K.N_CELL_PARAMS, n))
     cp[K.C_BETA] = betac
     cp[K.C_A0] = A0c
-    cp[K.C_SQRTA0] = np.sqrt(A0c)
+    cp[K.C_SQRTA0] = A0mc
+    cp[K.C_M] = mc
     cp[K.C_P0] = vessel.p0
     cp[K.C_KR] = friction_coefficient(vessel.gamma, blood.mu, rho)
     cp[K.C_DZ] = dz
-    cp[K.C_C0] = np.sqrt(betac * np.sqrt(A0c) / (2.0 * rho))
+    cp[K.C_C0] = c0c
     if vessel.is_tapered():
         dbeta = np.diff(betaf) / dz
         dsqrt = np.diff(np.sqrt(A0f)) / dz
@@ -86,7 +109,8 @@ def _vessel_params(vessel, blood):
         cp[K.C_TAPER] = 1.0
     cp[K.C_VISC], visc_f = wall_viscosity_rows(vessel)
     fp = np.vstack([betaf, A0f, visc_f])
-    return cp, fp, zc
+    ends = np.array([mf[[0, -1]], betaf[[0, -1]], A0mf[[0, -1]], c0f[[0, -1]]])
+    return cp, fp, zc, ends
 
 
 def wall_viscosity_rows(vessel):
@@ -132,12 +156,14 @@ def build_layout(model: Model) -> Layout:
     ep[P.E_WF] = -1.0
     ep[P.E_OPEN] = 1.0
     for v, vessel in enumerate(model.vessels):
-        for e, f in ((2 * v, vstart[v] + v), (2 * v + 1, vstart[v] + v + vn[v])):
-            ep[P.E_BETA, e] = fp[K.F_BETA, f]
+        law_ends = blocks[v][3]
+        for k, (e, f) in enumerate(((2 * v, vstart[v] + v), (2 * v + 1, vstart[v] + v + vn[v]))):
+            ep[P.E_M, e] = law_ends[0, k]
+            ep[P.E_BETA, e] = law_ends[1, k]
             ep[P.E_A0, e] = fp[K.F_A0, f]
-            ep[P.E_SQRTA0, e] = np.sqrt(fp[K.F_A0, f])
+            ep[P.E_SQRTA0, e] = law_ends[2, k]
             ep[P.E_P0, e] = vessel.p0
-            ep[P.E_C0, e] = np.sqrt(ep[P.E_BETA, e] * ep[P.E_SQRTA0, e] / (2.0 * blood.rho))
+            ep[P.E_C0, e] = law_ends[3, k]
 
     ekind = np.full(n_ends, P.K_JUNCTION, dtype=np.int64)
     port_end, waveforms = {}, []
@@ -193,7 +219,7 @@ def probe_arrays(layout: Layout, model: Model, extra=()):
     points = [(p.vessel, p.position) for p in model.probes] + list(extra)
     idx = np.zeros((len(points), 2), dtype=np.int64)
     w = np.zeros(len(points))
-    par = np.zeros((len(points), 3))
+    par = np.zeros((len(points), 4))  # the tube law there: G, A0^m, p0, m
     for k, (vname, z) in enumerate(points):
         v = layout.vessel_index[vname]
         vessel = model.vessel(vname)
@@ -211,6 +237,6 @@ def probe_arrays(layout: Layout, model: Model, extra=()):
             idx[k] = (s + i0, s + i0 + 1)
             w[k] = x - i0
         w[k] = min(max(w[k], 0.0), 1.0)  # a probe at z = L must not extrapolate by round-off
-        par[k] = (float(vessel.beta(np.array([z]))[0]), float(np.sqrt(vessel.A0(np.array([z]))[0])),
-                  vessel.p0)
+        m, G, A0m, _ = vessel_law(vessel, np.array([z]), model.blood.rho)
+        par[k] = (float(G[0]), float(A0m[0]), vessel.p0, float(m[0]))
     return idx, w, par

@@ -1,4 +1,4 @@
-"""The physics of 1D blood flow in (A, Q): tube law, wave speed, Riemann invariants.
+"""The physics of 1D blood flow in (A, Q): tube laws, wave speed, Riemann invariants.
 
 Every equation of the method reference lives here exactly once, as a small
 numba-compiled function that the time-step kernel, the ports and the junctions
@@ -6,61 +6,237 @@ all call (numba inlines them), and that plain Python code can call too.
 
 Units are SI throughout: A [m^2], Q [m^3/s], P [Pa], beta [Pa/m], rho [kg/m^3].
 
-Tube law (review eq. "constitutive pressure", with the optional reference
-state of the review's benchmark (pressure P_d at area A_d) folded into the offset ``p0``)::
+Tube laws.  The three laws a vessel can have (``law = "elastic" | "olufsen" | "power"``)
+are one family with an exponent m and a stiffness G [Pa m^(-2m)]::
 
-    P = p0 + beta * (sqrt(A) - sqrt(A0)),     p0 = P_ext + P_d
+    P = p0 + (G / (2m)) (A^m - A0^m)  =  p0 + (rho c0^2 / m) ((A/A0)^m - 1)
+    c^2 = (A/rho) dP/dA = G A^m / (2 rho)          (so c = c0 (A/A0)^(m/2))
 
-With a reference state (P_d, A_d), A0 is A_d and beta is the benchmark's
-beta/A_d; with P_d = 0 this is the review's law.
+with p0 = P_ext + P_d the pressure at which A = A0 (the review's benchmark reference
+state (P_d, A_d) folded in: A0 is then A_d and beta the benchmark's beta/A_d):
+
+* elastic (the review's law): m = 1/2, G = beta, so P = p0 + beta (sqrt(A) - sqrt(A0))
+  and c0^2 = beta sqrt(A0) / (2 rho);
+* olufsen (Olufsen's empirical stiffness, as svOneDSolver's): m = -1/2,
+  P = p0 + (4/3) (Eh/r0) (1 - sqrt(A0/A)), Eh/r0 = k1 exp(k2 r0) + k3, so
+  c0^2 = (2/3) (Eh/r0) / rho and G = (4/3) (Eh/r0) sqrt(A0);
+* power (Nektar++'s "Power" law for veins): c0 from beta as for the elastic law and
+  m = b/2 = rho c0^2 / (p0 - P_collapse), so that P -> P_collapse as A -> 0: the vessel
+  runs below its reference area down towards the collapse pressure.
+
+For the whole family, with the exponent written out once:
+
+* Riemann invariants W = u +- (2/m) c, exact (the integral of c/A dA);
+* their inverse c = m (W1 - W2) / 4, A = (2 rho c^2 / G)^(1/m);
+* the pressure part of the momentum flux (1/rho) int_0^A a dP/da da = G A^(m+1) / (2 rho (m+1)).
+
+The elastic law's exponent m = 1/2 takes square roots instead of a power
+(``area_power``), so the elastic law costs what it did before the family; the
+arrays carry G where the elastic law has beta and A0^m where it has sqrt(A0).
 """
 from __future__ import annotations
 
 import math
 
 import numba
+import numpy as np
 
 MMHG = 133.322387415  # Pa per mmHg
 
+#: Exponent m of the elastic law (P linear in sqrt(A)).
+ELASTIC_M = 0.5
+#: Exponent m of Olufsen's law (P linear in 1/sqrt(A)).
+OLUFSEN_M = -0.5
+TUBE_LAWS = ("elastic", "olufsen", "power")
+#: Olufsen's stiffness constants in SI: k1 = 2e7 g/(cm s^2) = 2e6 Pa, k2 = -22.53 1/cm =
+#: -2253 1/m, k3 = 8.65e5 g/(cm s^2) = 8.65e4 Pa (Olufsen et al. 2000, svOneDSolver's defaults).
+OLUFSEN_K1, OLUFSEN_K2, OLUFSEN_K3 = 2.0e6, -2253.0, 8.65e4
+#: Nektar++'s default collapse pressure of its power law: -10 mmHg [Pa].
+POWER_P_COLLAPSE = -10.0 * MMHG
+
 
 @numba.njit(cache=True, inline="always")
-def pressure(A, beta, sqrt_A0, p0):
-    """Transmural tube law P(A) [Pa]."""
-    return p0 + beta * (math.sqrt(A) - sqrt_A0)
+def area_power(A, m):
+    """A^m, by a square root for the elastic exponent 1/2 (the other laws take a power:
+    one more special case here would grow every inlined copy, and the compile time)."""
+    if m == 0.5:
+        return math.sqrt(A)
+    return A ** m
 
 
 @numba.njit(cache=True, inline="always")
-def area_from_pressure(P, beta, sqrt_A0, p0):
-    """Inverse tube law A(P) [m^2]; returns a non-positive value when P collapses the vessel."""
-    s = sqrt_A0 + (P - p0) / beta
+def speed_power(A, m):
+    """A^(m/2), the area dependence of the wave speed: c = sqrt(G / (2 rho)) A^(m/2)."""
+    if m == 0.5:
+        return math.sqrt(math.sqrt(A))
+    return A ** (0.5 * m)
+
+
+@numba.njit(cache=True, inline="always")
+def pressure(A, G, A0m, p0, m=0.5):
+    """Transmural tube law P(A) = p0 + (G / (2m)) (A^m - A0^m) [Pa] (A0m = A0^m)."""
+    return p0 + G / (2.0 * m) * (area_power(A, m) - A0m)
+
+
+@numba.njit(cache=True, inline="always")
+def pressure_slope(A, G, m=0.5):
+    """dP/dA = G A^(m-1) / 2 = rho c^2 / A [Pa/m^2]."""
+    if m == 0.5:
+        return G / (2.0 * math.sqrt(A))
+    return G * area_power(A, m) / (2.0 * A)
+
+
+@numba.njit(cache=True, inline="always")
+def area_from_pressure(P, G, A0m, p0, m=0.5):
+    """Inverse tube law A(P) [m^2]; a non-positive value when the law has no area for P
+    (the elastic law collapses the vessel, the power law is at or below P_collapse, the
+    Olufsen law's pressure has its upper bound p0 + G / (2 |m| A0^|m|) there)."""
+    s = A0m + (2.0 * m) * (P - p0) / G  # = A^m
     if s <= 0.0:
         return -1.0
-    return s * s
+    if m == 0.5:
+        return s * s
+    return s ** (1.0 / m)
 
 
 @numba.njit(cache=True, inline="always")
-def wave_speed(A, beta, rho):
-    """Moens-Korteweg celerity c = sqrt(beta sqrt(A) / (2 rho)) [m/s]."""
-    return math.sqrt(beta * math.sqrt(A) / (2.0 * rho))
+def wave_speed(A, G, rho, m=0.5):
+    """Wave speed c = sqrt(G A^m / (2 rho)) [m/s] (Moens-Korteweg for the elastic law)."""
+    return math.sqrt(G * area_power(A, m) / (2.0 * rho))
 
 
 @numba.njit(cache=True, inline="always")
-def area_from_invariants(w_out, w_in, beta, rho):
-    """Exact inverse of the invariants for the area (the review prints it 4 times too large: its
-    earlier form with 1024 is the right one).
+def invariant_factor(m):
+    """2/m: the Riemann invariants are u +- (2/m) c (4 for the elastic law)."""
+    return 2.0 / m
 
-    With W1 = u + 4c and W2 = u - 4c, 4c = (W1 - W2)/2 and c = k A^(1/4),
-    k = sqrt(beta/(2 rho)), so A = (W1 - W2)^4 / 1024 * (rho/beta)^2.
+
+@numba.njit(cache=True, inline="always")
+def area_from_wave_speed(c, k, m):
+    """The area of wave speed c, from c = k A^(m/2) with k = sqrt(G / (2 rho))."""
+    if m == 0.5:
+        return (c / k) ** 4
+    return (c / k) ** (2.0 / m)
+
+
+@numba.njit(cache=True, inline="always")
+def area_from_invariants(w_out, w_in, G, rho, m=0.5):
+    """Exact inverse of the invariants for the area (the review prints the elastic form 4
+    times too large: its earlier form with 1024 is the right one).
+
+    With W1 = u + (2/m) c and W2 = u - (2/m) c, c = m (W1 - W2) / 4 and A = (c/k)^(2/m),
+    k = sqrt(G / (2 rho)); elastic: A = (W1 - W2)^4 / 1024 * (rho/beta)^2.
     ``w_out - w_in`` plays the role of W1 - W2 (both in one orientation).
     """
     d = w_out - w_in
-    r = rho / beta
-    return d * d * d * d / 1024.0 * r * r
+    if m == 0.5:
+        r = rho / G
+        return d * d * d * d / 1024.0 * r * r
+    return area_from_wave_speed(0.25 * m * d, math.sqrt(G / (2.0 * rho)), m)
 
 
-def characteristic_impedance(A0, beta, rho):
-    """rho c0 / A0 [Pa s m^-3]: the resistance that absorbs an incident wave."""
-    return rho * math.sqrt(beta * math.sqrt(A0) / (2.0 * rho)) / A0
+@numba.njit(cache=True, inline="always")
+def pressure_flux(A, G, rho, m=0.5):
+    """(1/rho) int_0^A a dP/da da = G A^(m+1) / (2 rho (m+1)) [m^4/s^2]: the pressure part
+    of the momentum flux (beta A^(3/2) / (3 rho) for the elastic law)."""
+    return G * A * area_power(A, m) / (2.0 * (m + 1.0) * rho)
+
+
+@numba.njit(cache=True, inline="always")
+def outward_flow(a, w, k, m=0.5):
+    """q_out = a (w - (2/m) k a^(m/2)): the flow out of a vessel end at area a whose
+    outgoing invariant (outward orientation) is w, k = sqrt(G / (2 rho))."""
+    return a * (w - invariant_factor(m) * k * speed_power(a, m))
+
+
+@numba.njit(cache=True, inline="always")
+def end_state(a, w, G, A0m, p0, m, rho):
+    """(q, H, dq/dA, dH/dA) of a vessel end at area a whose outgoing invariant is w.
+
+    In the end's outward orientation u = w - (2/m) c(a), q = a u (the flow out of the
+    vessel) and H = P(a) + rho u^2 / 2 (its total pressure); for every law of the family
+    dq/dA = u - c and dH/dA = rho c (c - u) / a."""
+    k = math.sqrt(G / (2.0 * rho))
+    c = k * speed_power(a, m)
+    u = w - invariant_factor(m) * c
+    H = pressure(a, G, A0m, p0, m) + 0.5 * rho * u * u
+    return a * u, H, u - c, rho * c * (c - u) / a
+
+
+# ---- the same formulas on numpy arrays (per-cell rows, steady states, recorded fields); m
+# may differ between the entries (vessels of different laws)
+def area_powers(A, m):
+    """area_power on arrays: A^m, square roots where m = +-1/2."""
+    A = np.asarray(A, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(m == 0.5, np.sqrt(A), np.where(m == -0.5, 1.0 / np.sqrt(A), A ** m))
+
+
+def pressures(A, G, A0m, p0, m):
+    """pressure on arrays [Pa]."""
+    return p0 + G / (2.0 * m) * (area_powers(A, m) - A0m)
+
+
+def areas_from_powers(s, m):
+    """A from s = A^m on arrays (NaN where s <= 0: no area has that pressure)."""
+    s = np.asarray(s, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        A = np.where(m == 0.5, s * s, np.where(m == -0.5, 1.0 / (s * s), s ** (1.0 / m)))
+    return np.where(s > 0.0, A, np.nan)
+
+
+def areas_from_pressures(P, G, A0m, p0, m):
+    """area_from_pressure on arrays [m^2] (NaN where the law has no area for P)."""
+    return areas_from_powers(A0m + (2.0 * m) * (P - p0) / G, m)
+
+
+def areas_shifted(A, dP, G, m):
+    """The areas whose pressure is higher by dP: A^m moves by 2m dP / G (the law is linear
+    in A^m)."""
+    return areas_from_powers(area_powers(A, m) + (2.0 * m) * dP / G, m)
+
+
+def wave_speeds_squared(A, G, m, rho):
+    """c^2 = G A^m / (2 rho) on arrays [m^2/s^2]."""
+    return G * area_powers(A, m) / (2.0 * rho)
+
+
+def olufsen_stiffness(r0, k1=OLUFSEN_K1, k2=OLUFSEN_K2, k3=OLUFSEN_K3):
+    """Olufsen's empirical wall stiffness Eh/r0 = k1 exp(k2 r0) + k3 [Pa] (r0 [m])."""
+    return k1 * np.exp(k2 * np.asarray(r0, dtype=float)) + k3
+
+
+def law_parameters(law, A0, beta, rho, p0=0.0, k1=OLUFSEN_K1, k2=OLUFSEN_K2, k3=OLUFSEN_K3,
+                   P_collapse=POWER_P_COLLAPSE):
+    """(m, G, A0^m, c0) of a tube law at rest areas A0 [m^2] (numpy arrays like A0).
+
+    ``beta`` [Pa/m] is the elastic stiffness (elastic and power laws; unused by olufsen),
+    k1, k2, k3 Olufsen's constants, P_collapse [Pa] the power law's collapse pressure."""
+    A0 = np.asarray(A0, dtype=float)
+    if law == "elastic":
+        beta = np.broadcast_to(np.asarray(beta, dtype=float), A0.shape)
+        m = np.full(A0.shape, ELASTIC_M)
+        c0 = np.sqrt(beta * np.sqrt(A0) / (2.0 * rho))
+        return m, np.array(beta, dtype=float), np.sqrt(A0), c0
+    if law == "olufsen":
+        eh_r0 = olufsen_stiffness(np.sqrt(A0 / math.pi), k1, k2, k3)
+        m = np.full(A0.shape, OLUFSEN_M)
+        c0 = np.sqrt(2.0 / 3.0 * eh_r0 / rho)
+        return m, 4.0 / 3.0 * eh_r0 * np.sqrt(A0), 1.0 / np.sqrt(A0), c0
+    if law == "power":
+        c0 = np.sqrt(np.asarray(beta, dtype=float) * np.sqrt(A0) / (2.0 * rho))
+        m = rho * c0 * c0 / (p0 - P_collapse)
+        A0m = A0 ** m
+        return m, 2.0 * rho * c0 * c0 / A0m, A0m, c0
+    raise ValueError(f"unknown tube law {law!r}: use one of {', '.join(TUBE_LAWS)}")
+
+
+def characteristic_impedance(A0, beta, rho, c0=None):
+    """rho c0 / A0 [Pa s m^-3]: the resistance that absorbs an incident wave (c0 the
+    elastic law's from beta unless the vessel's law gives it)."""
+    if c0 is None:
+        c0 = math.sqrt(beta * math.sqrt(A0) / (2.0 * rho))
+    return rho * c0 / A0
 
 
 def beta_from_wall(E, h, A0, nu=0.5):
@@ -73,14 +249,14 @@ def friction_coefficient(gamma, mu, rho):
     return 2.0 * math.pi * (gamma + 2.0) * mu / rho
 
 
-def invariants(A, Q, beta, rho):
-    """Riemann invariants (W1, W2) = (u + 4c, u - 4c) [m/s] of a state (A, Q)."""
+def invariants(A, Q, G, rho, m=ELASTIC_M):
+    """Riemann invariants (W1, W2) = (u + (2/m) c, u - (2/m) c) [m/s] of a state (A, Q)."""
     u = Q / A
-    c = math.sqrt(beta * math.sqrt(A) / (2.0 * rho))
-    return u + 4.0 * c, u - 4.0 * c
+    wc = invariant_factor(m) * wave_speed(A, G, rho, m)
+    return u + wc, u - wc
 
 
-def state_from_invariants(W1, W2, beta, rho):
+def state_from_invariants(W1, W2, G, rho, m=ELASTIC_M):
     """(A, Q) from (W1, W2): the exact inverse (see area_from_invariants)."""
-    A = (W1 - W2) ** 4 / 1024.0 * (rho / beta) ** 2
+    A = area_from_invariants(W1, W2, G, rho, m)
     return A, A * 0.5 * (W1 + W2)

@@ -1,11 +1,13 @@
 """Port laws: every vessel end that is not a junction, solved through its outgoing characteristic.
 
 A port gets the outgoing Riemann invariant ``w`` of its end (in the end's
-outward orientation, w = s u + 4c with s = -1 at a proximal end and +1 at a
-distal end) and returns the boundary state (A, Q) that satisfies both the
-invariant and its law.  With k = sqrt(beta / (2 rho)) and c(A) = k A^(1/4),
-the invariant fixes the outward velocity ``u_out(A) = w - 4 c(A)`` and the
-outward flow ``q_out(A) = A u_out(A)``; each law adds one equation in A:
+outward orientation, w = s u + (2/m) c with s = -1 at a proximal end and +1 at a
+distal end; 4c for the elastic law) and returns the boundary state (A, Q) that
+satisfies both the invariant and its law.  With the vessel's tube law (physics.py:
+exponent m, stiffness G), k = sqrt(G / (2 rho)) and c(A) = k A^(m/2), the invariant
+fixes the outward velocity ``u_out(A) = w - (2/m) c(A)`` and the outward flow
+``q_out(A) = A u_out(A)`` (dq_out/dA = u_out - c for every law); each port law adds
+one equation in A:
 
 * flow:        q_out(A) = s Q(t)                       (Newton)
 * pressure:    P(A) = P(t)                             (explicit)
@@ -27,7 +29,9 @@ import math
 
 import numba
 
-from .physics import area_from_invariants, area_from_pressure
+from .physics import (area_from_invariants, area_from_pressure, area_from_wave_speed,
+                      invariant_factor, outward_flow, pressure, pressure_slope,
+                      speed_power)
 
 # Port kinds (``ekind``)
 K_JUNCTION, K_FLOW, K_PRESSURE, K_REFLECTIVE, K_THEVENIN, K_WINDKESSEL = range(6)
@@ -35,9 +39,11 @@ KIND_NAMES = {"flow": K_FLOW, "pressure": K_PRESSURE, "reflective": K_REFLECTIVE
               "thevenin": K_THEVENIN, "windkessel": K_WINDKESSEL}
 
 # Rows of the per-end parameter array ``ep``
+# E_BETA, E_SQRTA0: the tube law's stiffness G and A0^m (beta and sqrt(A0) for the elastic
+# law); E_M: its exponent m (physics.py); E_C0: the wave speed at rest
 (E_BETA, E_SQRTA0, E_A0, E_P0, E_C0, E_R, E_PS, E_RT, E_R2, E_C, E_POUT,
- E_VALVE, E_OPEN, E_VALUE, E_WF, E_STEN, E_STEN_RV, E_STEN_RT) = range(18)
-N_END_PARAMS = 18
+ E_VALVE, E_OPEN, E_VALUE, E_WF, E_STEN, E_STEN_RV, E_STEN_RT, E_M) = range(19)
+N_END_PARAMS = 19
 # E_STEN = 1 on the upstream end of a stenosis node (stenosis.py), whose Young-Tsai
 # coefficients sit beside it: E_STEN_RV [Pa s m^-3] and E_STEN_RT [Pa s^2 m^-6]
 # Rows of the per-end dynamic port state ``pstate``
@@ -96,13 +102,14 @@ def _port_value(e, t, ep, wf_kind, wf_ptr, wf_t, wf_v, wf_par):
 
 
 @numba.njit(cache=True)
-def area_for_outward_flow(q_out, w, k, a_guess):
-    """Solve A (w - 4 k A^(1/4)) = q_out on the subsonic branch; -1 if impossible."""
+def area_for_outward_flow(q_out, w, k, a_guess, m=0.5):
+    """Solve A (w - (2/m) k A^(m/2)) = q_out on the subsonic branch; -1 if impossible."""
     a = a_guess
+    wf = invariant_factor(m)
     for _ in range(NEWTON_MAX_IT):
-        c = k * math.sqrt(math.sqrt(a))
-        f = a * (w - 4.0 * c) - q_out
-        df = w - 5.0 * c  # = u_out - c < 0 on the subsonic branch
+        c = k * speed_power(a, m)
+        f = a * (w - wf * c) - q_out
+        df = w - (wf + 1.0) * c  # = u_out - c < 0 on the subsonic branch
         if df >= 0.0:
             a = 1.5 * a  # pushed onto the supersonic side: step back up
             continue
@@ -116,14 +123,16 @@ def area_for_outward_flow(q_out, w, k, a_guess):
 
 
 @numba.njit(cache=True)
-def area_for_thevenin(p_src, R, w, k, beta, sqrt_a0, p0, a_guess):
-    """Solve P(A) - R A (w - 4 k A^(1/4)) = p_src; f is increasing when subsonic. -1 on failure."""
+def area_for_thevenin(p_src, R, w, k, beta, sqrt_a0, p0, a_guess, m=0.5):
+    """Solve P(A) - R A (w - (2/m) c(A)) = p_src; f is increasing when subsonic. -1 on failure.
+
+    ``beta``, ``sqrt_a0``: the law's G and A0^m (beta and sqrt(A0) for the elastic law)."""
     a = a_guess
+    wf = invariant_factor(m)
     for _ in range(NEWTON_MAX_IT):
-        sa = math.sqrt(a)
-        c = k * math.sqrt(sa)
-        f = p0 + beta * (sa - sqrt_a0) - R * a * (w - 4.0 * c) - p_src
-        df = beta / (2.0 * sa) - R * (w - 5.0 * c)
+        c = k * speed_power(a, m)
+        f = pressure(a, beta, sqrt_a0, p0, m) - R * a * (w - wf * c) - p_src
+        df = pressure_slope(a, beta, m) - R * (w - (wf + 1.0) * c)
         a_new = a - f / df
         if a_new <= 0.0:
             a_new = 0.5 * a
@@ -148,10 +157,11 @@ def solve_ports(t, w_out, UbA, UbQ, ep, ekind, p_cap, wf_kind, wf_ptr, wf_t, wf_
         sgn = 1.0 if e % 2 == 1 else -1.0
         w = w_out[e]
         beta = ep[E_BETA, e]
+        m = ep[E_M, e]
         k = math.sqrt(beta / (2.0 * rho))
         if kind == K_FLOW:
             q = _port_value(e, t, ep, wf_kind, wf_ptr, wf_t, wf_v, wf_par)
-            a = area_for_outward_flow(sgn * q, w, k, UbA[e])
+            a = area_for_outward_flow(sgn * q, w, k, UbA[e], m)
             if a <= 0.0:
                 info[0] = e
                 info[1] = ERR_PORT
@@ -160,17 +170,17 @@ def solve_ports(t, w_out, UbA, UbQ, ep, ekind, p_cap, wf_kind, wf_ptr, wf_t, wf_
             UbQ[e] = q
         elif kind == K_PRESSURE:
             p = _port_value(e, t, ep, wf_kind, wf_ptr, wf_t, wf_v, wf_par)
-            a = area_from_pressure(p, beta, ep[E_SQRTA0, e], ep[E_P0, e])
+            a = area_from_pressure(p, beta, ep[E_SQRTA0, e], ep[E_P0, e], m)
             if a <= 0.0:
                 info[0] = e
                 info[1] = ERR_PORT
                 return ERR_PORT
             UbA[e] = a
-            UbQ[e] = sgn * a * (w - 4.0 * k * math.sqrt(math.sqrt(a)))
+            UbQ[e] = sgn * outward_flow(a, w, k, m)
         elif kind == K_REFLECTIVE:
-            w0 = 4.0 * ep[E_C0, e]
+            w0 = invariant_factor(m) * ep[E_C0, e]
             v = -w0 - ep[E_RT, e] * (w - w0)
-            a = area_from_invariants(w, v, beta, rho)
+            a = area_from_invariants(w, v, beta, rho, m)
             UbA[e] = a
             UbQ[e] = sgn * a * 0.5 * (w + v)
         else:
@@ -182,17 +192,17 @@ def solve_ports(t, w_out, UbA, UbQ, ep, ekind, p_cap, wf_kind, wf_ptr, wf_t, wf_
             a = UbA[e]
             if not closed:
                 a = area_for_thevenin(p_src, ep[E_R, e], w, k, beta, ep[E_SQRTA0, e],
-                                      ep[E_P0, e], UbA[e])
+                                      ep[E_P0, e], UbA[e], m)
                 if a <= 0.0:
                     info[0] = e
                     info[1] = ERR_PORT
                     return ERR_PORT
-                q = sgn * a * (w - 4.0 * k * math.sqrt(math.sqrt(a)))
+                q = sgn * outward_flow(a, w, k, m)
                 # a one-way valve passes forward (proximal -> distal) flow only
                 closed = ep[E_VALVE, e] != 0.0 and q < 0.0
             if closed:
-                c = 0.25 * w  # q_out = 0  <=>  w = 4 c(A)
-                a = (c / k) ** 4
+                c = 0.5 * m * w  # q_out = 0  <=>  w = (2/m) c(A)
+                a = area_from_wave_speed(c, k, m)
                 q = 0.0
             UbA[e] = a
             UbQ[e] = q

@@ -17,7 +17,7 @@ from .errors import SimulationError
 from .model import DISTAL, Model
 from .network import build_layout, probe_arrays
 from .integrators import cfl_problem, integrator as _integrator
-from .physics import MMHG
+from .physics import MMHG, areas_shifted, pressure, pressures as _pressures, wave_speed
 from .steady import balanced_capacitors, initial_state_kind, steady_state
 
 MAX_STEPS_PER_CALL = 50_000_000
@@ -77,11 +77,6 @@ class RunResult:
     def probe(self, name, quantity="P"):
         k = self.probe_names.index(name)
         return self.samples[:, k, "PQAu".index(quantity)]
-
-
-def _area_shifted(A, dP, beta):
-    """The areas whose tube-law pressure is higher by dP (the tube law is linear in sqrt(A))."""
-    return (np.sqrt(A) + dP / beta) ** 2
 
 
 class Simulation:
@@ -227,7 +222,8 @@ class Simulation:
     def port_pressure(self, port_name) -> float:
         e = self._end(port_name)
         ep = self.layout.ep
-        return float(ep[P.E_P0, e] + ep[P.E_BETA, e] * (np.sqrt(self.UbA[e]) - ep[P.E_SQRTA0, e]))
+        return float(pressure(self.UbA[e], ep[P.E_BETA, e], ep[P.E_SQRTA0, e], ep[P.E_P0, e],
+                              ep[P.E_M, e]))
 
     def capacitor_pressure(self, port_name) -> float:
         return float(self.pstate[P.S_PC, self._end(port_name)])
@@ -273,7 +269,7 @@ class Simulation:
     def _speeds(self, i) -> str:
         """'u = .. m/s, c = .. m/s, rho = .. kg/m^3' in cell i: which of them made u >= c."""
         cp, A, rho = self.layout.cp, self.A[i], self.model.blood.rho
-        c = np.sqrt(cp[K.C_BETA, i] * np.sqrt(abs(A)) / (2.0 * rho)) if A > 0 else float("nan")
+        c = wave_speed(A, cp[K.C_BETA, i], rho, cp[K.C_M, i]) if A > 0 else float("nan")
         return f"u = {self.Q[i] / A if A > 0 else float('nan'):.3g} m/s, c = {c:.3g} m/s, rho = {rho:g} kg/m^3"
 
     def _error(self, status) -> SimulationError:
@@ -463,9 +459,9 @@ class Simulation:
     def _shift_state(self, old, new):
         """Add the difference of two steady states to the present one (pressures and flows)."""
         cp, ep = self.layout.cp, self.layout.ep
-        self.A[:] = _area_shifted(self.A, new.P - old.P, cp[K.C_BETA])
+        self.A[:] = areas_shifted(self.A, new.P - old.P, cp[K.C_BETA], cp[K.C_M])
         self.Q += new.Q - old.Q
-        self.UbA[:] = _area_shifted(self.UbA, new.P_end - old.P_end, ep[P.E_BETA])
+        self.UbA[:] = areas_shifted(self.UbA, new.P_end - old.P_end, ep[P.E_BETA], ep[P.E_M])
         self.UbQ += new.Q_end - old.Q_end
         self.pstate[P.S_QPREV] += new.Q_end - old.Q_end
 
@@ -476,7 +472,7 @@ class Simulation:
         v = self.model.vessel(self.record_vessel)
         z = self.layout.z_cells[self._field_cells]
         cp = self.layout.cp[:, self._field_cells]
-        Pf = cp[K.C_P0] + cp[K.C_BETA] * (np.sqrt(fieldA) - cp[K.C_SQRTA0])
+        Pf = _pressures(fieldA, cp[K.C_BETA], cp[K.C_SQRTA0], cp[K.C_P0], cp[K.C_M])
         t = getattr(self, "_field_times", None)
         t = times[:fieldA.shape[0]] if t is None or len(t) != fieldA.shape[0] else t
         return {"vessel": v.name, "z": z, "t": t, "A": fieldA, "Q": fieldQ, "P": Pf}

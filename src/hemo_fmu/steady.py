@@ -27,7 +27,7 @@ with every port at its mean:
     closes it.  A source that varies at run time (a heart FMU) has no mean known
     here: such runs start from rest (the tree FMUs do);
   - reflective: the steady form of the law, outward velocity
-    u = 4 (c - c0) (1 - R_t)/(1 + R_t); R_t = 1 is a closed end, R_t = -1 an open
+    u = (2/m) (c - c0) (1 - R_t)/(1 + R_t); R_t = 1 is a closed end, R_t = -1 an open
     end at P = p0, and near rest the end is the resistance
     (rho c0 / A0) (1 + R_t)/(1 - R_t) to p0.
 
@@ -47,7 +47,9 @@ import numpy as np
 
 from .errors import SimulationError
 from .model import DISTAL, Model, Waveform
-from .physics import friction_coefficient
+from .network import vessel_law
+from .physics import (area_powers, areas_from_powers, areas_from_pressures,
+                      friction_coefficient, invariant_factor, wave_speeds_squared)
 
 MAX_ITERATIONS = 100
 PRESSURE_RTOL = 1e-10  # iteration stops when no pressure moves by more than this (relative;
@@ -105,8 +107,10 @@ class _Points:
     start: np.ndarray  # first point of each vessel
     n: np.ndarray  # cells of each vessel
     vessel: np.ndarray  # vessel of each point
-    beta: np.ndarray
-    sqrt_a0: np.ndarray
+    beta: np.ndarray  # the tube law's stiffness G (beta for the elastic law; physics.py)
+    sqrt_a0: np.ndarray  # A0^m (sqrt(A0) for the elastic law)
+    m: np.ndarray  # the tube law's exponent
+    c0: np.ndarray  # wave speed at rest
     p0: np.ndarray
     dsqrt_a0: np.ndarray  # d sqrt(A0)/dz
     dbeta: np.ndarray  # d beta/dz
@@ -121,7 +125,8 @@ def _derivative(f, z, length):
 
 
 def _points(model: Model) -> _Points:
-    parts = {k: [] for k in ("vessel", "beta", "sqrt_a0", "p0", "dsqrt_a0", "dbeta", "kr", "seg_len")}
+    parts = {k: [] for k in ("vessel", "beta", "sqrt_a0", "m", "c0", "p0", "dsqrt_a0", "dbeta", "kr",
+                             "seg_len")}
     start = []
     n_pts = 0
     for v, vessel in enumerate(model.vessels):
@@ -132,8 +137,11 @@ def _points(model: Model) -> _Points:
         n_pts += n + 2
         sqrt_a0 = lambda zz, f=vessel.A0: np.sqrt(f(zz))
         parts["vessel"].append(np.full(n + 2, v))
-        parts["beta"].append(vessel.beta(z))
-        parts["sqrt_a0"].append(sqrt_a0(z))
+        m, G, A0m, c0 = vessel_law(vessel, z, model.blood.rho)
+        parts["beta"].append(G)
+        parts["sqrt_a0"].append(A0m)
+        parts["m"].append(m)
+        parts["c0"].append(c0)
         parts["p0"].append(np.full(n + 2, vessel.p0))
         tapered = vessel.is_tapered()
         parts["dsqrt_a0"].append(_derivative(sqrt_a0, z, L) if tapered else np.zeros(n + 2))
@@ -146,9 +154,8 @@ def _points(model: Model) -> _Points:
 
 
 def _area(P, pts):
-    """Tube law inverted at the points: A(P) = (sqrt(A0) + (P - p0)/beta)^2 (NaN if collapsed)."""
-    s = pts.sqrt_a0 + (P - pts.p0) / pts.beta
-    return np.where(s > 0.0, s * s, np.nan)
+    """Tube law inverted at the points (NaN where the law has no area for P: collapsed)."""
+    return areas_from_pressures(P, pts.beta, pts.sqrt_a0, pts.p0, pts.m)
 
 
 def _segment_drops(P, Qv, pts, rho):
@@ -161,7 +168,7 @@ def _segment_drops(P, Qv, pts, rho):
     """
     A = _area(P, pts)
     u = Qv[pts.vessel] / A
-    c2 = pts.beta * np.sqrt(A) / (2.0 * rho)
+    c2 = wave_speeds_squared(A, pts.beta, pts.m, rho)
     mach2 = u * u / c2
     if not np.all(np.isfinite(A)):
         raise SimulationError("the steady mean state collapses a vessel (the mean inflow's "
@@ -197,13 +204,14 @@ def _sets_pressure(port):
 
 def _reflective_resistance(P, A, pts, i, port, rho):
     """Secant resistance (P - p0)/q_out of a reflective end at pressure P (its steady law)."""
-    c0 = math.sqrt(pts.beta[i] * pts.sqrt_a0[i] / (2.0 * rho))
+    c0 = pts.c0[i]
     ratio = (1.0 + port.Rt) / (1.0 - port.Rt)
-    c = math.sqrt(pts.beta[i] * math.sqrt(A) / (2.0 * rho))
+    c = math.sqrt(wave_speeds_squared(A, pts.beta[i], pts.m[i], rho))
     dp = P - pts.p0[i]
-    q_out = A * 4.0 * (c - c0) / ratio
-    if abs(dp) < 1e-9 * pts.beta[i] * pts.sqrt_a0[i] or q_out == 0.0:
-        return ratio * rho * c0 / pts.sqrt_a0[i] ** 2  # the linear limit near rest
+    q_out = A * invariant_factor(pts.m[i]) * (c - c0) / ratio
+    if abs(dp) < 1e-9 * pts.beta[i] * pts.sqrt_a0[i] or q_out == 0.0:  # 2 rho c0^2
+        A0 = float(areas_from_powers(pts.sqrt_a0[i], pts.m[i]))
+        return ratio * rho * c0 / A0  # the linear limit near rest
     return dp / q_out
 
 
@@ -433,14 +441,20 @@ def capacitor_correction(mean_now, mean_periodic, period, tau):
 
 
 def vessel_compliance(model: Model, steady: SteadyState) -> float:
-    """dV/dP of all vessels at a state [m^3/Pa]: sum of A/(rho c^2) dz = 2 sqrt(A)/beta dz."""
-    parts = []
+    """dV/dP of all vessels at a state [m^3/Pa]: sum of A/(rho c^2) dz = 2 A^(1-m)/G dz
+    (2 sqrt(A)/beta dz for the elastic law)."""
+    parts, ms = [], []
     for vessel in model.vessels:
         n = vessel.n_cells
         z = (np.arange(n) + 0.5) * vessel.length / n
-        parts.append(vessel.length / n / vessel.beta(z))
+        m, G, _, _ = vessel_law(vessel, z, model.blood.rho)
+        parts.append(vessel.length / n / G)
+        ms.append(m)
     dz_over_beta = np.concatenate(parts)
-    return float(np.sum(2.0 * np.sqrt(steady.A) * dz_over_beta))
+    m = np.concatenate(ms)
+    A = steady.A
+    return float(np.sum(np.where(m == 0.5, 2.0 * np.sqrt(A), 2.0 * A / area_powers(A, m))
+                        * dz_over_beta))
 
 
 def balanced_capacitors(model: Model, steady: SteadyState, now: dict, inflow: dict, outflow: dict,

@@ -25,7 +25,8 @@ import math
 import numba
 import numpy as np
 
-from .ports import E_BETA, E_P0, E_SQRTA0, E_STEN_RT, E_STEN_RV
+from .physics import end_state, outward_flow
+from .ports import E_BETA, E_M, E_P0, E_SQRTA0, E_STEN_RT, E_STEN_RV
 
 KT_DEFAULT = 1.52
 OK, ERR_JUNCTION = 0, 3
@@ -47,13 +48,9 @@ def young_tsai_drop(Q, Rv, Rt):
 
 
 @numba.njit(cache=True, inline="always")
-def _end_state(a, w, beta, sqrt_a0, p0, rho):
-    """(q, H, dq/dA, dH/dA) of one end at area a (see junctions.py)."""
-    k = math.sqrt(beta / (2.0 * rho))
-    c = k * math.sqrt(math.sqrt(a))
-    u = w - 4.0 * c
-    H = p0 + beta * (math.sqrt(a) - sqrt_a0) + 0.5 * rho * u * u
-    return a * u, H, u - c, rho * c * (c - u) / a
+def _end_state(a, w, ep, e, rho):
+    """(q, H, dq/dA, dH/dA) of end e at area a, with its tube law (see junctions.py)."""
+    return end_state(a, w, ep[E_BETA, e], ep[E_SQRTA0, e], ep[E_P0, e], ep[E_M, e], rho)
 
 
 @numba.njit(cache=True)
@@ -66,10 +63,8 @@ def solve_stenosis(e1, e2, w_out, UbA, UbQ, ep, rho, res):
     for it in range(MAX_IT):
         a1 = UbA[e1]
         a2 = UbA[e2]
-        q1, H1, dq1, dH1 = _end_state(a1, w_out[e1], ep[E_BETA, e1], ep[E_SQRTA0, e1],
-                                      ep[E_P0, e1], rho)
-        q2, H2, dq2, dH2 = _end_state(a2, w_out[e2], ep[E_BETA, e2], ep[E_SQRTA0, e2],
-                                      ep[E_P0, e2], rho)
+        q1, H1, dq1, dH1 = _end_state(a1, w_out[e1], ep, e1, rho)
+        q2, H2, dq2, dH2 = _end_state(a2, w_out[e2], ep, e2, rho)
         drop = Rv * q1 + Rt * abs(q1) * q1
         f1 = q1 + q2
         f2 = H1 - H2 - drop
@@ -87,8 +82,7 @@ def solve_stenosis(e1, e2, w_out, UbA, UbQ, ep, rho, res):
             for e in (e1, e2):
                 sgn = 1.0 if e % 2 == 1 else -1.0
                 k = math.sqrt(ep[E_BETA, e] / (2.0 * rho))
-                a = UbA[e]
-                UbQ[e] = sgn * a * (w_out[e] - 4.0 * k * math.sqrt(math.sqrt(a)))
+                UbQ[e] = sgn * outward_flow(UbA[e], w_out[e], k, ep[E_M, e])
             return it + 1
     res[0] = resid
     return MAX_IT + 1
