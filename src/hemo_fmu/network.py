@@ -60,8 +60,8 @@ class Layout:
 def vessel_law(vessel, z, rho):
     """(m, G, A0^m, c0) of a vessel's tube law at the points z (physics.law_parameters)."""
     law = getattr(vessel, "law", "elastic")
-    A0 = vessel.A0(z)
-    beta = vessel.beta(z) if law != "olufsen" else np.zeros_like(A0)
+    A0 = vessel.A0_at(z)
+    beta = vessel.beta_at(z) if law != "olufsen" else np.zeros_like(A0)
     extra = {}
     if law == "olufsen":
         extra = {k: getattr(vessel, k) for k in ("k1", "k2", "k3")}
@@ -84,7 +84,7 @@ def _vessel_params(vessel, blood):
             f"vessel {vessel.name!r}: a tapered vessel with the {law!r} tube law is not "
             "supported (the well-balanced taper source is the elastic law's). Fix: give the "
             "vessel one radius (and stiffness), or split it into uniform vessels")
-    A0c, A0f = vessel.A0(zc), vessel.A0(zf)
+    A0c, A0f = vessel.A0_at(zc), vessel.A0_at(zf)
     mc, betac, A0mc, c0c = vessel_law(vessel, zc, rho)
     mf, betaf, A0mf, c0f = vessel_law(vessel, zf, rho)
     cp = np.zeros((K.N_CELL_PARAMS, n))
@@ -118,7 +118,7 @@ def wall_viscosity_rows(vessel):
     zf = np.linspace(0.0, vessel.length, vessel.n_cells + 1)
     if not vessel.is_viscoelastic():
         return 0.0, np.zeros(zf.shape)
-    return 1.0, vessel.Gamma(zf) / vessel.A0(zf)
+    return 1.0, vessel.Gamma_at(zf) / vessel.A0_at(zf)
 
 
 def _waveform_arrays(waveforms):

@@ -41,7 +41,7 @@ import math
 import numba
 import numpy as np
 
-MMHG = 133.322387415  # Pa per mmHg
+from .units import MMHG  # noqa: F401  (the unit constants live in units.py)
 
 #: Exponent m of the elastic law (P linear in sqrt(A)).
 ELASTIC_M = 0.5
@@ -242,6 +242,12 @@ def characteristic_impedance(A0, beta, rho, c0=None):
 def beta_from_wall(E, h, A0, nu=0.5):
     """beta = sqrt(pi) h E / (A0 (1 - nu^2)) [Pa/m] (review, constitutive equation)."""
     return math.sqrt(math.pi) * h * E / (A0 * (1.0 - nu * nu))
+
+
+def gamma_from_wall_viscosity(phi, h):
+    """Kelvin-Voigt wall coefficient Gamma = (2/3) sqrt(pi) phi h [Pa s m] from the wall
+    viscosity phi [Pa s] and thickness h [m] (Alastruey et al. 2011)."""
+    return 2.0 / 3.0 * math.sqrt(math.pi) * phi * h
 
 
 def friction_coefficient(gamma, mu, rho):

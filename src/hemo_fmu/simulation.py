@@ -16,8 +16,10 @@ from . import ports as P
 from .errors import SimulationError
 from .model import DISTAL, Model
 from .network import build_layout, probe_arrays
-from .integrators import cfl_problem, integrator as _integrator
-from .physics import MMHG, areas_shifted, pressure, pressures as _pressures, wave_speed
+from .integrators import cfl_fix, cfl_problem, integrator as _integrator
+from .physics import areas_shifted, pressure, pressures as _pressures, wave_speed
+from .units import MMHG
+from .profiles import Linear, Profile
 from .steady import balanced_capacitors, initial_state_kind, steady_state
 
 MAX_STEPS_PER_CALL = 50_000_000
@@ -32,7 +34,7 @@ FIELD_CHUNK = 4_000_000
 # smaller than the tolerance settles by itself (measured on cca, ibif, aortic bifurcation)
 MIN_CAPACITOR_MOVE_TOLERANCES = 1.0
 
-_STATE_ARRAYS = ("A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock", "vol", "pstate")
+_STATE_ARRAYS = K.State._fields
 
 
 def vessel_groups(vn, threads) -> np.ndarray:
@@ -108,8 +110,7 @@ class Simulation:
             raise SimulationError(f"run.integrator: {exc.args[0]}") from None
         problem = cfl_problem(ctl.integrator, ctl.cfl)
         if problem:
-            raise SimulationError(f"run.{problem}. Fix: set run.cfl to at most "
-                                  f"{method.cfl_limit} (default {method.default_cfl}).")
+            raise SimulationError(f"run.{problem}. Fix: {cfl_fix(ctl.integrator)}.")
         if not (isinstance(ctl.threads, int) and ctl.threads >= 1):
             raise SimulationError(f"run.threads = {ctl.threads!r}: give a positive integer")
         self._method = method
@@ -128,12 +129,12 @@ class Simulation:
         self.UbQ = np.zeros(lay.ep.shape[1])
         self.PhiA_prev = np.zeros(lay.n_cells)
         self.PhiQ_prev = np.zeros(lay.n_cells)
-        self.clock = np.zeros(5)  # t, dt_prev, steps, started, Courant-1 time step
+        self.clock = np.zeros(K.N_CLOCK)  # t, dt_prev, steps, started, Courant-1 time step
         self.vol = np.zeros(lay.ep.shape[1])
         self.pstate = np.zeros((P.N_PORT_STATE, lay.ep.shape[1]))
         for port in self.model.ports:
             e = lay.port_end[port.name]
-            self.pstate[P.S_PC, e] = port.P_out if port.P_C0 is None else port.P_C0
+            self.pstate[P.S_PC, e] = port.initial_capacitor_pressure
         if self.initial == "mean":
             self.steady = steady_state(self.model)
             self._start_from(self.steady)
@@ -150,23 +151,24 @@ class Simulation:
             self.pstate[P.S_PC, lay.port_end[name]] = p_c
 
     def get_state(self) -> dict:
-        """A copy of everything that evolves: restoring it makes a rerun bit-identical."""
+        """A copy of everything that evolves (kernel.State) and of the port inputs set from
+        outside (ports.PORT_INPUTS): restoring it makes a rerun bit-identical."""
         state = {k: getattr(self, k).copy() for k in _STATE_ARRAYS}
-        state["ep"] = self.layout.ep.copy()  # port inputs set from outside (FMU)
+        state["port_inputs"] = self.layout.ep[P.PORT_INPUTS].copy()
         return state
 
     def set_state(self, state: dict):
         for k in _STATE_ARRAYS:
             getattr(self, k)[...] = state[k]
-        self.layout.ep[...] = state["ep"]
+        self.layout.ep[P.PORT_INPUTS] = state["port_inputs"]
 
     @property
     def t(self) -> float:
-        return float(self.clock[0])
+        return float(self.clock[K.CLK_T])
 
     @property
     def steps(self) -> int:
-        return int(self.clock[2])
+        return int(self.clock[K.CLK_STEPS])
 
     # ------------------------------------------------------------------ ports
     def _end(self, port_name):
@@ -202,7 +204,7 @@ class Simulation:
         """Start the clock at t0 (before the first step only: waveforms are read at t)."""
         if self.steps:
             raise SimulationError("set_time: the run has started; reset() first")
-        self.clock[0] = float(t0)
+        self.clock[K.CLK_T] = float(t0)
 
     def probe_values(self):
         """(P, Q, A, u) at every probe at the current time: array (n_probes, 4)."""
@@ -253,11 +255,12 @@ class Simulation:
             _set_threads(self._groups.shape[0] - 1)
         else:
             kernel = K.advance
-        state = tuple(getattr(self, k) for k in _STATE_ARRAYS)
-        geom = (lay.cp, lay.fp, lay.vstart, lay.vn, self._groups)
-        net = (lay.ep, lay.ekind, lay.node_ptr, lay.node_end)
-        wf = (lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
-        probes = (self._pr_i, self._pr_w, self._pr_par, samples, self._field_cells, fieldA, fieldQ)
+        state = K.State(*(getattr(self, k) for k in _STATE_ARRAYS))
+        geom = K.Geometry(lay.cp, lay.fp, lay.vstart, lay.vn, self._groups)
+        net = K.Network(lay.ep, lay.ekind, lay.node_ptr, lay.node_end)
+        wf = K.Waveforms(lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
+        probes = K.Probes(self._pr_i, self._pr_w, self._pr_par, samples, self._field_cells,
+                          fieldA, fieldQ)
         status = kernel(self._method.code, float(t_end), float(sample_t0), float(sample_dt),
                         int(n_samples), MAX_STEPS_PER_CALL, ctl.cfl, self.model.blood.rho,
                         state, geom, net, wf, probes, self._work, self._info)
@@ -302,7 +305,7 @@ class Simulation:
             return SimulationError(
                 f"{'stenosis' if self._is_stenosis(nd) else 'junction'} {lay.node_names[nd]!r} "
                 f"(ends {vessels}) did not converge at "
-                f"t = {t:.6g} s: residual {self._work[13][0]:.3g} after {int(info[2])} Newton "
+                f"t = {t:.6g} s: residual {self._work.newton_res[0]:.3g} after {int(info[2])} Newton "
                 "iterations. Fix: check the vessels' areas and stiffness at this node, or lower "
                 "run.cfl.", t)
         return SimulationError(f"the run exceeded {MAX_STEPS_PER_CALL} steps in one call at t = {t:.6g} s")
@@ -313,16 +316,16 @@ class Simulation:
 
     def set_wall_viscosity(self, vessel_name, Gamma):
         """Give a vessel the Kelvin-Voigt coefficient Gamma: a number [Pa s m] (uniform;
-        0 = elastic) or a callable of z; acts from the next step on."""
+        0 = elastic) or a Profile (profiles.py); acts from the next step on."""
         from .network import wall_viscosity_rows
         try:
             v = self.layout.vessel_index[vessel_name]
         except KeyError:
             raise SimulationError(f"no vessel named {vessel_name!r}") from None
-        if not callable(Gamma):
+        if not isinstance(Gamma, Profile):
             if not (np.isfinite(Gamma) and Gamma >= 0.0):
                 raise SimulationError(f"vessel {vessel_name!r}: Gamma = {Gamma!r} must be >= 0 Pa s m")
-            Gamma = (lambda g: (lambda z: np.full(np.shape(z), g)))(float(Gamma))
+            Gamma = Linear.uniform(Gamma) if Gamma > 0.0 else None
         vessel = self.model.vessel(vessel_name)
         vessel.Gamma = Gamma
         lay = self.layout

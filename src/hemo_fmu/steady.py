@@ -135,7 +135,7 @@ def _points(model: Model) -> _Points:
         z = np.concatenate([[0.0], (np.arange(n) + 0.5) * dz, [L]])
         start.append(n_pts)
         n_pts += n + 2
-        sqrt_a0 = lambda zz, f=vessel.A0: np.sqrt(f(zz))
+        sqrt_a0 = lambda zz, v=vessel: np.sqrt(v.A0_at(zz))
         parts["vessel"].append(np.full(n + 2, v))
         m, G, A0m, c0 = vessel_law(vessel, z, model.blood.rho)
         parts["beta"].append(G)
@@ -145,7 +145,7 @@ def _points(model: Model) -> _Points:
         parts["p0"].append(np.full(n + 2, vessel.p0))
         tapered = vessel.is_tapered()
         parts["dsqrt_a0"].append(_derivative(sqrt_a0, z, L) if tapered else np.zeros(n + 2))
-        parts["dbeta"].append(_derivative(vessel.beta, z, L) if tapered else np.zeros(n + 2))
+        parts["dbeta"].append(_derivative(vessel.beta_at, z, L) if tapered else np.zeros(n + 2))
         parts["kr"].append(np.full(n + 2, friction_coefficient(vessel.gamma, model.blood.mu,
                                                                model.blood.rho)))
         parts["seg_len"].append(np.concatenate([[0.5 * dz], np.full(n - 1, dz), [0.5 * dz], [0.0]]))

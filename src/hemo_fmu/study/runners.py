@@ -75,12 +75,11 @@ class ScenarioRunner(Runner):
             raise StudyError(study.base, "run.end_time", "the base scenario is a transient run of fixed length",
                              "a study samples periodic states: give the base run.period and max_cycles "
                              "instead of end_time")
-        from ..integrators import INTEGRATORS, cfl_problem
+        from ..integrators import cfl_fix, cfl_problem
         ctl = self.model.run
         problem = cfl_problem(ctl.integrator, ctl.cfl)
         if problem:
-            lim = INTEGRATORS[ctl.integrator].cfl_limit
-            raise StudyError(study.source, "run.cfl", problem, f"give run.cfl <= {lim}")
+            raise StudyError(study.source, "run.cfl", problem, cfl_fix(ctl.integrator))
         if not self.model.probes:
             raise StudyError(study.base, "probes", "the base scenario has no probes",
                              "add [[probes]] where the study should measure the features")
@@ -115,6 +114,14 @@ class ScenarioRunner(Runner):
                 parts += [np.ascontiguousarray(wf.times, dtype=float).tobytes(),
                           np.ascontiguousarray(wf.values, dtype=float).tobytes()]
         return b"".join(parts)
+
+    def __getstate__(self):
+        # sent to Dask workers as data: the Model as its to_dict(), not pickled objects
+        return {**self.__dict__, "model": self.model.to_dict()}
+
+    def __setstate__(self, state):
+        from ..model import Model
+        self.__dict__.update(state, model=Model.from_dict(state["model"]))
 
     def describe(self):
         return {"kind": self.kind, "base": str(self.study.base), "model": self.model.name,
