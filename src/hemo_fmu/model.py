@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import physics
 from .profiles import Profile, profile_from_dict
 
 PROXIMAL, DISTAL = "proximal", "distal"
@@ -30,6 +31,12 @@ class Vessel:
     coefficient (None: purely elastic); ``p0`` = P_ext + P_d is the pressure at which
     A = A0.  ``A0_at(z)``, ``beta_at(z)``, ``Gamma_at(z)`` evaluate them at z [m] from
     the proximal end.
+
+    ``law`` is the tube law (physics.py): "elastic" (beta), "olufsen" (Olufsen's
+    Eh/r0 = k1 exp(k2 r0) + k3 with k1, k3 [Pa], k2 [1/m]; ``beta`` then holds the elastic
+    beta of the same rest wave speed, which the law does not use) or "power" (Nektar++'s
+    power law: c0 from beta, collapsing towards ``P_collapse`` [Pa] < p0).  A vessel with
+    the olufsen or power law is uniform (not tapered).
     """
     name: str
     length: float
@@ -39,6 +46,11 @@ class Vessel:
     gamma: float = 2.0
     p0: float = 0.0
     Gamma: Profile | None = None
+    law: str = "elastic"
+    k1: float = physics.OLUFSEN_K1
+    k2: float = physics.OLUFSEN_K2
+    k3: float = physics.OLUFSEN_K3
+    P_collapse: float = physics.POWER_P_COLLAPSE
 
     def A0_at(self, z):
         return self.A0.at(_fraction(z, self.length))
@@ -60,14 +72,20 @@ class Vessel:
     def to_dict(self) -> dict:
         return {"name": self.name, "length": self.length, "n_cells": self.n_cells,
                 "A0": self.A0.to_dict(), "beta": self.beta.to_dict(), "gamma": self.gamma,
-                "p0": self.p0, "Gamma": None if self.Gamma is None else self.Gamma.to_dict()}
+                "p0": self.p0, "Gamma": None if self.Gamma is None else self.Gamma.to_dict(),
+                "law": self.law, "k1": self.k1, "k2": self.k2, "k3": self.k3,
+                "P_collapse": self.P_collapse}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Vessel":
         return cls(name=d["name"], length=d["length"], n_cells=d["n_cells"],
                    A0=profile_from_dict(d["A0"]), beta=profile_from_dict(d["beta"]),
                    gamma=d["gamma"], p0=d["p0"],
-                   Gamma=None if d["Gamma"] is None else profile_from_dict(d["Gamma"]))
+                   Gamma=None if d["Gamma"] is None else profile_from_dict(d["Gamma"]),
+                   **{k: d[k] for k in _LAW_KEYS if k in d})
+
+
+_LAW_KEYS = ("law", "k1", "k2", "k3", "P_collapse")
 
 
 def _fraction(z, length):

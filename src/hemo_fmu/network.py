@@ -59,15 +59,8 @@ class Layout:
 
 def vessel_law(vessel, z, rho):
     """(m, G, A0^m, c0) of a vessel's tube law at the points z (physics.law_parameters)."""
-    law = getattr(vessel, "law", "elastic")
-    A0 = vessel.A0_at(z)
-    beta = vessel.beta_at(z) if law != "olufsen" else np.zeros_like(A0)
-    extra = {}
-    if law == "olufsen":
-        extra = {k: getattr(vessel, k) for k in ("k1", "k2", "k3")}
-    elif law == "power":
-        extra = {"P_collapse": vessel.P_collapse}
-    return law_parameters(law, A0, beta, rho, p0=vessel.p0, **extra)
+    return law_parameters(vessel.law, vessel.A0_at(z), vessel.beta_at(z), rho, p0=vessel.p0,
+                          k1=vessel.k1, k2=vessel.k2, k3=vessel.k3, P_collapse=vessel.P_collapse)
 
 
 def _vessel_params(vessel, blood):
@@ -78,7 +71,7 @@ def _vessel_params(vessel, blood):
     zf = np.linspace(0.0, vessel.length, n + 1)
     zc = 0.5 * (zf[1:] + zf[:-1])
     rho = blood.rho
-    law = getattr(vessel, "law", "elastic")
+    law = vessel.law
     if law != "elastic" and vessel.is_tapered():
         raise SimulationError(
             f"vessel {vessel.name!r}: a tapered vessel with the {law!r} tube law is not "

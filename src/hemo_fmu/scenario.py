@@ -16,7 +16,8 @@ import numpy as np
 from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls,
                     Stenosis, Vessel, Waveform)
-from .physics import characteristic_impedance
+from .physics import (OLUFSEN_K1, OLUFSEN_K2, OLUFSEN_K3, POWER_P_COLLAPSE, TUBE_LAWS,
+                      characteristic_impedance, olufsen_stiffness)
 from .profiles import Linear, RadiusArea, WallStiffness, WallViscosity
 from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, cfl_fix, cfl_problem
 from .steady import INITIAL_STATES
@@ -29,7 +30,8 @@ _VESSEL_KEYS = {"name", "length", "A0", "radius", "A0_proximal", "A0_distal", "r
                 "radius_distal", "beta", "beta_proximal", "beta_distal", "E", "E_proximal",
                 "E_distal", "h", "h_proximal", "h_distal", "nu", "gamma", "cells", "cell_size",
                 "P_ext", "P_d", "A_d", "description", "start_node", "end_node",
-                "Gamma", "Gamma_proximal", "Gamma_distal", "phi", "phi_proximal", "phi_distal"}
+                "Gamma", "Gamma_proximal", "Gamma_distal", "phi", "phi_proximal", "phi_distal",
+                "law", "k1", "k2", "k3", "P_collapse"}
 _PORT_KEYS = {"name", "at", "type", "waveform", "value", "R", "P_src", "valve", "open", "Rt",
               "R1", "R2", "R_total", "C", "P_out", "P_C0", "external", "description"}
 _WAVEFORM_KEYS = {"file", "kind", "amplitude", "duration", "period", "scale", "constant", "lookup"}
@@ -118,20 +120,18 @@ def _read_vessel(source, table, k, blood):
         A0 = RadiusArea(Linear(*radii))
     else:
         r.fail("A0", "missing", "give A0 [m^2] or radius [m] (or their _proximal/_distal pairs)")
-    betas = _pair(r, "beta", unit="Pa/m")
-    if betas:
-        if r.has("E") or (r.has("h") and not _pair_given(r, "phi")):
-            r.fail("beta", "beta and E/h both given", "give beta [Pa/m] or the wall (E [Pa], h [m], nu)")
-        beta = Linear(*betas)
+    law = r.string("law", default="elastic", choices=TUBE_LAWS)
+    _check_law_keys(r, law)
+    if law == "olufsen":
+        k1 = r.number("k1", default=OLUFSEN_K1, unit="Pa")
+        k2 = r.number("k2", default=OLUFSEN_K2, unit="1/m")
+        k3 = r.number("k3", default=OLUFSEN_K3, unit="Pa")
+        beta = _olufsen_equivalent_beta(r, A0, k1, k2, k3, blood)
     else:
-        Es = _pair(r, "E", unit="Pa")
-        hs = _pair(r, "h", unit="m")
-        if not Es or not hs:
-            r.fail("beta", "missing", "give beta [Pa/m], or E [Pa] and h [m] (nu defaults to 0.5)")
-        nu = r.number("nu", default=0.5)
-        if not 0.0 <= nu < 1.0:
-            r.fail("nu", f"{nu} is outside [0, 1)", "give a Poisson ratio in [0, 1), usually 0.5")
-        beta = WallStiffness(E=Linear(*Es), h=Linear(*hs), A0=A0, nu=nu)
+        k1, k2, k3 = OLUFSEN_K1, OLUFSEN_K2, OLUFSEN_K3
+        beta = _stiffness(r, A0)
+    if law != "elastic":
+        _check_uniform(r, law, A0, beta)
     if r.has("cells") and r.has("cell_size"):
         r.fail("cells", "cells and cell_size both given", "give the cell count or the cell size, not both")
     if r.has("cells"):
@@ -143,8 +143,80 @@ def _read_vessel(source, table, k, blood):
         n = max(2, int(round(length / dz)))
     gamma = r.number("gamma", default=2.0, nonnegative=True)
     p0 = r.number("P_ext", default=0.0, unit="Pa") + r.number("P_d", default=0.0, unit="Pa")
+    P_collapse = r.number("P_collapse", default=POWER_P_COLLAPSE, unit="Pa")
+    if law == "power" and not P_collapse < p0:
+        r.fail("P_collapse", f"{P_collapse:g} Pa is not below P_ext + P_d = {p0:g} Pa (the "
+               "pressure at the reference area)", "give a collapse pressure below P_ext + P_d "
+               f"(Nektar++'s default is {POWER_P_COLLAPSE:.6g} Pa = -10 mmHg)")
     return Vessel(name=name, length=length, n_cells=n, A0=A0, beta=beta, gamma=gamma, p0=p0,
-                  Gamma=_wall_viscosity(r))
+                  Gamma=_wall_viscosity(r), law=law, k1=k1, k2=k2, k3=k3, P_collapse=P_collapse)
+
+
+def _stiffness(r, A0):
+    """The elastic stiffness beta [Pa/m]: beta directly, or the wall E, h, nu."""
+    betas = _pair(r, "beta", unit="Pa/m")
+    if betas:
+        if r.has("E") or (r.has("h") and not _pair_given(r, "phi")):
+            r.fail("beta", "beta and E/h both given", "give beta [Pa/m] or the wall (E [Pa], h [m], nu)")
+        return Linear(*betas)
+    Es = _pair(r, "E", unit="Pa")
+    hs = _pair(r, "h", unit="m")
+    if not Es or not hs:
+        r.fail("beta", "missing", "give beta [Pa/m], or E [Pa] and h [m] (nu defaults to 0.5)")
+    nu = r.number("nu", default=0.5)
+    if not 0.0 <= nu < 1.0:
+        r.fail("nu", f"{nu} is outside [0, 1)", "give a Poisson ratio in [0, 1), usually 0.5")
+    return WallStiffness(E=Linear(*Es), h=Linear(*hs), A0=A0, nu=nu)
+
+
+def _check_law_keys(r, law):
+    """Each law's own keys only: k1..k3 belong to olufsen, P_collapse to power, and the
+    olufsen law's stiffness is its k's, not beta or the wall E/nu."""
+    for key in ("k1", "k2", "k3"):
+        if r.has(key) and law != "olufsen":
+            r.fail(key, f"given with law = {law!r} (Olufsen's stiffness constant)",
+                   f"set law = \"olufsen\", or remove {key}")
+    if r.has("P_collapse") and law != "power":
+        r.fail("P_collapse", f"given with law = {law!r} (the power law's collapse pressure)",
+               "set law = \"power\", or remove P_collapse")
+    if law == "olufsen":
+        for key in ("beta", "beta_proximal", "beta_distal", "E", "E_proximal", "E_distal",
+                    "nu"):
+            if r.has(key):
+                r.fail(key, "given with law = \"olufsen\" (its stiffness is "
+                       "Eh/r0 = k1 exp(k2 r0) + k3)", f"remove {key}, or set law = \"elastic\"")
+        if _pair_given(r, "h") and not _pair_given(r, "phi"):
+            r.fail("h", "given with law = \"olufsen\" (its stiffness is Eh/r0 = k1 exp(k2 r0) "
+                   "+ k3)", "remove h (it is needed only with phi), or set law = \"elastic\"")
+
+
+def _olufsen_equivalent_beta(r, A0, k1, k2, k3, blood):
+    """The elastic beta [Pa/m] with the olufsen law's rest wave speed (the law itself does
+    not use beta; studies and FMU parameters that scale beta leave an olufsen vessel as it
+    is), after checking that the k's give a positive stiffness."""
+    a0 = float(A0.at(np.array([0.0]))[0])
+    eh_r0 = float(olufsen_stiffness(math.sqrt(a0 / math.pi), k1, k2, k3))
+    if not eh_r0 > 0.0:
+        r.fail("k1", f"Olufsen's stiffness Eh/r0 = k1 exp(k2 r0) + k3 = {eh_r0:.4g} Pa is not "
+               "positive at this radius", "give k1, k3 [Pa] and k2 [1/m] with a positive "
+               f"stiffness (Olufsen's: k1 = {OLUFSEN_K1:g}, k2 = {OLUFSEN_K2:g}, k3 = {OLUFSEN_K3:g})")
+    c0_sq = 2.0 / 3.0 * eh_r0 / blood.rho
+    return Linear.uniform(2.0 * blood.rho * c0_sq / math.sqrt(a0))
+
+
+def _check_uniform(r, law, A0, beta):
+    """A vessel with the olufsen or power law is uniform: the well-balanced taper source is
+    written for the elastic law."""
+    fix = ("give one A0/radius and stiffness (a uniform vessel), split the taper into "
+           "uniform vessels, or use law = \"elastic\"")
+    if not A0.is_uniform():
+        key = next(k for k in ("A0_proximal", "radius_proximal", "A0_distal", "radius_distal")
+                   if r.has(k))
+        r.fail(key, f"a tapered vessel with law = {law!r} is not supported", fix)
+    if not beta.is_uniform():
+        key = next(k for k in ("beta_proximal", "beta_distal", "E_proximal", "E_distal",
+                               "h_proximal", "h_distal") if r.has(k))
+        r.fail(key, f"a tapered wall with law = {law!r} is not supported", fix)
 
 
 def _pair_given(r, key):
