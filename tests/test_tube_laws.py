@@ -19,6 +19,7 @@ from scipy.integrate import quad
 
 from hemo_fmu import physics, ports
 from hemo_fmu.errors import ScenarioError
+from hemo_fmu.profiles import Linear
 from hemo_fmu.scenario import model_from_dict
 
 RHO = 1060.0
@@ -196,3 +197,16 @@ def test_scenario_errors_name_the_field(vessel, field):
         model_from_dict(data, "<test>", None)
     assert err.value.field.endswith(field), str(err.value)
     assert "Fix:" in str(err.value)
+
+
+def test_a_tapered_vessel_of_another_law_is_refused_before_the_run():
+    """The well-balanced taper source is the elastic law's: a model built in Python with a
+    tapered olufsen vessel gets a named error at layout, not a drifting rest state."""
+    from hemo_fmu import Simulation, SimulationError
+    data = _scenario(beta=4e6)
+    model = model_from_dict(data, "<test>", None)
+    v = model.vessels[0]
+    v.A0 = Linear(3e-5, 2e-5)
+    v.law = "olufsen"
+    with pytest.raises(SimulationError, match="tapered.*olufsen.*Fix:"):
+        Simulation(model)
