@@ -17,7 +17,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.integrate import quad
 
-from hemo_fmu import physics, ports
+from hemo_fmu import Simulation, SimulationError, physics, ports
 from hemo_fmu.errors import ScenarioError
 from hemo_fmu.profiles import Linear
 from hemo_fmu.scenario import model_from_dict
@@ -202,7 +202,7 @@ def test_scenario_errors_name_the_field(vessel, field):
 def test_a_tapered_vessel_of_another_law_is_refused_before_the_run():
     """The well-balanced taper source is the elastic law's: a model built in Python with a
     tapered olufsen vessel gets a named error at layout, not a drifting rest state."""
-    from hemo_fmu import Simulation, SimulationError
+
     data = _scenario(beta=4e6)
     model = model_from_dict(data, "<test>", None)
     v = model.vessels[0]
@@ -210,3 +210,53 @@ def test_a_tapered_vessel_of_another_law_is_refused_before_the_run():
     v.law = "olufsen"
     with pytest.raises(SimulationError, match="tapered.*olufsen.*Fix:"):
         Simulation(model)
+
+
+# ------------------------------------------------------------------ the steady mean state
+def _written_cell_pressures(sim):
+    """Each cell's pressure from its vessel's law as written (elastic, Olufsen, Nektar++)."""
+    P = np.empty(sim.layout.n_cells)
+    for v in sim.model.vessels:
+        cells = sim.layout.cells_of(v.name)
+        A, A0 = sim.A[cells], float(v.A0_at(np.array([0.0]))[0])
+        beta = float(v.beta_at(np.array([0.0]))[0])
+        if v.law == "olufsen":
+            eh_r0 = v.k1 * math.exp(v.k2 * math.sqrt(A0 / math.pi)) + v.k3
+            P[cells] = v.p0 + 4.0 / 3.0 * eh_r0 * (1.0 - np.sqrt(A0 / A))
+        elif v.law == "power":
+            c0_sq = beta * math.sqrt(A0) / (2.0 * RHO)
+            b = 2.0 * RHO * c0_sq / (v.p0 - v.P_collapse)
+            P[cells] = v.p0 + 2.0 * RHO * c0_sq / b * ((A / A0) ** (b / 2.0) - 1.0)
+        else:
+            P[cells] = v.p0 + beta * (np.sqrt(A) - math.sqrt(A0))
+    return P
+
+
+def test_solver_stays_at_the_mixed_law_mean_state_under_constant_inflow():
+    """The steady mean state of an elastic parent with an olufsen and a power-law daughter
+    (laws in the steady solve's inverse tube law and wave speeds) is where the solver stays
+    under a constant inflow (bounds as for the elastic networks in test_steady_start.py)."""
+    mmHg = 133.322387415
+    vessels = [dict(name="parent", length=0.2, radius=6e-3, beta=1.25e6, cell_size=1e-3),
+               dict(name="olu", length=0.15, radius=4e-3, law="olufsen", cell_size=1e-3),
+               dict(name="pow", length=0.15, radius=4.5e-3, beta=2e6, law="power",
+                    P_collapse=-1500.0, cell_size=1e-3)]
+    ports = [dict(name="inlet", at="parent:proximal", type="flow", waveform=dict(constant=2e-5)),
+             dict(name="out_olu", at="olu:distal", type="windkessel", R2=1.5e9, C=4e-10),
+             dict(name="out_pow", at="pow:distal", type="windkessel", R2=2.0e9, C=3e-10)]
+    model = model_from_dict(dict(
+        scenario=dict(name="mixed"), blood=dict(rho=RHO, mu=4e-3),
+        run=dict(period=1.0, initial="mean"), vessels=vessels, ports=ports,
+        junctions=[dict(name="split", ends=["parent:distal", "olu:proximal", "pow:proximal"])]),
+        "<test>", None)
+    sim = Simulation(model)
+    st = sim.steady
+    assert st.Q_vessel[0] == pytest.approx(st.Q_vessel[1] + st.Q_vessel[2], rel=1e-12)
+    assert np.all(st.A[sim.layout.cells_of("pow")] > 0)
+    sim.advance(0.5)
+    P_half = _written_cell_pressures(sim)
+    sim.advance(1.0)
+    P = _written_cell_pressures(sim)
+    assert np.max(np.abs(P - st.P)) / mmHg < 3e-3
+    assert np.max(np.abs(sim.Q - st.Q)) / st.Q_vessel[0] < 5e-4
+    assert np.max(np.abs(P - P_half)) / mmHg < 1e-6
