@@ -48,7 +48,6 @@ import copy
 import fnmatch
 import math
 
-import numpy as np
 
 from ..profiles import Linear
 from .spec import HEART_PREFIX, ParameterError, StudyError
