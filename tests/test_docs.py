@@ -1,0 +1,39 @@
+"""docs/method.md maps each equation to the one function that implements it: every name it
+gives must exist in the package (a renamed or removed function makes the map wrong)."""
+from __future__ import annotations
+
+import importlib
+import re
+from pathlib import Path
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "method.md"
+_NAME = re.compile(r"`((?:[a-z_]+\.)+[A-Za-z_][A-Za-z0-9_]*)`")
+
+
+def _names():
+    return sorted(set(_NAME.findall(DOC.read_text())))
+
+
+def _resolve(dotted):
+    parts = dotted.split(".")
+    for k in range(len(parts) - 1, 0, -1):
+        try:
+            obj = importlib.import_module("hemo_fmu." + ".".join(parts[:k]))
+        except ModuleNotFoundError:
+            continue
+        for attr in parts[k:]:
+            obj = getattr(obj, attr)
+        return obj
+    raise ModuleNotFoundError(dotted)
+
+
+def test_every_function_the_method_map_names_exists():
+    names = _names()
+    assert len(names) > 40  # the map is the whole method, not a few lines
+    missing = []
+    for name in names:
+        try:
+            _resolve(name)
+        except (ModuleNotFoundError, AttributeError):
+            missing.append(name)
+    assert not missing, f"docs/method.md names what the package does not have: {missing}"
