@@ -22,7 +22,7 @@ _spec.loader.exec_module(import_graph)
 
 # physics -> ports/junctions/stenosis -> kernel -> network -> simulation, with the plain model
 CORE = {"physics", "ports", "junctions", "stenosis", "kernel", "network", "simulation", "steady",
-        "model", "profiles", "units", "integrators", "errors"}
+        "model", "profiles", "units", "rows", "integrators", "errors"}
 CLI = "hemo_fmu.cli"
 
 

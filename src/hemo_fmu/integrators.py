@@ -21,6 +21,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .rows import INT_AB2, INT_HANCOCK
+
 
 @dataclass(frozen=True)
 class Integrator:
@@ -31,11 +33,11 @@ class Integrator:
     summary: str
 
 
-# The kernel's codes are repeated here as plain ints so that reading a scenario does
-# not import numba; tests/verification checks that they match kernel.INT_*.
+# The kernel's codes come from rows.py, which imports no numba (reading a scenario does not
+# compile anything).
 INTEGRATORS = {
-    "hancock": Integrator("hancock", 1, 0.9, 0.9, "MUSCL-Hancock predictor-corrector"),
-    "ab2": Integrator("ab2", 0, 0.25, 0.25, "Adams-Bashforth 2 (Heun start)"),
+    "hancock": Integrator("hancock", INT_HANCOCK, 0.9, 0.9, "MUSCL-Hancock predictor-corrector"),
+    "ab2": Integrator("ab2", INT_AB2, 0.25, 0.25, "Adams-Bashforth 2 (Heun start)"),
 }
 DEFAULT_INTEGRATOR = "hancock"
 

@@ -28,10 +28,9 @@ import math
 import numba
 
 from .physics import end_state, outward_flow
-from .ports import E_BETA, E_M, E_P0, E_SQRTA0, E_STEN
+from .rows import OK, ERR_JUNCTION, E_BETA, E_M, E_P0, E_SQRTA0, E_STEN
 from . import stenosis as _stenosis
 
-OK, ERR_JUNCTION = 0, 3
 MAX_IT = 40
 RTOL = 1e-12
 

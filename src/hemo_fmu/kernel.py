@@ -32,30 +32,18 @@ from .physics import area_power, invariant_factor, pressure, pressure_flux, wave
 from . import ports as _ports
 from . import junctions as _junctions
 
-# Rows of the per-cell parameter array ``cp``.
-# C_BETA, C_SQRTA0: the tube law's stiffness G and A0^m (beta and sqrt(A0) for the elastic
-# law; physics.py); C_M: its exponent m (0.5 elastic, -0.5 Olufsen, the power law's m);
-# C_C0: the wave speed at rest.  A vessel has one law: m is uniform along it.
-(C_BETA, C_SQRTA0, C_A0, C_P0, C_KR, C_DZ, C_DBETA, C_DSQRTA0, C_BAL, C_C0, C_TAPER,
- C_VISC, C_M) = range(13)
-N_CELL_PARAMS = 13
-# Rows of the per-face parameter array ``fp``.
-# F_BETA: the tube law's stiffness G at the face (beta for the elastic law)
-# F_VISC: Gamma / A0 at the face [Pa s m^-1] (Kelvin-Voigt wall; 0 for an elastic wall)
-F_BETA, F_A0, F_VISC = range(3)
-N_FACE_PARAMS = 3
-
-# Status codes returned by ``advance``.
-OK, ERR_NONFINITE, ERR_SUPERSONIC, ERR_JUNCTION, ERR_PORT, ERR_MAXSTEPS = range(6)
+# The rows of the arrays and the status codes (rows.py; re-exported: K.C_BETA, K.OK, ...)
+from .rows import (  # noqa: F401
+    CLK_DT1, CLK_DT_PREV, CLK_STARTED, CLK_STEPS, CLK_T, C_A0, C_BAL, C_BETA, C_C0, C_DBETA,
+    C_DSQRTA0, C_DZ, C_KR, C_M, C_P0, C_SQRTA0, C_TAPER, C_VISC, ERR_JUNCTION, ERR_MAXSTEPS,
+    ERR_NONFINITE, ERR_PORT, ERR_SUPERSONIC, F_A0, F_BETA, F_VISC, INT_AB2, INT_HANCOCK,
+    N_CELL_PARAMS, N_CLOCK, N_FACE_PARAMS, OK)
 
 # The kernel's contract: its arrays come as a few named tuples, one per role (numba
 # compiles a namedtuple's fields as attributes: no magic indices, no 30-argument calls).
 # What evolves (``get_state`` copies these and the port inputs, nothing else):
 State = namedtuple("State", ["A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock",
                              "vol", "pstate"])
-# Entries of ``State.clock``
-CLK_T, CLK_DT_PREV, CLK_STEPS, CLK_STARTED, CLK_DT1 = range(5)
-N_CLOCK = 5
 # Fixed by the layout (network.py): per-cell and per-face parameters, the vessels' cell
 # ranges, and the contiguous vessel groups that threads share out
 Geometry = namedtuple("Geometry", ["cp", "fp", "vstart", "vn", "groups"])
@@ -954,8 +942,6 @@ def _extrapolated_end_flows(UbQ, UbQ_prev, dt_prev, ahead, out):
 
 
 # ---------------------------------------------------------------- the time loop
-# Integrator codes (hemo_fmu.integrators maps names and CFL limits to them).
-INT_AB2, INT_HANCOCK = 0, 1
 
 
 @numba.njit(cache=True, inline="always")

@@ -33,36 +33,17 @@ from .physics import (area_from_invariants, area_from_pressure, area_from_wave_s
                       invariant_factor, outward_flow, pressure, pressure_slope,
                       speed_power)
 
-# Port kinds (``ekind``)
-K_JUNCTION, K_FLOW, K_PRESSURE, K_REFLECTIVE, K_THEVENIN, K_WINDKESSEL = range(6)
-KIND_NAMES = {"flow": K_FLOW, "pressure": K_PRESSURE, "reflective": K_REFLECTIVE,
-              "thevenin": K_THEVENIN, "windkessel": K_WINDKESSEL}
-
-# Rows of the per-end array ``ep``: first what the layout fixes (the end's tube law, the
-# reflection coefficient, the valve, the waveform index, the stenosis flag), then the port
-# inputs, rows ``PORT_INPUTS``: what the outside sets between kernel calls (an FMU's
-# inputs and tunable parameters, a study); they belong to the state (Simulation.get_state).
-# The tube law: E_BETA, E_SQRTA0 its stiffness G and A0^m (beta and sqrt(A0) for the
-# elastic law), E_M its exponent m (physics.py), E_C0 the wave speed at rest.
-(E_BETA, E_SQRTA0, E_A0, E_P0, E_C0, E_M, E_RT, E_VALVE, E_WF, E_STEN,
- E_R, E_PS, E_R2, E_C, E_POUT, E_OPEN, E_VALUE, E_STEN_RV, E_STEN_RT) = range(19)
-N_END_PARAMS = 19
-PORT_INPUTS = slice(E_R, E_STEN_RT + 1)
-# E_STEN = 1 on the upstream end of a stenosis node (stenosis.py), whose Young-Tsai
-# coefficients sit beside it: E_STEN_RV [Pa s m^-3] and E_STEN_RT [Pa s^2 m^-6]
-# Rows of the per-end dynamic port state ``pstate``
-S_PC, S_QPREV, S_VOUT = range(3)
-N_PORT_STATE = 3
-
-# Waveform kinds
-WF_TABLE, WF_HALF_SINE, WF_CONSTANT = range(3)
-# Columns of ``wf_par``
-WP_PERIOD, WP_SCALE, WP_AMPLITUDE, WP_DURATION = range(4)
+# The rows of the per-end arrays, port kinds, waveform columns (rows.py; re-exported)
+from .rows import (  # noqa: F401
+    E_A0, E_BETA, E_C, E_C0, E_M, E_OPEN, E_P0, E_POUT, E_PS, E_R, E_R2, E_RT, E_SQRTA0,
+    E_STEN, E_STEN_RT, E_STEN_RV, E_VALUE, E_VALVE, E_WF, KIND_NAMES, K_FLOW, K_JUNCTION,
+    K_PRESSURE, K_REFLECTIVE, K_THEVENIN, K_WINDKESSEL, N_END_PARAMS, N_PORT_STATE,
+    PORT_INPUTS, S_PC, S_QPREV, S_VOUT, WF_CONSTANT, WF_HALF_SINE, WF_TABLE, WP_AMPLITUDE,
+    WP_DURATION, WP_PERIOD, WP_SCALE, OK, ERR_PORT)
 
 NEWTON_MAX_IT = 50
 NEWTON_RTOL = 1e-13
 
-OK, ERR_PORT = 0, 4
 
 
 @numba.njit(cache=True)

@@ -26,10 +26,9 @@ import numba
 import numpy as np
 
 from .physics import end_state, outward_flow
-from .ports import E_BETA, E_M, E_P0, E_SQRTA0, E_STEN_RT, E_STEN_RV
+from .rows import OK, ERR_JUNCTION, E_BETA, E_M, E_P0, E_SQRTA0, E_STEN_RT, E_STEN_RV
 
 KT_DEFAULT = 1.52
-OK, ERR_JUNCTION = 0, 3
 MAX_IT = 40
 RTOL = 1e-12
 
