@@ -79,7 +79,7 @@ position = 0.04
 
 def test_tree_fmu_with_mixed_tube_laws_steps_like_the_model(tmp_path):
     from hemo_fmu.fmu import build_fmu
-    from hemo_fmu.fmu.host import FmuInstance
+    from support.fmu_host import FmuInstance
 
     path = tmp_path / "mixed_laws.toml"
     path.write_text(SCENARIO)
