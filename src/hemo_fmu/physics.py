@@ -231,12 +231,11 @@ def law_parameters(law, A0, beta, rho, p0=0.0, k1=OLUFSEN_K1, k2=OLUFSEN_K2, k3=
     raise ValueError(f"unknown tube law {law!r}: use one of {', '.join(TUBE_LAWS)}")
 
 
-def characteristic_impedance(A0, beta, rho, c0=None):
-    """rho c0 / A0 [Pa s m^-3]: the resistance that absorbs an incident wave (c0 the
-    elastic law's from beta unless the vessel's law gives it)."""
-    if c0 is None:
-        c0 = math.sqrt(beta * math.sqrt(A0) / (2.0 * rho))
-    return rho * c0 / A0
+def characteristic_impedance(A0, beta, rho):
+    """rho c0 / A0 [Pa s m^-3]: the resistance that absorbs an incident wave (c0 from beta:
+    the elastic and power laws' rest wave speed, and an olufsen vessel's beta is the elastic
+    one of its rest wave speed)."""
+    return rho * math.sqrt(beta * math.sqrt(A0) / (2.0 * rho)) / A0
 
 
 def beta_from_wall(E, h, A0, nu=0.5):
