@@ -162,7 +162,7 @@ def _rusanov_face(aL, qL, aR, qR, beta, rho, m):
 def _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, m):
     """Rusanov flux of each interior face of one vessel, with its spectral radius (LAM) and
     subsonic margin (SUB); no reductions and unsigned indices, so the loop vectorises.
-    ``m``: the vessel's tube-law exponent (see _law_face_fluxes)."""
+    ``m``: the vessel's tube-law exponent (see _other_law_fluxes)."""
     su, fu, one = _U(s), _U(f0), _U(1)
     for j in range(_U(n) - one):
         iL = su + j
@@ -178,23 +178,26 @@ def _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LA
         SUB[f] = margin
 
 
-@numba.njit(cache=True, inline="always")
-def _law_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, m):
-    """_face_fluxes with the elastic law's m = 1/2 as a constant (inlined: square roots, the
-    hot path as fast as before the tube-law family), or another law's m (powers) in an
-    ordinary call: compiled once, so the other laws cost little compile time."""
-    if m == 0.5:
-        _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, 0.5)
-    else:
-        _face_fluxes_other_law(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM,
-                               SUB, m)
-
-
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _face_fluxes_other_law(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM,
-                           SUB, m):
-    """_face_fluxes of a vessel whose law is not the elastic one (see _law_face_fluxes)."""
-    _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, m)
+def _other_law_fluxes(hancock, A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
+                      rho, dt, FA, FQ, LAM, SUB, m):
+    """The interior face fluxes of a vessel whose tube law is not the elastic one (exponent
+    m, powers), with the Hancock predictor first when ``hancock`` (hA, hQ are then its
+    output; otherwise unused).
+
+    An elastic vessel's loops are inlined into the time loop with m = 1/2 as a constant
+    (square roots: the hot path as fast as before the tube-law family); these are one
+    ordinary call, compiled once, so the other laws add little compile time.  Such a
+    vessel is uniform (the scenario refuses a tapered one).
+    """
+    if hancock:
+        half_dt = 0.5 * dt
+        _uniform_predictor(A, Q, cp[C_KR], beta_f[f0] * (0.5 / rho), half_dt * (1.0 / cp[C_DZ, s]),
+                           half_dt, _U(s), n, slopeA, slopeQ, hA, hQ, m)
+        _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
+                             FA, FQ, LAM, SUB, m)
+    else:
+        _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, m)
 
 
 @numba.njit(cache=True, inline="always")
@@ -313,8 +316,12 @@ def spatial_fluxes(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
         FQ[f0] = _momentum_flux(UbA[e0], UbQ[e0], beta_f[f0], rho, m)
         FA[f0 + n] = UbQ[e0 + 1]
         FQ[f0 + n] = _momentum_flux(UbA[e0 + 1], UbQ[e0 + 1], beta_f[f0 + n], rho, m)
-        _law_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB,
-                         m)
+        if m == 0.5:  # the elastic law: m a constant (see _other_law_fluxes)
+            _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB,
+                         0.5)
+        else:
+            _other_law_fluxes(False, A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, dev,
+                              dev, rho, 0.0, FA, FQ, LAM, SUB, m)
         lam_max = _face_health(f0, n, LAM, SUB)
         if lam_max < 0.0:
             _locate_bad_cell(A, Q, cp, rho, info)
@@ -478,24 +485,18 @@ def _hancock_half_step(A, Q, cp, beta_f, a0_f, s, n, f0, rho, dt, dev, slopeA, s
     the cell evaluated with its own reconstructed edge states.  In a uniform vessel the
     flux difference is taken through the Jacobian at the cell centre, J(U_i) (U^+ - U^-)
     with dF2/dA = c^2 - u^2 and dF2/dQ = 2u (second order like the exact difference, at
-    one division and one square root per cell instead of three and two; c^2 from the
-    vessel's tube law, with the elastic m = 1/2 as a constant).  A tapered (elastic)
+    one division and one square root per cell instead of three and two).  A tapered
     vessel keeps the exact difference: at rest it cancels the taper source, so the step
-    stays well balanced.
+    stays well balanced.  The elastic law's (other laws: _other_law_fluxes).
     """
     inv_dz = 1.0 / cp[C_DZ, s]
     half_dt = 0.5 * dt
     kr = cp[C_KR]
     su, fu, one = _U(s), _U(f0), _U(1)
     if cp[C_TAPER, s] == 0.0:
-        k2 = beta_f[f0] * (0.5 / rho)  # c^2 = k2 A^m
-        m = cp[C_M, s]
-        if m == 0.5:  # constant m: inlined square roots (see _law_face_fluxes)
-            _uniform_predictor(A, Q, kr, k2, half_dt * inv_dz, half_dt, su, n, slopeA, slopeQ,
-                               hA, hQ, 0.5)
-        else:
-            _uniform_predictor_other_law(A, Q, kr, k2, half_dt * inv_dz, half_dt, su, n, slopeA,
-                                         slopeQ, hA, hQ, m)
+        k2 = beta_f[f0] * (0.5 / rho)  # c^2 = k2 sqrt(A)
+        _uniform_predictor(A, Q, kr, k2, half_dt * inv_dz, half_dt, su, n, slopeA, slopeQ,
+                           hA, hQ, 0.5)
         return
     inv_rho = 1.0 / rho
     for j in range(_U(n)):
@@ -524,11 +525,6 @@ def _uniform_predictor(A, Q, kr, k2, h, half_dt, su, n, slopeA, slopeQ, hA, hQ, 
         hQ[i] = -h * ((c2 - u * u) * slopeA[i] + 2.0 * u * slopeQ[i]) - half_dt * kr[i] * u
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _uniform_predictor_other_law(A, Q, kr, k2, h, half_dt, su, n, slopeA, slopeQ, hA, hQ, m):
-    """_uniform_predictor of a vessel whose law is not the elastic one (compiled once)."""
-    _uniform_predictor(A, Q, kr, k2, h, half_dt, su, n, slopeA, slopeQ, hA, hQ, m)
-
 
 @numba.njit(cache=True, inline="always")
 def _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
@@ -548,14 +544,6 @@ def _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
         FQ[f] = fq
         LAM[f] = lam
         SUB[f] = margin
-
-
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _hancock_face_fluxes_other_law(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
-                                   FA, FQ, LAM, SUB, m):
-    """_hancock_face_fluxes of a vessel whose law is not the elastic one (compiled once)."""
-    _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
-                         FA, FQ, LAM, SUB, m)
 
 
 @numba.njit(cache=True, inline="always")
@@ -598,14 +586,15 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
     beta_f = fp[F_BETA]
     a0_f = fp[F_A0]
     _limited_slopes(A, Q, UbA_old, UbQ_old, a0_c, a0_f, s, n, f0, e0, dev, slopeA, slopeQ)
-    _hancock_half_step(A, Q, cp, beta_f, a0_f, s, n, f0, rho, dt, dev, slopeA, slopeQ, hA, hQ)
     m = cp[C_M, s]
-    if m == 0.5:  # the elastic law's square roots as constants (see _law_face_fluxes)
+    if m == 0.5:  # the elastic law, m a constant (see _other_law_fluxes)
+        _hancock_half_step(A, Q, cp, beta_f, a0_f, s, n, f0, rho, dt, dev, slopeA, slopeQ, hA,
+                           hQ)
         _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
                              FA, FQ, LAM, SUB, 0.5)
     else:
-        _hancock_face_fluxes_other_law(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
-                                       rho, FA, FQ, LAM, SUB, m)
+        _other_law_fluxes(True, A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
+                          rho, dt, FA, FQ, LAM, SUB, m)
     for e, f in ((e0, f0), (e0 + 1, f0 + n)):
         FA[f] = UbQ_half[e]
         FQ[f] = _momentum_flux(UbA_half[e], UbQ_half[e], beta_f[f], rho, m)
