@@ -104,7 +104,7 @@ def test_the_first_run_says_it_compiles(tmp_path, monkeypatch, capsys):
     assert "compiling the solver (first run only" in capsys.readouterr().err
     cached = tmp_path / "cache" / "some_dir"
     cached.mkdir(parents=True)
-    (cached / "kernel.advance-207.py311.nbi").write_bytes(b"")
+    (cached / "kernel.advance_hancock-1130.py311.nbi").write_bytes(b"")
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
     announce_compile()
     assert capsys.readouterr().err == ""

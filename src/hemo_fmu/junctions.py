@@ -37,8 +37,12 @@ RTOL = 1e-12
 
 @numba.njit(cache=True)
 def _end_terms(a, w, ep, e, rho):
-    """(q, H, dq/dA, dH/dA) of end e at area a (physics.end_state with the end's law)."""
-    return end_state(a, w, ep[E_BETA, e], ep[E_SQRTA0, e], ep[E_P0, e], ep[E_M, e], rho)
+    """(q, H, dq/dA, dH/dA) of end e at area a (physics.end_state with the end's law; the
+    elastic law's exponent as the constant 1/2: square roots, no division by m)."""
+    m = ep[E_M, e]
+    if m == 0.5:
+        return end_state(a, w, ep[E_BETA, e], ep[E_SQRTA0, e], ep[E_P0, e], 0.5, rho)
+    return end_state(a, w, ep[E_BETA, e], ep[E_SQRTA0, e], ep[E_P0, e], m, rho)
 
 
 @numba.njit(cache=True, inline="always")

@@ -264,6 +264,14 @@ def _ab2_update(A, Q, cp, s, n, f0, rho, FA, FQ, PhiA_prev, PhiQ_prev, dt, c1, c
         PhiQ_prev[i] = phiq
 
 
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _ab2_vessels(A, Q, cp, vstart, vn, rho, FA, FQ, PhiA_prev, PhiQ_prev, dt, c1, c2):
+    """The AB2 update of every vessel (an ordinary call: the time loop inlines little)."""
+    for v in range(vstart.shape[0]):
+        _ab2_update(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, FA, FQ, PhiA_prev,
+                    PhiQ_prev, dt, c1, c2)
+
+
 @numba.njit(cache=True)
 def _locate_bad_cell(A, Q, cp, rho, info):
     """After a failed health check: the first cell that is non-finite, collapsed or supersonic."""
@@ -282,7 +290,7 @@ def _locate_bad_cell(A, Q, cp, rho, info):
     info[1] = ERR_SUPERSONIC  # a reconstructed face state failed although no cell did
 
 
-@numba.njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
 def spatial_fluxes(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
                    dev, slopeA, slopeQ, FA, FQ, LAM, SUB, info):
     """Face fluxes of every vessel (boundary faces: the physical flux of the boundary
@@ -450,16 +458,24 @@ def _solve_boundaries(t_new, w_out, UbA, UbQ, p_cap, net, wf, rho, res, info):
 @numba.njit(cache=True)
 def _cell_speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho):
     """max(|u| + c) over one vessel's cells and its two boundary states."""
+    m = cp[C_M, s]  # one law per vessel
+    if m == 0.5:  # the elastic law: m a constant (square roots)
+        return _speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho, 0.5)
+    return _speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho, m)
+
+
+@numba.njit(cache=True, inline="always")
+def _speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho, m):
     lam = 0.0
     for i in range(s, s + n):
         a = A[i]
-        sp = abs(Q[i] / a) + wave_speed(a, cp[C_BETA, i], rho, cp[C_M, i])
+        sp = abs(Q[i] / a) + wave_speed(a, cp[C_BETA, i], rho, m)
         if not (sp <= lam):  # also catches NaN
             lam = sp
     for e in (e0, e0 + 1):
         i = s if e == e0 else s + n - 1
         a = UbA[e]
-        sp = abs(UbQ[e] / a) + wave_speed(a, cp[C_BETA, i], rho, cp[C_M, i])
+        sp = abs(UbQ[e] / a) + wave_speed(a, cp[C_BETA, i], rho, m)
         if not (sp <= lam):
             lam = sp
     return lam
@@ -596,19 +612,33 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
         lam_v[v] = _cell_speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho)
 
 
+# Each pass over the vessels is a function over a range of vessels and a threaded twin
+# that hands the vessel groups to numba's threads (the twin is an ordinary call, so the
+# serial time loop compiles no parallel code).  The Hancock pass is inlined into the
+# serial loop (as an ordinary call it cost 4 % per step on a single vessel); the
+# viscous passes, once per step and heavier, are ordinary calls.  Each vessel touches only its own cells, faces and lam_v
+# entry, so the result does not depend on how the groups are spread over threads
+# (bit-identical for any thread count).  The twins are separate functions because numba's
+# cache keys a compiled function by its code, not by its compile options.
 @numba.njit(cache=True, inline="always")
-def _hancock_vessels(groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
+def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
                      vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v):
-    """Every vessel's step; vessel groups run in parallel where the caller is parallel.
+    """The MUSCL-Hancock step of vessels v0 .. v1-1."""
+    for v in range(v0, v1):
+        _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
+                        vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB,
+                        lam_v)
 
-    Each vessel touches only its own cells and faces, so the result does not depend on
-    how the groups are spread over threads (bit-identical for any thread count).
-    """
+
+@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+def _hancock_vessels_threads(groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ,
+                             cp, fp, vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ,
+                             LAM, SUB, lam_v):
+    """_hancock_vessels with the vessel groups on numba's threads."""
     for g in numba.prange(groups.shape[0] - 1):
-        for v in range(groups[g], groups[g + 1]):
-            _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
-                            vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB,
-                            lam_v)
+        _hancock_vessels(groups[g], groups[g + 1], A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half,
+                         UbA, UbQ, cp, fp, vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ,
+                         FA, FQ, LAM, SUB, lam_v)
 
 
 @numba.njit(cache=True)
@@ -628,7 +658,7 @@ def _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
 
 
 @numba.njit(cache=True, inline="always")
-def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
+def _hancock_step(threaded, t, dt, state, geom, net, wf, rho, work, info):
     """One MUSCL-Hancock step (entered with the outgoing invariants of U^n traced over dt in
     w_out and over dt/2 in w_half).
 
@@ -661,9 +691,16 @@ def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
     if status != OK:
         return 0.0
     cp, vstart, vn = geom.cp, geom.vstart, geom.vn
-    _hancock_vessels(geom.groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
-                     geom.fp, vstart, vn, rho, dt, work.dev, work.slopeA, work.slopeQ, work.hA,
-                     work.hQ, work.FA, work.FQ, work.LAM, work.SUB, work.lam_v)
+    if threaded:
+        _hancock_vessels_threads(geom.groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA,
+                                 UbQ, cp, geom.fp, vstart, vn, rho, dt, work.dev, work.slopeA,
+                                 work.slopeQ, work.hA, work.hQ, work.FA, work.FQ, work.LAM,
+                                 work.SUB, work.lam_v)
+    else:
+        _hancock_vessels(0, vstart.shape[0], A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA,
+                         UbQ, cp, geom.fp, vstart, vn, rho, dt, work.dev, work.slopeA,
+                         work.slopeQ, work.hA, work.hQ, work.FA, work.FQ, work.LAM, work.SUB,
+                         work.lam_v)
     dt1 = _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, work.lam_v, info)
     if dt1 == 0.0:
         return 0.0
@@ -704,9 +741,8 @@ def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
         r = dt / clock[CLK_DT_PREV]
         c1 = 1.0 + 0.5 * r
         c2 = -0.5 * r
-        for v in range(vstart.shape[0]):
-            _ab2_update(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, work.FA, work.FQ,
-                        state.PhiA_prev, state.PhiQ_prev, dt, c1, c2)
+        _ab2_vessels(A, Q, cp, vstart, vn, rho, work.FA, work.FQ, state.PhiA_prev,
+                     state.PhiQ_prev, dt, c1, c2)
         for e in range(NE):
             dv = dt * (c1 * UbQ_old[e] + c2 * pstate[_ports.S_QPREV, e])
             vol[e] += dv
@@ -884,38 +920,59 @@ def _viscous_cn_vessel(v, A, Q, UbA, qb_exp, qb_imp, cp, fp, vstart, vn, rho, h,
     _back_substitute(Q, cw, dw, s, n)
 
 
-@numba.njit(cache=True, inline="always")
-def _viscous_half_steps(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho, tau,
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _viscous_half_steps(v0, v1, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho, tau,
                         ew, cw):
-    """Crank-Nicolson over tau of dQ/dt = L Q in every viscoelastic vessel (the ends'
-    flows UbQ_exp in the explicit half, UbQ_imp in the implicit one).  Vessel groups run
-    in parallel where the caller is parallel; each vessel touches only its own cells, so
-    the result is bit-identical for any thread count."""
+    """Crank-Nicolson over tau of dQ/dt = L Q in the viscoelastic vessels among v0 .. v1-1
+    (the ends' flows UbQ_exp in the explicit half, UbQ_imp in the implicit one)."""
+    for v in range(v0, v1):
+        if cp[C_VISC, vstart[v]] != 0.0:
+            _viscous_cn_vessel(v, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho,
+                               0.5 * tau, cw, ew)
+
+
+@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+def _viscous_half_steps_threads(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho,
+                                tau, ew, cw):
+    """_viscous_half_steps with the vessel groups on numba's threads."""
     for g in numba.prange(groups.shape[0] - 1):
-        for v in range(groups[g], groups[g + 1]):
-            if cp[C_VISC, vstart[v]] != 0.0:
-                _viscous_cn_vessel(v, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho,
-                                   0.5 * tau, cw, ew)
+        _viscous_half_steps(groups[g], groups[g + 1], A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp,
+                            vstart, vn, rho, tau, ew, cw)
 
 
-@numba.njit(cache=True, inline="always")
-def _viscous_explicit(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
-    """ew = h L(A) Q in every viscoelastic vessel (CNAB's explicit half, at t)."""
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _viscous_explicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
+    """ew = h L(A) Q in the viscoelastic vessels among v0 .. v1-1 (CNAB's explicit half)."""
+    for v in range(v0, v1):
+        if cp[C_VISC, vstart[v]] != 0.0:
+            for i in range(vstart[v], vstart[v] + vn[v]):
+                ew[i] = 0.0
+            _viscous_apply(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew)
+
+
+@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+def _viscous_explicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
+    """_viscous_explicit with the vessel groups on numba's threads."""
     for g in numba.prange(groups.shape[0] - 1):
-        for v in range(groups[g], groups[g + 1]):
-            if cp[C_VISC, vstart[v]] != 0.0:
-                for i in range(vstart[v], vstart[v] + vn[v]):
-                    ew[i] = 0.0
-                _viscous_apply(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew)
+        _viscous_explicit(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h,
+                          ew)
 
 
-@numba.njit(cache=True, inline="always")
-def _viscous_implicit(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw):
-    """Q <- (I - h L)^{-1} (Q + ew) in every viscoelastic vessel (CNAB's implicit half)."""
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _viscous_implicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw):
+    """Q <- (I - h L)^{-1} (Q + ew) in the viscoelastic vessels among v0 .. v1-1 (CNAB's
+    implicit half)."""
+    for v in range(v0, v1):
+        if cp[C_VISC, vstart[v]] != 0.0:
+            _viscous_solve(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw)
+
+
+@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+def _viscous_implicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw):
+    """_viscous_implicit with the vessel groups on numba's threads."""
     for g in numba.prange(groups.shape[0] - 1):
-        for v in range(groups[g], groups[g + 1]):
-            if cp[C_VISC, vstart[v]] != 0.0:
-                _viscous_solve(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw)
+        _viscous_implicit(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h,
+                          ew, cw)
 
 
 @numba.njit(cache=True)
@@ -934,8 +991,8 @@ def _extrapolated_end_flows(UbQ, UbQ_prev, dt_prev, ahead, out):
 
 
 @numba.njit(cache=True, inline="always")
-def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
-                  state, geom, net, wf, probes, work, info):
+def _advance_body(integrator, threaded, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl,
+                  rho, state, geom, net, wf, probes, work, info):
     """Advance the network from ``clock[CLK_T]`` to exactly ``t_end``.
 
     ``clock`` = [t, dt_prev, steps_taken, started, dt_courant1]; ``vol[e]`` accumulates
@@ -962,6 +1019,7 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
     A, Q, UbA, UbQ, clock, pstate = state.A, state.Q, state.UbA, state.UbQ, state.clock, state.pstate
     cp, fp, vstart, vn, groups = geom.cp, geom.fp, geom.vstart, geom.vn, geom.groups
     viscous = has_viscous_wall(cp, vstart)
+    nv = vstart.shape[0]
     pr_i, pr_w, pr_par, samples = probes.cells, probes.weights, probes.par, probes.samples
     field_cells, fieldA, fieldQ = probes.field_cells, probes.fieldA, probes.fieldQ
     aq_old = work.aq_old.reshape((-1, 2))
@@ -1005,15 +1063,24 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
             if integrator == INT_HANCOCK:  # Strang: the first half step, ends' flows at t, t + dt/2
                 _extrapolated_end_flows(UbQ, pstate[_ports.S_QPREV], clock[CLK_DT_PREV],
                                         0.5 * dt, work.qb_mid)
-                _viscous_half_steps(groups, A, Q, UbA, UbQ, work.qb_mid, cp, fp, vstart, vn, rho,
-                                    0.5 * dt, work.visc_rhs, work.visc_c)
+                if threaded:
+                    _viscous_half_steps_threads(groups, A, Q, UbA, UbQ, work.qb_mid, cp, fp,
+                                                vstart, vn, rho, 0.5 * dt, work.visc_rhs,
+                                                work.visc_c)
+                else:
+                    _viscous_half_steps(0, nv, A, Q, UbA, UbQ, work.qb_mid, cp, fp, vstart, vn,
+                                        rho, 0.5 * dt, work.visc_rhs, work.visc_c)
             else:  # CNAB: dt/2 L(A^n) Q^n, kept for the implicit half after the step
-                _viscous_explicit(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, 0.5 * dt,
-                                  work.visc_rhs)
+                if threaded:
+                    _viscous_explicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho,
+                                              0.5 * dt, work.visc_rhs)
+                else:
+                    _viscous_explicit(0, nv, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, 0.5 * dt,
+                                      work.visc_rhs)
         _outgoing_invariants(A, Q, UbA, UbQ, cp, net.ep, vstart, vn, rho, dt, work.w_out,
                              work.w_half if integrator == INT_HANCOCK else work.w_half[:0])
         if integrator == INT_HANCOCK:
-            dt1 = _hancock_step(t, dt, state, geom, net, wf, rho, work, info)
+            dt1 = _hancock_step(threaded, t, dt, state, geom, net, wf, rho, work, info)
             if dt1 == 0.0:
                 return info[1]
             clock[CLK_DT1] = dt1
@@ -1023,11 +1090,20 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
                 return status
         if viscous:  # the implicit part, with the boundary states at t + dt
             if integrator == INT_HANCOCK:  # Strang: the second half step
-                _viscous_half_steps(groups, A, Q, UbA, work.UbQ_half, UbQ, cp, fp, vstart, vn,
-                                    rho, 0.5 * dt, work.visc_rhs, work.visc_c)
+                if threaded:
+                    _viscous_half_steps_threads(groups, A, Q, UbA, work.UbQ_half, UbQ, cp, fp,
+                                                vstart, vn, rho, 0.5 * dt, work.visc_rhs,
+                                                work.visc_c)
+                else:
+                    _viscous_half_steps(0, nv, A, Q, UbA, work.UbQ_half, UbQ, cp, fp, vstart,
+                                        vn, rho, 0.5 * dt, work.visc_rhs, work.visc_c)
             else:
-                _viscous_implicit(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, 0.5 * dt,
-                                  work.visc_rhs, work.visc_c)
+                if threaded:
+                    _viscous_implicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho,
+                                              0.5 * dt, work.visc_rhs, work.visc_c)
+                else:
+                    _viscous_implicit(0, nv, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, 0.5 * dt,
+                                      work.visc_rhs, work.visc_c)
         clock[CLK_T] = t + dt
         clock[CLK_DT_PREV] = dt
         clock[CLK_STEPS] += 1.0
@@ -1048,20 +1124,48 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
     return OK
 
 
+# One compiled time loop per integrator (and per serial/threaded): ``integrator`` is a
+# constant in each, so numba prunes the other integrator's branches before typing, and a
+# run compiles only the loop it uses (the first run after install: cold compile time).
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
-def advance(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
-            state, geom, net, wf, probes, work, info):
-    """The time loop on one thread (see _advance_body)."""
-    return _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl,
-                         rho, state, geom, net, wf, probes, work, info)
-
-
-@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
-def advance_threads(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+def advance_hancock(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                     state, geom, net, wf, probes, work, info):
-    """The time loop with the vessel groups on numba's threads (compiled on first use)."""
-    return _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl,
-                         rho, state, geom, net, wf, probes, work, info)
+    """The MUSCL-Hancock time loop on one thread (see _advance_body)."""
+    return _advance_body(INT_HANCOCK, False, t_end, sample_t0, sample_dt, n_samples,
+                         max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def advance_ab2(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+                state, geom, net, wf, probes, work, info):
+    """The AB2 time loop on one thread (see _advance_body)."""
+    return _advance_body(INT_AB2, False, t_end, sample_t0, sample_dt, n_samples,
+                         max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def advance_hancock_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+                            state, geom, net, wf, probes, work, info):
+    """The MUSCL-Hancock time loop, vessel groups on numba's threads (compiled on first use)."""
+    return _advance_body(INT_HANCOCK, True, t_end, sample_t0, sample_dt, n_samples,
+                         max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+def advance_ab2_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+                        state, geom, net, wf, probes, work, info):
+    """The AB2 time loop, vessel groups on numba's threads (compiled on first use)."""
+    return _advance_body(INT_AB2, True, t_end, sample_t0, sample_dt, n_samples,
+                         max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
+
+
+_TIME_LOOPS = {(INT_HANCOCK, False): advance_hancock, (INT_AB2, False): advance_ab2,
+               (INT_HANCOCK, True): advance_hancock_threads, (INT_AB2, True): advance_ab2_threads}
+
+
+def time_loop(integrator, threaded):
+    """The compiled time loop of an integrator code (rows.INT_*), serial or threaded."""
+    return _TIME_LOOPS[integrator, bool(threaded)]
 
 
 @numba.njit(cache=True)

@@ -86,9 +86,20 @@ def _port_value(e, t, ep, wf_kind, wf_ptr, wf_t, wf_v, wf_par):
     return waveform_value(w, t, wf_kind, wf_ptr, wf_t, wf_v, wf_par)
 
 
+# The two Newton solves take the elastic law's exponent as the constant 1/2 (a branch
+# outside the loop), so that each iteration costs square roots and no division by m:
+# they run at every port end twice per step, and on a single vessel that is a tenth
+# of the step.  The results are the same to the bit (1/2 is exact).
 @numba.njit(cache=True)
 def area_for_outward_flow(q_out, w, k, a_guess, m=0.5):
     """Solve A (w - (2/m) k A^(m/2)) = q_out on the subsonic branch; -1 if impossible."""
+    if m == 0.5:
+        return _outward_flow_newton(q_out, w, k, a_guess, 0.5)
+    return _outward_flow_newton(q_out, w, k, a_guess, m)
+
+
+@numba.njit(cache=True, inline="always")
+def _outward_flow_newton(q_out, w, k, a_guess, m):
     a = a_guess
     wf = invariant_factor(m)
     for _ in range(NEWTON_MAX_IT):
@@ -112,6 +123,13 @@ def area_for_thevenin(p_src, R, w, k, beta, sqrt_a0, p0, a_guess, m=0.5):
     """Solve P(A) - R A (w - (2/m) c(A)) = p_src; f is increasing when subsonic. -1 on failure.
 
     ``beta``, ``sqrt_a0``: the law's G and A0^m (beta and sqrt(A0) for the elastic law)."""
+    if m == 0.5:
+        return _thevenin_newton(p_src, R, w, k, beta, sqrt_a0, p0, a_guess, 0.5)
+    return _thevenin_newton(p_src, R, w, k, beta, sqrt_a0, p0, a_guess, m)
+
+
+@numba.njit(cache=True, inline="always")
+def _thevenin_newton(p_src, R, w, k, beta, sqrt_a0, p0, a_guess, m):
     a = a_guess
     wf = invariant_factor(m)
     for _ in range(NEWTON_MAX_IT):

@@ -82,7 +82,7 @@ class RunResult:
 
 
 class Simulation:
-    """A network's state and the means to advance it (see kernel.advance)."""
+    """A network's state and the means to advance it (see kernel.time_loop)."""
 
     def __init__(self, model: Model, record_vessel: str | None = None):
         self.model = model
@@ -250,18 +250,17 @@ class Simulation:
         ctl = self.model.run
         if (ctl.threads, ctl.integrator, ctl.cfl) != (self._threads, self._method.name, self._cfl):
             self.check_controls()  # changed since the last call (FMU parameters, studies)
-        if self._groups.shape[0] > 2:
-            kernel = K.advance_threads
+        threaded = self._groups.shape[0] > 2
+        if threaded:
             _set_threads(self._groups.shape[0] - 1)
-        else:
-            kernel = K.advance
+        kernel = K.time_loop(self._method.code, threaded)
         state = K.State(*(getattr(self, k) for k in _STATE_ARRAYS))
         geom = K.Geometry(lay.cp, lay.fp, lay.vstart, lay.vn, self._groups)
         net = K.Network(lay.ep, lay.ekind, lay.node_ptr, lay.node_end)
         wf = K.Waveforms(lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
         probes = K.Probes(self._pr_i, self._pr_w, self._pr_par, samples, self._field_cells,
                           fieldA, fieldQ)
-        status = kernel(self._method.code, float(t_end), float(sample_t0), float(sample_dt),
+        status = kernel(float(t_end), float(sample_t0), float(sample_dt),
                         int(n_samples), MAX_STEPS_PER_CALL, ctl.cfl, self.model.blood.rho,
                         state, geom, net, wf, probes, self._work, self._info)
         if status != K.OK:
