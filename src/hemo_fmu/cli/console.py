@@ -15,12 +15,14 @@ hemo_fmu.cosim``, ``python -m hemo_fmu.study``) runs through ``run_command`` and
 * how the process ends: always a normal interpreter exit with the exit code.  A process
   that hosted FMUs has freed them before (``Master.free`` in the co-simulation's
   ``finally``), so nothing is left for the interpreter's shutdown to trip over, and no
-  code path cuts the shutdown short.
+  code path cuts the shutdown short;
+* the garbage collector's pace for a command (``GC_THRESHOLDS``, ``console_main``).
 
 This module imports the subsystems; nothing below the CLI imports it.
 """
 from __future__ import annotations
 
+import gc
 import math
 import os
 import signal
@@ -82,16 +84,31 @@ def run_command(func, args, interrupted="hemo-fmu: interrupted; nothing complete
             return EXIT_INTERRUPTED
 
 
+# A command first builds a large heap that lives until the process ends (numba's typing
+# tables and the loaded solver: most of the objects it ever makes).  At the default pace
+# (700, 10, 10) the collector walks that heap again and again while it is built, and once
+# more at exit; together about a third of a short `hemo-fmu run` (benchmarks/startup.py).
+# Young collections every 100k allocations instead still free a long run's cycles.
+GC_THRESHOLDS = (100_000, 50, 100)
+
+
 def console_main(main) -> int:
     """The exit code of ``main()`` for a console entry point (the process then ends with a
     normal interpreter exit).  A reader that leaves early (`hemo-fmu scenarios | head`) is
     not an error: the rest of stdout goes to the null device."""
+    gc.set_threshold(*GC_THRESHOLDS)
     try:
         return main()
     except BrokenPipeError:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_DONE
+    finally:
+        # The process ends next.  Freezing what is alive spares the interpreter's last full
+        # collection of it at exit; atexit handlers, flushing and module teardown still run
+        # (objects alive at exit were never promised a finalizer run: the command has closed
+        # its files and freed its FMUs by now).
+        gc.freeze()
 
 
 def _clock(seconds):
