@@ -1,5 +1,5 @@
-"""Start-up: a command imports what it uses and nothing else, and still ends with a normal
-interpreter exit (hemo_fmu.cli.console).
+"""Start-up: a command imports what it uses and nothing else, ``run`` loads OpenBLAS with one
+thread, and a command still ends with a normal interpreter exit (hemo_fmu.cli.console).
 
 Each test starts a fresh interpreter, the only place where "what a command imports" is
 well defined; ``python -X importtime`` lists on stderr every module the real command line
@@ -9,6 +9,7 @@ benchmarks/startup.py measures the start-up time.)
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -96,3 +97,22 @@ def test_a_command_still_ends_with_a_normal_interpreter_exit(tmp_path):
     assert proc.returncode == 3, proc.stderr
     assert proc.stdout == "not flushed; atexit ran\n"
     assert not Path(left.read_text()).exists()
+
+
+def _env_after(script, tmp_path, **env):
+    proc = subprocess.run([sys.executable, "-c", "import os, sys\n" + script +
+                           "\nprint(os.environ.get('OPENBLAS_NUM_THREADS'))"],
+                          cwd=str(tmp_path), capture_output=True, text=True, timeout=600,
+                          env={k: v for k, v in {**os.environ, **env}.items() if v is not None})
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.split()[-1]
+
+
+def test_run_loads_openblas_with_one_thread_unless_told_otherwise(tmp_path):
+    run = (f"from hemo_fmu.cli import main\n"
+           f"assert main(['run', {str(CCA)!r}, '--out', {str(tmp_path / 'r')!r}, '--cycles', '1', '--quiet']) == 0")
+    assert _env_after(run, tmp_path, OPENBLAS_NUM_THREADS=None) == "1"
+    assert _env_after(run, tmp_path, OPENBLAS_NUM_THREADS="2") == "2"  # the user's choice stands
+    # a process that loaded numpy before (a host, a test) has its BLAS already: left alone
+    late = "import numpy\nfrom hemo_fmu.cli.commands import one_blas_thread\none_blas_thread()"
+    assert _env_after(late, tmp_path, OPENBLAS_NUM_THREADS=None) == "None"

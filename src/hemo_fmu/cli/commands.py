@@ -12,6 +12,7 @@ the exit code says how it ended (the same for every subcommand):
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -53,7 +54,20 @@ def model_of(path, command="run"):
     return load(path, f"hemo-fmu {command}")
 
 
+def one_blas_thread():
+    """Have numpy and scipy load OpenBLAS with one thread, when this process has not loaded
+    numpy yet (it is the command line's own) and the user has not chosen a thread count.
+
+    ``run`` does no large linear algebra: the solver is the numba kernel (its own threads,
+    --threads), the steady start solves systems of a few unknowns per vessel.  OpenBLAS's
+    default pool of a thread per core costs a run's start-up about 0.1 s wall and 0.2 s CPU
+    (benchmarks/startup.py) and is never used."""
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 def cmd_run(args):
+    one_blas_thread()  # before the imports below load numpy
     from ..cost import check_run_cost
     from ..outputs import check_output_dir, clean_leftovers
     from ..paths import resolve_input
