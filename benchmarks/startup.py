@@ -35,11 +35,12 @@ FIRST_DISPATCH = IMPORTS + (f"from hemo_fmu.load import load_model\n"
 
 
 def as_command(body):
-    """A script that runs ``body`` as a command runs (hemo_fmu.cli.console.console_main: the
-    command line's garbage-collector settings), so that the parts add up to the whole."""
+    """A script that runs ``body`` as ``run`` runs its code (hemo_fmu.cli: the command line's
+    garbage-collector settings, OpenBLAS's thread count), so that the parts add up to the whole."""
     indented = "".join(f"    {line}\n" for line in body.splitlines())
-    return (f"import sys\nfrom hemo_fmu.cli.console import console_main\ndef main():\n{indented}"
-            f"    return 0\nsys.exit(console_main(main))\n")
+    return ("import sys\nfrom hemo_fmu.cli.commands import one_blas_thread\n"
+            "from hemo_fmu.cli.console import console_main\n"
+            f"def main():\n    one_blas_thread()\n{indented}    return 0\nsys.exit(console_main(main))\n")
 
 
 def timed(argv, cwd):
