@@ -264,7 +264,7 @@ def _ab2_update(A, Q, cp, s, n, f0, rho, FA, FQ, PhiA_prev, PhiQ_prev, dt, c1, c
         PhiQ_prev[i] = phiq
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
 def _ab2_vessels(A, Q, cp, vstart, vn, rho, FA, FQ, PhiA_prev, PhiQ_prev, dt, c1, c2):
     """The AB2 update of every vessel (an ordinary call: the time loop inlines little)."""
     for v in range(vstart.shape[0]):
@@ -290,7 +290,7 @@ def _locate_bad_cell(A, Q, cp, rho, info):
     info[1] = ERR_SUPERSONIC  # a reconstructed face state failed although no cell did
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
 def spatial_fluxes(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
                    dev, slopeA, slopeQ, FA, FQ, LAM, SUB, info):
     """Face fluxes of every vessel (boundary faces: the physical flux of the boundary
@@ -442,16 +442,28 @@ def _record_fields(field_cells, A, Q, fieldA, fieldQ, k):
             fieldQ[k, m] = Q[field_cells[m]]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _solve_boundaries(t_new, w_out, UbA, UbQ, p_cap, net, wf, rho, res, info):
     """New boundary state at every end from its outgoing invariant: ports, then all junctions
-    (``p_cap``: the Windkessel capacitor pressures at t_new; ``res``: Newton residuals)."""
-    status = _ports.solve_ports(t_new, w_out, UbA, UbQ, net.ep, net.ekind, p_cap,
-                                wf.kind, wf.ptr, wf.t, wf.v, wf.par, rho, info)
+    (``p_cap``: the Windkessel capacitor pressures at t_new; ``res``: Newton residuals).
+
+    The named tuples are unpacked here, in the caller: the solve is an ordinary call on
+    plain arrays, which numba compiles in half the time of one taking the tuples
+    (measured: 5.7 s against 11 s)."""
+    return _boundary_states(t_new, w_out, UbA, UbQ, p_cap, net.ep, net.ekind, wf.kind, wf.ptr,
+                            wf.t, wf.v, wf.par, net.node_ptr, net.node_end, rho, res, info)
+
+
+@numba.njit(cache=True)
+def _boundary_states(t_new, w_out, UbA, UbQ, p_cap, ep, ekind, wf_kind, wf_ptr, wf_t, wf_v,
+                     wf_par, node_ptr, node_end, rho, res, info):
+    """_solve_boundaries on plain arrays."""
+    status = _ports.solve_ports(t_new, w_out, UbA, UbQ, ep, ekind, p_cap,
+                                wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, info)
     if status != OK:
         return status
-    return _junctions.solve_junctions(t_new, w_out, UbA, UbQ, net.ep, net.node_ptr,
-                                      net.node_end, rho, res, info)
+    return _junctions.solve_junctions(t_new, w_out, UbA, UbQ, ep, node_ptr, node_end, rho,
+                                      res, info)
 
 
 # ---------------------------------------------------------------- MUSCL-Hancock
@@ -614,13 +626,13 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
 
 # Each pass over the vessels is a function over a range of vessels and a threaded twin
 # that hands the vessel groups to numba's threads (the twin is an ordinary call, so the
-# serial time loop compiles no parallel code).  The Hancock pass is inlined into the
-# serial loop (as an ordinary call it cost 4 % per step on a single vessel); the
-# viscous passes, once per step and heavier, are ordinary calls.  Each vessel touches only its own cells, faces and lam_v
+# serial time loop compiles no parallel code).  All are ordinary calls, once per step:
+# inlined into the time loop, the Hancock pass saved 4 % per step on a single vessel
+# (126 cells; nothing measurable on a network) and cost 6 s of compile time.  Each vessel touches only its own cells, faces and lam_v
 # entry, so the result does not depend on how the groups are spread over threads
 # (bit-identical for any thread count).  The twins are separate functions because numba's
 # cache keys a compiled function by its code, not by its compile options.
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
                      vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v):
     """The MUSCL-Hancock step of vessels v0 .. v1-1."""
