@@ -624,14 +624,14 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
         lam_v[v] = _cell_speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho)
 
 
-# Each pass over the vessels is a function over a range of vessels and a threaded twin
-# that hands the vessel groups to numba's threads (the twin is an ordinary call, so the
-# serial time loop compiles no parallel code).  All are ordinary calls, once per step:
-# inlined into the time loop, the Hancock pass saved 4 % per step on a single vessel
-# (126 cells; nothing measurable on a network) and cost 6 s of compile time.  Each vessel touches only its own cells, faces and lam_v
-# entry, so the result does not depend on how the groups are spread over threads
-# (bit-identical for any thread count).  The twins are separate functions because numba's
-# cache keys a compiled function by its code, not by its compile options.
+# Each pass over the vessels is an ordinary function over a range of vessels, called once
+# per step (inlined into the time loop, the Hancock pass saved 4 % per step on a single
+# vessel of 126 cells, nothing measurable on a network, and cost 6 s of compile time),
+# and a threaded twin: a prange over the vessel groups, inlined into the threaded time
+# loops only (as a parallel function of its own, called from a serial loop, it cost
+# 20 % on the circle of Willis with 2 threads).  Each vessel touches only its own cells,
+# faces and lam_v entry, so the result does not depend on how the groups are spread
+# over threads (bit-identical for any thread count).
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
                      vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v):
@@ -642,7 +642,7 @@ def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, Ub
                         lam_v)
 
 
-@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, inline="always")
 def _hancock_vessels_threads(groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ,
                              cp, fp, vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ,
                              LAM, SUB, lam_v):
@@ -943,7 +943,7 @@ def _viscous_half_steps(v0, v1, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn,
                                0.5 * tau, cw, ew)
 
 
-@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, inline="always")
 def _viscous_half_steps_threads(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho,
                                 tau, ew, cw):
     """_viscous_half_steps with the vessel groups on numba's threads."""
@@ -962,7 +962,7 @@ def _viscous_explicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
             _viscous_apply(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew)
 
 
-@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, inline="always")
 def _viscous_explicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
     """_viscous_explicit with the vessel groups on numba's threads."""
     for g in numba.prange(groups.shape[0] - 1):
@@ -979,7 +979,7 @@ def _viscous_implicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw
             _viscous_solve(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw)
 
 
-@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, inline="always")
 def _viscous_implicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw):
     """_viscous_implicit with the vessel groups on numba's threads."""
     for g in numba.prange(groups.shape[0] - 1):
@@ -1155,7 +1155,7 @@ def advance_ab2(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                          max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
 def advance_hancock_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                             state, geom, net, wf, probes, work, info):
     """The MUSCL-Hancock time loop, vessel groups on numba's threads (compiled on first use)."""
@@ -1163,7 +1163,7 @@ def advance_hancock_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, c
                          max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
 def advance_ab2_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                         state, geom, net, wf, probes, work, info):
     """The AB2 time loop, vessel groups on numba's threads (compiled on first use)."""
