@@ -108,6 +108,9 @@ def test_the_first_run_says_it_compiles(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
     announce_compile()
     assert capsys.readouterr().err == ""
+    # each integrator's time loop is compiled on its own first run, and says so
+    announce_compile(loop="advance_ab2")
+    assert "compiling the solver (first run only" in capsys.readouterr().err
 
 
 def test_plots_draw_a_readable_subset_with_distinct_styles():

@@ -27,6 +27,8 @@ import math
 
 import numba
 
+# _nrt=False: no reference counting in these compiled functions (see kernel.py, _FAST)
+
 from .physics import end_state, outward_flow
 from .rows import OK, ERR_JUNCTION, E_BETA, E_M, E_P0, E_SQRTA0, E_STEN
 from . import stenosis as _stenosis
@@ -35,7 +37,7 @@ MAX_IT = 40
 RTOL = 1e-12
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _end_terms(a, w, ep, e, rho):
     """(q, H, dq/dA, dH/dA) of end e at area a (physics.end_state with the end's law; the
     elastic law's exponent as the constant 1/2: square roots, no division by m)."""

@@ -94,6 +94,14 @@ def _momentum_flux(A, Q, beta, rho, m):
 # x/0 gives inf/NaN, caught by the health check, instead of a Python exception whose check
 # stops vectorisation.
 _FAST = {"nsz"}
+# ``_nrt=False`` on every compiled function of the step that is not inlined (here and in
+# ports, junctions, stenosis): numba's reference counting is off there.  They allocate
+# nothing: every array belongs to the Simulation (or FMU) that calls the kernel and
+# outlives the call.  Counting costs an atomic increment and decrement of every array
+# argument at every call and of every array read from a named tuple; measured, it was a
+# third of a Hancock step on the 126-cell CCA (3.6 -> 2.5 us) and a fifth on the circle
+# of Willis.  (``_nrt`` is numba's CPU-target option for this; a function that needs to
+# allocate does not compile without it, so the mistake cannot pass silently.)
 _U = numba.uint64  # hot-loop index type (see _limited_slopes)
 
 
@@ -166,7 +174,7 @@ def _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LA
         SUB[f] = margin
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def _other_law_fluxes(hancock, A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
                       rho, dt, FA, FQ, LAM, SUB, m):
     """The interior face fluxes of a vessel whose tube law is not the elastic one (exponent
@@ -272,7 +280,7 @@ def _ab2_vessels(A, Q, cp, vstart, vn, rho, FA, FQ, PhiA_prev, PhiQ_prev, dt, c1
                     PhiQ_prev, dt, c1, c2)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _locate_bad_cell(A, Q, cp, rho, info):
     """After a failed health check: the first cell that is non-finite, collapsed or supersonic."""
     for i in range(A.shape[0]):
@@ -350,7 +358,7 @@ def _foot_value(wb, w1, w2, foot, dz):
     return w1 + (w2 - w1) * (foot - 0.5 * dz) / dz
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half):
     """Outgoing invariant at every vessel end, traced back along its characteristic.
 
@@ -400,7 +408,7 @@ def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_h
             w_half[e] = _foot_value(wb, w1, w2, 0.5 * foot, dz) + wf * c0_e - 0.5 * dt * drift
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq):
     """(A, Q) at every probe: the blend (1-w) X[i0] + w X[i1] of two points, where a point
     index >= 0 is a cell and < 0 the boundary state of end -index-1."""
@@ -422,7 +430,7 @@ def _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq):
         aq[p, 1] = q
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _write_sample(theta, aq_old, aq_new, pr_par, out, k):
     """Sample k of every probe, linear in time between the states before and after a step."""
     for p in range(aq_old.shape[0]):
@@ -434,7 +442,7 @@ def _write_sample(theta, aq_old, aq_new, pr_par, out, k):
         out[k, p, 3] = q / a
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _record_fields(field_cells, A, Q, fieldA, fieldQ, k):
     if fieldA.shape[0] > k:
         for m in range(field_cells.shape[0]):
@@ -454,7 +462,7 @@ def _solve_boundaries(t_new, w_out, UbA, UbQ, p_cap, net, wf, rho, res, info):
                             wf.t, wf.v, wf.par, net.node_ptr, net.node_end, rho, res, info)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _boundary_states(t_new, w_out, UbA, UbQ, p_cap, ep, ekind, wf_kind, wf_ptr, wf_t, wf_v,
                      wf_par, node_ptr, node_end, rho, res, info):
     """_solve_boundaries on plain arrays."""
@@ -467,7 +475,7 @@ def _boundary_states(t_new, w_out, UbA, UbQ, p_cap, ep, ekind, wf_kind, wf_ptr, 
 
 
 # ---------------------------------------------------------------- MUSCL-Hancock
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _cell_speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho):
     """max(|u| + c) over one vessel's cells and its two boundary states."""
     m = cp[C_M, s]  # one law per vessel
@@ -632,7 +640,7 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
 # 20 % on the circle of Willis with 2 threads).  Each vessel touches only its own cells,
 # faces and lam_v entry, so the result does not depend on how the groups are spread
 # over threads (bit-identical for any thread count).
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
                      vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v):
     """The MUSCL-Hancock step of vessels v0 .. v1-1."""
@@ -653,7 +661,7 @@ def _hancock_vessels_threads(groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half,
                          FA, FQ, LAM, SUB, lam_v)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
     """min over vessels of dz / lam (the time step at Courant number 1), or 0 when a vessel
     reported an unhealthy state (info then names the cell)."""
@@ -723,7 +731,7 @@ def _hancock_step(threaded, t, dt, state, geom, net, wf, rho, work, info):
     return dt1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
     """Courant-1 time step of the current cells and boundary states (the first Hancock step)."""
     for v in range(vstart.shape[0]):
@@ -793,7 +801,7 @@ def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
 # they keep working unchanged.
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def has_viscous_wall(cp, vstart):
     """True when any vessel has a Kelvin-Voigt wall (otherwise the term is skipped)."""
     for v in range(vstart.shape[0]):
@@ -932,7 +940,7 @@ def _viscous_cn_vessel(v, A, Q, UbA, qb_exp, qb_imp, cp, fp, vstart, vn, rho, h,
     _back_substitute(Q, cw, dw, s, n)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def _viscous_half_steps(v0, v1, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho, tau,
                         ew, cw):
     """Crank-Nicolson over tau of dQ/dt = L Q in the viscoelastic vessels among v0 .. v1-1
@@ -952,7 +960,7 @@ def _viscous_half_steps_threads(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vst
                             vstart, vn, rho, tau, ew, cw)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def _viscous_explicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
     """ew = h L(A) Q in the viscoelastic vessels among v0 .. v1-1 (CNAB's explicit half)."""
     for v in range(v0, v1):
@@ -970,7 +978,7 @@ def _viscous_explicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h
                           ew)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def _viscous_implicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw):
     """Q <- (I - h L)^{-1} (Q + ew) in the viscoelastic vessels among v0 .. v1-1 (CNAB's
     implicit half)."""
@@ -987,7 +995,7 @@ def _viscous_implicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h
                           ew, cw)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _extrapolated_end_flows(UbQ, UbQ_prev, dt_prev, ahead, out):
     """Boundary flows ``ahead`` seconds after now, linear through the last two steps'
     (UbQ_prev: the flows one step, dt_prev, ago; the first step holds them), then
@@ -1139,7 +1147,7 @@ def _advance_body(integrator, threaded, t_end, sample_t0, sample_dt, n_samples, 
 # One compiled time loop per integrator (and per serial/threaded): ``integrator`` is a
 # constant in each, so numba prunes the other integrator's branches before typing, and a
 # run compiles only the loop it uses (the first run after install: cold compile time).
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def advance_hancock(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                     state, geom, net, wf, probes, work, info):
     """The MUSCL-Hancock time loop on one thread (see _advance_body)."""
@@ -1147,7 +1155,7 @@ def advance_hancock(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                          max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def advance_ab2(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                 state, geom, net, wf, probes, work, info):
     """The AB2 time loop on one thread (see _advance_body)."""
@@ -1155,7 +1163,7 @@ def advance_ab2(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                          max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
 
 
-@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def advance_hancock_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                             state, geom, net, wf, probes, work, info):
     """The MUSCL-Hancock time loop, vessel groups on numba's threads (compiled on first use)."""
@@ -1163,7 +1171,7 @@ def advance_hancock_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, c
                          max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
 
 
-@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+@numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def advance_ab2_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                         state, geom, net, wf, probes, work, info):
     """The AB2 time loop, vessel groups on numba's threads (compiled on first use)."""
@@ -1180,7 +1188,7 @@ def time_loop(integrator, threaded):
     return _TIME_LOOPS[integrator, bool(threaded)]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info):
     """The first step: Heun (second order, one-step), so AB2 starts from a true Phi^{n-1}.
 

@@ -239,6 +239,11 @@ class Simulation:
         return float(np.sum(self.A * self.layout.cp[K.C_DZ]))
 
     # ------------------------------------------------------------------ stepping
+    @property
+    def time_loop(self):
+        """The compiled time loop that advance calls (its integrator, serial or threaded)."""
+        return K.time_loop(self._method.code, self._groups.shape[0] > 2)
+
     def advance(self, t_end, sample_t0=0.0, sample_dt=1.0, n_samples=0):
         """Advance to t_end; return probe samples (P, Q, A, u) at sample_t0 + k sample_dt."""
         n_probe = self._pr_i.shape[0]
@@ -250,10 +255,9 @@ class Simulation:
         ctl = self.model.run
         if (ctl.threads, ctl.integrator, ctl.cfl) != (self._threads, self._method.name, self._cfl):
             self.check_controls()  # changed since the last call (FMU parameters, studies)
-        threaded = self._groups.shape[0] > 2
-        if threaded:
+        kernel = self.time_loop
+        if self._groups.shape[0] > 2:
             _set_threads(self._groups.shape[0] - 1)
-        kernel = K.time_loop(self._method.code, threaded)
         state = K.State(*(getattr(self, k) for k in _STATE_ARRAYS))
         geom = K.Geometry(lay.cp, lay.fp, lay.vstart, lay.vn, self._groups)
         net = K.Network(lay.ep, lay.ekind, lay.node_ptr, lay.node_end)

@@ -94,8 +94,9 @@ def cmd_run(args):
     # what a killed run left beside DIR (our marker only): cleaned now, said in one line
     clean_leftovers(out, report=lambda line: print(f"hemo-fmu: {line}", file=sys.stderr))
     if not args.quiet:
-        compiling = not solver_is_cached()
-        announce_compile()
+        loop = sim.time_loop.__name__
+        compiling = not solver_is_cached(loop)
+        announce_compile(loop=loop)
         print(f"{model.name}: {estimate}{' (after the compile)' if compiling else ''}", file=sys.stderr,
               flush=True)
     progress = None if args.quiet else ProgressBar(model.name, bound=model.run.end_time is None)

@@ -164,17 +164,20 @@ class ProgressBar:
             self._open = False
 
 
-def solver_is_cached() -> bool:
-    """Does numba's on-disk cache hold the compiled kernel (a run after the first)?"""
+def solver_is_cached(loop: str = "advance_hancock") -> bool:
+    """Does numba's on-disk cache hold the compiled time loop ``loop`` (kernel.time_loop:
+    one per integrator, serial or threaded; each is compiled on its first run)?"""
     from .. import kernel
     custom = os.environ.get("NUMBA_CACHE_DIR")
     folder = Path(custom) if custom else Path(kernel.__file__).parent / "__pycache__"
-    pattern = "**/kernel.*.nbi" if custom else "kernel.*.nbi"
+    pattern = f"**/kernel.{loop}-*.nbi" if custom else f"kernel.{loop}-*.nbi"
     return folder.is_dir() and any(folder.glob(pattern))
 
 
-def announce_compile(stream=None):
-    """Say so before the solver is compiled (the first run after installing: about a minute)."""
+def announce_compile(stream=None, loop: str = "advance_hancock"):
+    """Say so before a time loop is compiled (its first run after installing: about half a
+    minute)."""
     stream = stream or sys.stderr
-    if not solver_is_cached():
-        print("hemo-fmu: compiling the solver (first run only, about a minute)...", file=stream, flush=True)
+    if not solver_is_cached(loop):
+        print("hemo-fmu: compiling the solver (first run only, about half a minute)...", file=stream,
+              flush=True)
