@@ -15,6 +15,9 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+# numpy's OpenBLAS threads spin on the second core after each call (the periodic run's
+# checks between cycles) and slow the kernel's threads: one thread, as hemo-fmu run sets
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from hemo_fmu import Simulation, load_scenario  # noqa: E402
 from hemo_fmu.integrators import INTEGRATORS  # noqa: E402
