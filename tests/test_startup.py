@@ -57,6 +57,12 @@ def test_the_check_sees_an_import_made_inside_a_function(tmp_path):
     assert any((tmp_path / "r").glob("*.png"))
 
 
+def _run_script(script, cwd):
+    """Run a Python script in a fresh interpreter in ``cwd``; its completed process."""
+    return subprocess.run([sys.executable, "-c", script], cwd=str(cwd), capture_output=True,
+                          text=True, timeout=300)
+
+
 def test_a_command_that_runs_no_solver_imports_neither_numba_nor_numpy(tmp_path):
     code, out, modules = _imported("scenarios", cwd=tmp_path)
     assert code == 0 and "cca" in out
@@ -71,8 +77,7 @@ def test_the_package_loads_its_api_on_first_use(tmp_path):
               "print(json.dumps([before, Simulation is hemo_fmu.simulation.Simulation,\n"
               "                  load_model is hemo_fmu.load.load_model, 'Simulation' in dir(hemo_fmu)]))\n"
               "hemo_fmu.no_such_name\n")
-    proc = subprocess.run([sys.executable, "-c", script], cwd=str(tmp_path), capture_output=True, text=True,
-                          timeout=300)
+    proc = _run_script(script, tmp_path)
     assert json.loads(proc.stdout) == [[], True, True, True]
     assert "AttributeError: module 'hemo_fmu' has no attribute 'no_such_name'" in proc.stderr
 
@@ -92,8 +97,7 @@ def test_a_command_still_ends_with_a_normal_interpreter_exit(tmp_path):
               "    sys.stdout.write('not flushed; ')\n"
               "    return 3\n"
               "sys.exit(console_main(main))\n")
-    proc = subprocess.run([sys.executable, "-c", script], cwd=str(tmp_path), capture_output=True, text=True,
-                          timeout=300)
+    proc = _run_script(script, tmp_path)
     assert proc.returncode == 3, proc.stderr
     assert proc.stdout == "not flushed; atexit ran\n"
     assert not Path(left.read_text()).exists()
