@@ -274,7 +274,8 @@ def _ab2_update(A, Q, cp, s, n, f0, rho, FA, FQ, PhiA_prev, PhiQ_prev, dt, c1, c
 
 @numba.njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
 def _ab2_vessels(A, Q, cp, vstart, vn, rho, FA, FQ, PhiA_prev, PhiQ_prev, dt, c1, c2):
-    """The AB2 update of every vessel (an ordinary call: the time loop inlines little)."""
+    """The AB2 update of every vessel (inlined: as an ordinary call the single vessel's AB2
+    rate fell by up to 8 %, measured with numba's reference counting still on)."""
     for v in range(vstart.shape[0]):
         _ab2_update(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, FA, FQ, PhiA_prev,
                     PhiQ_prev, dt, c1, c2)
@@ -634,7 +635,8 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
 
 # Each pass over the vessels is an ordinary function over a range of vessels, called once
 # per step (inlined into the time loop, the Hancock pass saved 4 % per step on a single
-# vessel of 126 cells, nothing measurable on a network, and cost 6 s of compile time),
+# vessel of 126 cells with reference counting on, nothing measurable on a network, and
+# cost 6 s of compile time),
 # and a threaded twin: a prange over the vessel groups, inlined into the threaded time
 # loops only (as a parallel function of its own, called from a serial loop, it cost
 # 20 % on the circle of Willis with 2 threads).  Each vessel touches only its own cells,
