@@ -27,11 +27,11 @@ import math
 
 import numba
 
-# _nrt=False: no reference counting in these compiled functions (see kernel.py, _FAST)
-
 from .physics import end_state, outward_flow
 from .rows import OK, ERR_JUNCTION, E_BETA, E_M, E_P0, E_SQRTA0, E_STEN
 from . import stenosis as _stenosis
+
+# _nrt=False: no reference counting in these compiled functions (see kernel.py, _FAST)
 
 MAX_IT = 40
 RTOL = 1e-12

@@ -29,8 +29,6 @@ import math
 
 import numba
 
-# _nrt=False: no reference counting in these compiled functions (see kernel.py, _FAST)
-
 from .physics import (area_from_invariants, area_from_pressure, area_from_wave_speed,
                       invariant_factor, outward_flow, pressure, pressure_slope,
                       speed_power)
@@ -42,6 +40,8 @@ from .rows import (  # noqa: F401
     K_PRESSURE, K_REFLECTIVE, K_THEVENIN, K_WINDKESSEL, N_END_PARAMS, N_PORT_STATE,
     PORT_INPUTS, S_PC, S_QPREV, S_VOUT, WF_CONSTANT, WF_HALF_SINE, WF_TABLE, WP_AMPLITUDE,
     WP_DURATION, WP_PERIOD, WP_SCALE, OK, ERR_PORT)
+
+# _nrt=False: no reference counting in these compiled functions (see kernel.py, _FAST)
 
 NEWTON_MAX_IT = 50
 NEWTON_RTOL = 1e-13
@@ -89,9 +89,9 @@ def _port_value(e, t, ep, wf_kind, wf_ptr, wf_t, wf_v, wf_par):
 
 
 # The two Newton solves take the elastic law's exponent as the constant 1/2 (a branch
-# outside the loop), so that each iteration costs square roots and no division by m:
-# they run at every port end twice per step, and on a single vessel that is a tenth
-# of the step.  The results are the same to the bit (1/2 is exact).
+# outside the loop), so that each iteration costs square roots and no division by m
+# (measured with the junctions' end terms, which do the same: the circle of Willis's
+# boundary solve 3.7 -> 3.4 us).  The results are the same to the bit (1/2 is exact).
 @numba.njit(cache=True, _nrt=False)
 def area_for_outward_flow(q_out, w, k, a_guess, m=0.5):
     """Solve A (w - (2/m) k A^(m/2)) = q_out on the subsonic branch; -1 if impossible."""

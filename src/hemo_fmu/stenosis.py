@@ -23,12 +23,12 @@ from __future__ import annotations
 import math
 
 import numba
-
-# _nrt=False: no reference counting in these compiled functions (see kernel.py, _FAST)
 import numpy as np
 
 from .physics import end_state, outward_flow
 from .rows import OK, ERR_JUNCTION, E_BETA, E_M, E_P0, E_SQRTA0, E_STEN_RT, E_STEN_RV
+
+# _nrt=False: no reference counting in these compiled functions (see kernel.py, _FAST)
 
 KT_DEFAULT = 1.52
 MAX_IT = 40
