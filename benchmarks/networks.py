@@ -5,7 +5,9 @@
 Resolution: the scenario files' own, cells of 1 mm (cell_size = 1e-3; vessels shorter
 than a few mm keep at least 3 cells), each integrator's default CFL (printed).  Each
 network runs with each integrator on one thread, then with the default integrator on
-two threads; the 2-thread speed-up is the ratio of the median wall times per cycle.
+two threads.  The 2-thread speed-up is printed twice: the ratio of those runs' median
+wall times per cycle, and the ratio of the best cycles of a one-thread and a two-thread
+run that take turns (paired_speedup: robust to the drift of a shared machine).
 
 For sherwin55 and circle_of_willis it prints the number of cells, time steps per cardiac
 cycle, wall time per cycle, cell-updates per second (cells x steps / wall, the median over
@@ -67,6 +69,33 @@ def measure(name, integrator=DEFAULT_INTEGRATOR, threads=1, max_cycles=None):
                 systolic=float(p_v1.max()), diastolic=float(p_v1.min()))
 
 
+def paired_speedup(name, threads=2, rounds=5):
+    """2-thread speed-up from alternating one-cycle runs: a one-thread and a two-thread
+    Simulation of the same model take turns advancing one period, ``rounds`` times each,
+    and the fastest cycle of each counts.  On a shared virtual machine the second core's
+    speed drifts from minute to minute (measured: the same threaded run took 29 or 41 us
+    per step on the circle of Willis, from one process to the next), so runs measured
+    minutes apart can disagree by 30 %; taking turns and the best of each filters that."""
+    sims = {}
+    for n in (1, threads):
+        model = load_scenario(SCENARIOS / f"{name}.toml")
+        model.run.integrator = DEFAULT_INTEGRATOR
+        model.run.cfl = INTEGRATORS[DEFAULT_INTEGRATOR].default_cfl
+        model.run.threads = n
+        sims[n] = Simulation(model)
+        sims[n].advance(0.01)  # compile (cache load) and leave the initial transient
+    period = sims[1].model.run.period
+    best = {1: float("inf"), threads: float("inf")}
+    for _ in range(rounds):
+        for n, sim in sims.items():
+            t0, steps0 = sim.t, sim.steps
+            wall = time.perf_counter()
+            sim.advance(t0 + period)
+            wall = time.perf_counter() - wall
+            best[n] = min(best[n], wall / (sim.steps - steps0))
+    return best[1] / best[threads], best
+
+
 def _report(m):
     state = (f"periodic after {m['cycles']} cycles (max RMSE {m['difference']:.3g} mmHg < "
              f"{m['tolerance']} mmHg)" if m["converged"] else
@@ -96,8 +125,11 @@ def main(argv):
             _report(one[integrator])
         two = measure(name, DEFAULT_INTEGRATOR, threads=2)
         _report(two)
+        paired, best = paired_speedup(name)
         print(f"{name}: 2-thread speed-up ({DEFAULT_INTEGRATOR}) "
-              f"{one[DEFAULT_INTEGRATOR]['wall_per_cycle'] / two['wall_per_cycle']:.2f}x; "
+              f"{one[DEFAULT_INTEGRATOR]['wall_per_cycle'] / two['wall_per_cycle']:.2f}x "
+              f"(median cycles of the runs above), {paired:.2f}x (alternating one-cycle runs, "
+              f"best of 5 each: {1e6 * best[1]:.1f} against {1e6 * best[2]:.1f} us per step); "
               f"{DEFAULT_INTEGRATOR} vs ab2 on one thread "
               f"{one['ab2']['wall_per_cycle'] / one[DEFAULT_INTEGRATOR]['wall_per_cycle']:.2f}x",
               flush=True)

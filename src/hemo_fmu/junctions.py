@@ -1,4 +1,4 @@
-"""The general junction: any number of vessel ends meeting at a node, all nodes in one pass.
+"""The general junction: any number of vessel ends meeting at a node, one node per call.
 
 Conjunction (stent), bifurcation, trifurcation and anastomosis are one solver.
 At a node with ends e = 1..n, in each end's outward orientation (flow out of
@@ -48,67 +48,70 @@ def _end_terms(a, w, ep, e, rho):
 
 
 @numba.njit(cache=True, inline="always")
-def solve_junctions(t, w_out, UbA, UbQ, ep, node_ptr, node_end, rho, res, info):
-    """Solve every node; on failure set info = [node, status, iterations] and res[0] = residual."""
-    for nd in range(node_ptr.shape[0] - 1):
-        lo = node_ptr[nd]
-        hi = node_ptr[nd + 1]
-        if ep[E_STEN, node_end[lo]] != 0.0:
-            its = _stenosis.solve_stenosis(node_end[lo], node_end[lo + 1], w_out, UbA, UbQ,
-                                           ep, rho, res)
-            if its > _stenosis.MAX_IT:
-                info[0] = nd
-                info[1] = ERR_JUNCTION
-                info[2] = _stenosis.MAX_IT
-                return ERR_JUNCTION
-            continue
-        converged = False
-        resid = 0.0
-        for it in range(MAX_IT):
-            # residuals and Jacobian entries, eliminated onto the first end's area
-            e1 = node_end[lo]
-            q1, H1, a1, h1 = _end_terms(UbA[e1], w_out[e1], ep, e1, rho)
-            mass = q1
-            num = 0.0
-            den = a1
-            qscale = abs(q1)
-            hmax = 0.0
-            for m in range(lo + 1, hi):
-                e = node_end[m]
-                q, H, a_e, h_e = _end_terms(UbA[e], w_out[e], ep, e, rho)
-                mass += q
-                qscale += abs(q)
-                dH = H - H1
-                if abs(dH) > hmax:
-                    hmax = abs(dH)
-                num += a_e * dH / h_e
-                den += h1 * a_e / h_e
-            resid = abs(mass) / (qscale + 1e-30) + hmax / (abs(H1) + 1.0)
-            d1 = (-mass + num) / den
-            step_max = abs(d1) / UbA[e1]
-            a_new = UbA[e1] + d1
-            UbA[e1] = a_new if a_new > 0.0 else 0.5 * UbA[e1]
-            for m in range(lo + 1, hi):
-                e = node_end[m]
-                # same linearisation point as above: UbA[e] is not updated yet
-                q, H, a_e, h_e = _end_terms(UbA[e], w_out[e], ep, e, rho)
-                de = (h1 * d1 - (H - H1)) / h_e
-                if abs(de) / UbA[e] > step_max:
-                    step_max = abs(de) / UbA[e]
-                a_new = UbA[e] + de
-                UbA[e] = a_new if a_new > 0.0 else 0.5 * UbA[e]
-            if step_max <= RTOL or (resid < 1e-14):
-                converged = True
-                break
-        if not converged:
+def solve_node(nd, w_out, UbA, UbQ, ep, node_ptr, node_end, rho, dH_end, dA_end, res, info):
+    """Solve node nd; on failure set info = [node, status, iterations] and res[0] = residual.
+
+    ``dH_end``, ``dA_end``: per-end scratch (each end's H - H1 and dH/dA of an iteration).
+    It reads and writes the node's own ends only (and res, info on failure), so nodes can
+    be solved on any thread in any order."""
+    lo = node_ptr[nd]
+    hi = node_ptr[nd + 1]
+    if ep[E_STEN, node_end[lo]] != 0.0:
+        its = _stenosis.solve_stenosis(node_end[lo], node_end[lo + 1], w_out, UbA, UbQ,
+                                       ep, rho, res)
+        if its > _stenosis.MAX_IT:
             info[0] = nd
             info[1] = ERR_JUNCTION
-            info[2] = MAX_IT
-            res[0] = resid
+            info[2] = _stenosis.MAX_IT
             return ERR_JUNCTION
-        for m in range(lo, hi):
+        return OK
+    converged = False
+    resid = 0.0
+    for it in range(MAX_IT):
+        # residuals and Jacobian entries, eliminated onto the first end's area
+        e1 = node_end[lo]
+        q1, H1, a1, h1 = _end_terms(UbA[e1], w_out[e1], ep, e1, rho)
+        mass = q1
+        num = 0.0
+        den = a1
+        qscale = abs(q1)
+        hmax = 0.0
+        for m in range(lo + 1, hi):
             e = node_end[m]
-            sgn = 1.0 if e % 2 == 1 else -1.0
-            k = math.sqrt(ep[E_BETA, e] / (2.0 * rho))
-            UbQ[e] = sgn * outward_flow(UbA[e], w_out[e], k, ep[E_M, e])
+            q, H, a_e, h_e = _end_terms(UbA[e], w_out[e], ep, e, rho)
+            mass += q
+            qscale += abs(q)
+            dH = H - H1
+            if abs(dH) > hmax:
+                hmax = abs(dH)
+            num += a_e * dH / h_e
+            den += h1 * a_e / h_e
+            dH_end[e] = dH  # kept for the update below, at the same linearisation point
+            dA_end[e] = h_e
+        resid = abs(mass) / (qscale + 1e-30) + hmax / (abs(H1) + 1.0)
+        d1 = (-mass + num) / den
+        step_max = abs(d1) / UbA[e1]
+        a_new = UbA[e1] + d1
+        UbA[e1] = a_new if a_new > 0.0 else 0.5 * UbA[e1]
+        for m in range(lo + 1, hi):
+            e = node_end[m]
+            de = (h1 * d1 - dH_end[e]) / dA_end[e]
+            if abs(de) / UbA[e] > step_max:
+                step_max = abs(de) / UbA[e]
+            a_new = UbA[e] + de
+            UbA[e] = a_new if a_new > 0.0 else 0.5 * UbA[e]
+        if step_max <= RTOL or (resid < 1e-14):
+            converged = True
+            break
+    if not converged:
+        info[0] = nd
+        info[1] = ERR_JUNCTION
+        info[2] = MAX_IT
+        res[0] = resid
+        return ERR_JUNCTION
+    for m in range(lo, hi):
+        e = node_end[m]
+        sgn = 1.0 if e % 2 == 1 else -1.0
+        k = math.sqrt(ep[E_BETA, e] / (2.0 * rho))
+        UbQ[e] = sgn * outward_flow(UbA[e], w_out[e], k, ep[E_M, e])
     return OK

@@ -45,11 +45,15 @@ from .rows import (  # noqa: F401
 State = namedtuple("State", ["A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock",
                              "vol", "pstate"])
 # Fixed by the layout (network.py): per-cell and per-face parameters, the vessels' cell
-# ranges, and the contiguous vessel groups that threads share out
-Geometry = namedtuple("Geometry", ["cp", "fp", "vstart", "vn", "groups"])
+# ranges; and how threads share the work out (partition.py): contiguous vessel groups
+# and contiguous groups of boundary tasks (pointers into the vessels and the tasks)
+Geometry = namedtuple("Geometry", ["cp", "fp", "vstart", "vn", "groups", "task_groups"])
 # The vessel ends: per-end parameters and port inputs (``ep``, rows in ports.py), the
-# port kind of each end, and the junction nodes (node_end[node_ptr[k]:node_ptr[k+1]])
-Network = namedtuple("Network", ["ep", "ekind", "node_ptr", "node_end"])
+# port kind of each end, the junction nodes (node_end[node_ptr[k]:node_ptr[k+1]]) and
+# the boundary tasks: task k solves the ends task_end[task_ptr[k]:task_ptr[k+1]], one
+# port end (task_node[k] = -1) or junction node task_node[k] (network.boundary_tasks)
+Network = namedtuple("Network", ["ep", "ekind", "node_ptr", "node_end", "task_ptr",
+                                 "task_end", "task_node"])
 # The waveform tables (ports.waveform_value)
 Waveforms = namedtuple("Waveforms", ["kind", "ptr", "t", "v", "par"])
 # Probes: cells and weights, their parameters, and the outputs the kernel writes
@@ -63,11 +67,12 @@ Work = namedtuple("Work", [
     "visc_rhs", "visc_c",  # cells: the viscous tridiagonal solve
     "FA", "FQ", "LAM", "SUB",  # faces: fluxes, speeds, subsonic margins
     "w_out", "w_half", "UbA_old", "UbQ_old", "UbA_half", "UbQ_half", "p_cap", "qb_mid",
-    "newton_res",  # ends: invariants, boundary states, Newton residuals
+    "newton_res", "jn_dH", "jn_dA",  # ends: invariants, boundary states, Newton scratch
     "aq_old", "aq_new",  # probes: (A, Q) before and after a step
     "lam_v",  # vessels: the largest characteristic speed
+    "group_res", "group_info", "group_scratch",  # per thread group (group_work)
 ])
-_WORK_SIZES = ("cell",) * 11 + ("face",) * 4 + ("end",) * 9 + ("probe",) * 2 + ("vessel",)
+_WORK_SIZES = ("cell",) * 11 + ("face",) * 4 + ("end",) * 11 + ("probe",) * 2 + ("vessel",)
 
 
 @numba.njit(cache=True, inline="always")
@@ -375,38 +380,45 @@ def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_h
     """
     half = w_half.shape[0] > 0
     for e in range(2 * vstart.shape[0]):
-        v = e // 2
-        distal = e % 2
-        sgn = 1.0 if distal else -1.0
-        n = vn[v]
-        if distal:
-            i1 = vstart[v] + n - 1
-            i2 = i1 - 1 if n > 1 else i1
-        else:
-            i1 = vstart[v]
-            i2 = i1 + 1 if n > 1 else i1
-        beta_e = ep[_ports.E_BETA, e]
-        c0_e = ep[_ports.E_C0, e]
-        m = ep[_ports.E_M, e]
-        wf = invariant_factor(m)
-        ab = UbA[e]
-        cb = wave_speed(ab, beta_e, rho, m)
-        ub = sgn * UbQ[e] / ab
-        wb = ub + wf * (cb - c0_e)
-        a1 = A[i1]
-        w1 = sgn * Q[i1] / a1 + wf * (wave_speed(a1, cp[C_BETA, i1], rho, m) - cp[C_C0, i1])
-        dz = cp[C_DZ, i1]
-        foot = (ub + cb) * dt
-        w2 = w1
-        if foot > 0.5 * dz:
-            w2 = sgn * Q[i2] / A[i2] + wf * (wave_speed(A[i2], cp[C_BETA, i2], rho, m)
-                                             - cp[C_C0, i2])
-        # friction acts along the characteristic too: dw/dt = s du/dt = -s K_R u / A, taken
-        # at the end cell; without it the traced state lags the flux by O(dt) in steady flow
-        drift = sgn * cp[C_KR, i1] * Q[i1] / (a1 * a1)
-        w_out[e] = _foot_value(wb, w1, w2, foot, dz) + wf * c0_e - dt * drift
-        if half:
-            w_half[e] = _foot_value(wb, w1, w2, 0.5 * foot, dz) + wf * c0_e - 0.5 * dt * drift
+        _end_invariants(e, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half, half)
+
+
+@numba.njit(cache=True, inline="always")
+def _end_invariants(e, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half, half):
+    """_outgoing_invariants of end e (w_half[e] too when ``half``): it reads the end's
+    boundary state and its vessel's end cells, and writes entry e only."""
+    v = e // 2
+    distal = e % 2
+    sgn = 1.0 if distal else -1.0
+    n = vn[v]
+    if distal:
+        i1 = vstart[v] + n - 1
+        i2 = i1 - 1 if n > 1 else i1
+    else:
+        i1 = vstart[v]
+        i2 = i1 + 1 if n > 1 else i1
+    beta_e = ep[_ports.E_BETA, e]
+    c0_e = ep[_ports.E_C0, e]
+    m = ep[_ports.E_M, e]
+    wf = invariant_factor(m)
+    ab = UbA[e]
+    cb = wave_speed(ab, beta_e, rho, m)
+    ub = sgn * UbQ[e] / ab
+    wb = ub + wf * (cb - c0_e)
+    a1 = A[i1]
+    w1 = sgn * Q[i1] / a1 + wf * (wave_speed(a1, cp[C_BETA, i1], rho, m) - cp[C_C0, i1])
+    dz = cp[C_DZ, i1]
+    foot = (ub + cb) * dt
+    w2 = w1
+    if foot > 0.5 * dz:
+        w2 = sgn * Q[i2] / A[i2] + wf * (wave_speed(A[i2], cp[C_BETA, i2], rho, m)
+                                         - cp[C_C0, i2])
+    # friction acts along the characteristic too: dw/dt = s du/dt = -s K_R u / A, taken
+    # at the end cell; without it the traced state lags the flux by O(dt) in steady flow
+    drift = sgn * cp[C_KR, i1] * Q[i1] / (a1 * a1)
+    w_out[e] = _foot_value(wb, w1, w2, foot, dz) + wf * c0_e - dt * drift
+    if half:
+        w_half[e] = _foot_value(wb, w1, w2, 0.5 * foot, dz) + wf * c0_e - 0.5 * dt * drift
 
 
 @numba.njit(cache=True, _nrt=False)
@@ -452,27 +464,38 @@ def _record_fields(field_cells, A, Q, fieldA, fieldQ, k):
 
 
 @numba.njit(cache=True, inline="always")
-def _solve_boundaries(t_new, w_out, UbA, UbQ, p_cap, net, wf, rho, res, info):
-    """New boundary state at every end from its outgoing invariant: ports, then all junctions
-    (``p_cap``: the Windkessel capacitor pressures at t_new; ``res``: Newton residuals).
-
-    The named tuples are unpacked here, in the caller: the solve is an ordinary call on
-    plain arrays, which numba compiles in half the time of one taking the tuples
-    (measured: 5.7 s against 11 s)."""
-    return _boundary_states(t_new, w_out, UbA, UbQ, p_cap, net.ep, net.ekind, wf.kind, wf.ptr,
-                            wf.t, wf.v, wf.par, net.node_ptr, net.node_end, rho, res, info)
+def _solve_boundaries(t_new, w_out, UbA, UbQ, p_cap, net, wf, rho, work, res, info):
+    """New boundary state at every end from its outgoing invariant: every port and junction
+    (``p_cap``: the Windkessel capacitor pressures at t_new; ``res``: Newton residuals)."""
+    return _solve_tasks(0, net.task_node.shape[0], t_new, w_out, UbA, UbQ, p_cap, net.ep,
+                        net.ekind, net.task_ptr, net.task_end, net.task_node, net.node_ptr,
+                        net.node_end, wf.kind, wf.ptr, wf.t, wf.v, wf.par, rho, work.jn_dH,
+                        work.jn_dA, res, info)
 
 
 @numba.njit(cache=True, _nrt=False)
-def _boundary_states(t_new, w_out, UbA, UbQ, p_cap, ep, ekind, wf_kind, wf_ptr, wf_t, wf_v,
-                     wf_par, node_ptr, node_end, rho, res, info):
-    """_solve_boundaries on plain arrays."""
-    status = _ports.solve_ports(t_new, w_out, UbA, UbQ, ep, ekind, p_cap,
-                                wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, info)
-    if status != OK:
-        return status
-    return _junctions.solve_junctions(t_new, w_out, UbA, UbQ, ep, node_ptr, node_end, rho,
-                                      res, info)
+def _solve_tasks(k0, k1, t_new, w_out, UbA, UbQ, p_cap, ep, ekind, task_ptr, task_end,
+                 task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho,
+                 dH_end, dA_end, res, info):
+    """Solve the boundary tasks k0 .. k1-1 at t_new: a task is one port end (task_node -1)
+    or one junction node, and touches only its own ends (task_end[task_ptr[k]:
+    task_ptr[k+1]]), so task ranges can go to different threads.  All of them in order
+    (network.boundary_tasks) is the serial solve, and its first failure is the one
+    reported.
+
+    The tuples are unpacked by the callers: on plain arrays this ordinary call compiles in
+    half the time of one taking the named tuples (measured: 5.7 s against 11 s)."""
+    for k in range(k0, k1):
+        nd = task_node[k]
+        if nd < 0:
+            status = _ports.solve_port(task_end[task_ptr[k]], t_new, w_out, UbA, UbQ, ep, ekind,
+                                       p_cap, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, info)
+        else:
+            status = _junctions.solve_node(nd, w_out, UbA, UbQ, ep, node_ptr, node_end, rho,
+                                           dH_end, dA_end, res, info)
+        if status != OK:
+            return status
+    return OK
 
 
 # ---------------------------------------------------------------- MUSCL-Hancock
@@ -679,10 +702,95 @@ def _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
     return dt1
 
 
+# The rows of a thread group's private boundary scratch (Work.group_scratch[g]): the
+# invariants over dt and dt/2, the capacitor pressures, the states at t + dt/2 and t + dt
+# while Newton iterates on them, and the junctions' Newton terms
+(SCR_W, SCR_W_HALF, SCR_P_CAP, SCR_A_HALF, SCR_Q_HALF, SCR_A, SCR_Q, SCR_DH,
+ SCR_DA) = range(9)
+N_SCRATCH_ROWS = 9
+
+
+@numba.njit(cache=True, _nrt=False)
+def _hancock_boundaries(k0, k1, t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_half, UbQ_half,
+                        scr, pstate, cp, vstart, vn, ep, ekind, task_ptr, task_end, task_node,
+                        node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, res, info):
+    """The boundary tasks k0 .. k1-1 of a Hancock step: their ends' outgoing invariants
+    traced in U^n over dt and dt/2, then their boundary states at t + dt/2 (UbA_half,
+    UbQ_half: the fluxes) and t + dt (UbA, UbQ: the next step's slopes); UbA_old, UbQ_old
+    keep the states at t.
+
+    It touches only these tasks' ends and reads only the cells, so task ranges can go to
+    different threads while no vessel is updated.  Newton iterates in ``scr``, the
+    group's own scratch (rows SCR_*), and each result is written out once: a junction's
+    ends lie anywhere in the end arrays, and two threads iterating in place on neighbouring
+    entries made the threaded solve slower than the serial one (cache lines passed back
+    and forth at every iteration)."""
+    w_out, w_half, p_cap = scr[SCR_W], scr[SCR_W_HALF], scr[SCR_P_CAP]
+    a_half, q_half, a_new, q_new = scr[SCR_A_HALF], scr[SCR_Q_HALF], scr[SCR_A], scr[SCR_Q]
+    for m in range(task_ptr[k0], task_ptr[k1]):
+        e = task_end[m]
+        _end_invariants(e, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half, True)
+        a_half[e] = UbA[e]
+        q_half[e] = UbQ[e]
+        p_cap[e] = _ports.predicted_capacitor_pressure(e, 0.5 * dt, UbQ, ep, ekind, pstate)
+    status = _solve_tasks(k0, k1, t + 0.5 * dt, w_half, a_half, q_half, p_cap, ep, ekind,
+                          task_ptr, task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr,
+                          wf_t, wf_v, wf_par, rho, scr[SCR_DH], scr[SCR_DA], res, info)
+    if status != OK:
+        return status
+    for m in range(task_ptr[k0], task_ptr[k1]):
+        e = task_end[m]
+        p_cap[e] = _ports.predicted_capacitor_pressure(e, dt, UbQ, ep, ekind, pstate)
+        guess = 2.0 * a_half[e] - UbA[e]  # Newton starts from t and t + dt/2, extrapolated
+        a_new[e] = guess if guess > 0.0 else UbA[e]
+        q_new[e] = UbQ[e]
+    status = _solve_tasks(k0, k1, t + dt, w_out, a_new, q_new, p_cap, ep, ekind, task_ptr,
+                          task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v,
+                          wf_par, rho, scr[SCR_DH], scr[SCR_DA], res, info)
+    if status != OK:
+        return status
+    for m in range(task_ptr[k0], task_ptr[k1]):
+        e = task_end[m]
+        UbA_old[e] = UbA[e]
+        UbQ_old[e] = UbQ[e]
+        UbA_half[e] = a_half[e]
+        UbQ_half[e] = q_half[e]
+        UbA[e] = a_new[e]
+        UbQ[e] = q_new[e]
+    return OK
+
+
+@numba.njit(cache=True, inline="always")
+def _hancock_boundaries_threads(t, dt, state, geom, net, wf, rho, work, info):
+    """_hancock_boundaries with the task groups on numba's threads.  Each group reports into
+    its own row of work.group_info (and work.group_res); the first failing group's report
+    is the one the serial solve would give, because the groups split the tasks in order."""
+    tg = geom.task_groups
+    ginfo = work.group_info
+    gres = work.group_res
+    for g in numba.prange(tg.shape[0] - 1):
+        ginfo[g, 3] = _hancock_boundaries(
+            tg[g], tg[g + 1], t, dt, state.A, state.Q, state.UbA, state.UbQ, work.UbA_old,
+            work.UbQ_old, work.UbA_half, work.UbQ_half, work.group_scratch[g], state.pstate,
+            geom.cp, geom.vstart, geom.vn, net.ep, net.ekind, net.task_ptr, net.task_end,
+            net.task_node, net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t, wf.v, wf.par,
+            rho, gres[g:g + 1], ginfo[g])
+    for g in range(tg.shape[0] - 1):
+        if ginfo[g, 3] != OK:
+            for j in range(3):
+                info[j] = ginfo[g, j]
+            work.newton_res[0] = gres[g]
+            return ginfo[g, 3]
+    return OK
+
+
 @numba.njit(cache=True, inline="always")
 def _hancock_step(threaded, t, dt, state, geom, net, wf, rho, work, info):
-    """One MUSCL-Hancock step (entered with the outgoing invariants of U^n traced over dt in
-    w_out and over dt/2 in w_half).
+    """One MUSCL-Hancock step: the boundary states at t + dt/2 and t + dt from the
+    characteristics of U^n, then one pass per vessel (predictor, fluxes, update), then
+    the port volumes and states.  Each of the two parts runs on the threads when
+    ``threaded``; the vessels do not wait for each other within a part, the boundaries
+    wait for every vessel (their characteristics read the end cells).
 
     Returns the Courant-1 time step of the new state's faces (the next step's dt / cfl),
     or 0 on failure with info set.
@@ -691,28 +799,17 @@ def _hancock_step(threaded, t, dt, state, geom, net, wf, rho, work, info):
     ep, ekind = net.ep, net.ekind
     NE = UbA.shape[0]
     UbA_old, UbQ_old, UbA_half, UbQ_half = work.UbA_old, work.UbQ_old, work.UbA_half, work.UbQ_half
-    p_cap = work.p_cap
-    for e in range(NE):
-        UbA_old[e] = UbA[e]
-        UbQ_old[e] = UbQ[e]
-        UbA_half[e] = UbA[e]
-        UbQ_half[e] = UbQ[e]
-    # the boundary states at t + dt/2 (fluxes) and t + dt (the next step's slopes)
-    _ports.predict_capacitor_pressures(0.5 * dt, UbQ_old, ep, ekind, pstate, p_cap)
-    status = _solve_boundaries(t + 0.5 * dt, work.w_half, UbA_half, UbQ_half, p_cap, net, wf,
-                               rho, work.newton_res, info)
-    if status != OK:
-        return 0.0
-    _ports.predict_capacitor_pressures(dt, UbQ_old, ep, ekind, pstate, p_cap)
-    for e in range(NE):  # Newton starts from the states at t and t + dt/2, extrapolated
-        guess = 2.0 * UbA_half[e] - UbA_old[e]
-        if guess > 0.0:
-            UbA[e] = guess
-    status = _solve_boundaries(t + dt, work.w_out, UbA, UbQ, p_cap, net, wf, rho,
-                               work.newton_res, info)
-    if status != OK:
-        return 0.0
     cp, vstart, vn = geom.cp, geom.vstart, geom.vn
+    if threaded:
+        status = _hancock_boundaries_threads(t, dt, state, geom, net, wf, rho, work, info)
+    else:
+        status = _hancock_boundaries(
+            0, net.task_node.shape[0], t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_half,
+            UbQ_half, work.group_scratch[0], pstate, cp, vstart, vn, ep, ekind, net.task_ptr,
+            net.task_end, net.task_node, net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t,
+            wf.v, wf.par, rho, work.newton_res, info)
+    if status != OK:
+        return 0.0
     if threaded:
         _hancock_vessels_threads(geom.groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA,
                                  UbQ, cp, geom.fp, vstart, vn, rho, dt, work.dev, work.slopeA,
@@ -772,7 +869,7 @@ def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
     for e in range(NE):
         pstate[_ports.S_QPREV, e] = UbQ_old[e]
     return _solve_boundaries(t + dt, work.w_out, UbA, UbQ, pstate[_ports.S_PC], net, wf, rho,
-                             work.newton_res, info)
+                             work, work.newton_res, info)
 
 
 # ---------------------------------------------------------------- Kelvin-Voigt wall
@@ -1099,14 +1196,14 @@ def _advance_body(integrator, threaded, t_end, sample_t0, sample_dt, n_samples, 
                 else:
                     _viscous_explicit(0, nv, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, 0.5 * dt,
                                       work.visc_rhs)
-        _outgoing_invariants(A, Q, UbA, UbQ, cp, net.ep, vstart, vn, rho, dt, work.w_out,
-                             work.w_half if integrator == INT_HANCOCK else work.w_half[:0])
-        if integrator == INT_HANCOCK:
+        if integrator == INT_HANCOCK:  # (its characteristics: in _hancock_boundaries)
             dt1 = _hancock_step(threaded, t, dt, state, geom, net, wf, rho, work, info)
             if dt1 == 0.0:
                 return info[1]
             clock[CLK_DT1] = dt1
         else:
+            _outgoing_invariants(A, Q, UbA, UbQ, cp, net.ep, vstart, vn, rho, dt, work.w_out,
+                                 work.w_half[:0])
             status = _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info)
             if status != OK:
                 return status
@@ -1213,7 +1310,7 @@ def _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info):
         Q[i] = Q_old[i] + dt * PhiQ_prev[i]
     # predictor boundary states at t + dt (port states are still those of t)
     status = _solve_boundaries(t + dt, work.w_out, UbA, UbQ, pstate[_ports.S_PC], net, wf, rho,
-                               work.newton_res, info)
+                               work, work.newton_res, info)
     if status != OK:
         return status
     spatial_operator(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl, work.dev, work.slopeA,
@@ -1230,7 +1327,7 @@ def _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info):
     return OK
 
 
-def allocate_work(n_cells, n_faces, n_ends, n_probes, n_vessels):
+def allocate_work(n_cells, n_faces, n_ends, n_probes, n_vessels, n_groups=1):
     """The scratch arrays (``Work``) and ``info`` for ``advance``: allocated once, reused.
 
     Separate contiguous arrays, so that numba knows every one is contiguous and
@@ -1238,4 +1335,14 @@ def allocate_work(n_cells, n_faces, n_ends, n_probes, n_vessels):
     """
     n = {"cell": n_cells, "face": n_faces, "end": n_ends, "probe": 2 * max(1, n_probes),
          "vessel": n_vessels}
-    return Work(*(np.zeros(n[kind]) for kind in _WORK_SIZES)), np.zeros(4, dtype=np.int64)
+    shared = [np.zeros(n[kind]) for kind in _WORK_SIZES]
+    return Work(*shared, *group_work(n_groups, n_ends)), np.zeros(4, dtype=np.int64)
+
+
+def group_work(n_groups, n_ends):
+    """Each thread group's own arrays: its failure report (residual; info and status) and
+    its boundary scratch (rows SCR_*, padded to whole cache lines so that no two groups
+    share one)."""
+    padded = -(-n_ends // 8) * 8 + 8
+    return (np.zeros(n_groups), np.zeros((n_groups, 4), dtype=np.int64),
+            np.zeros((n_groups, N_SCRATCH_ROWS, padded)))

@@ -31,6 +31,9 @@ class Layout:
     vn: np.ndarray
     node_ptr: np.ndarray
     node_end: np.ndarray
+    task_ptr: np.ndarray  # the boundary tasks (boundary_tasks)
+    task_end: np.ndarray
+    task_node: np.ndarray
     wf_kind: np.ndarray
     wf_ptr: np.ndarray
     wf_t: np.ndarray
@@ -186,13 +189,33 @@ def build_layout(model: Model) -> Layout:
         set_stenosis_coefficients(ep, node_end[node_ptr[len(model.junctions) + k]], st, blood)
 
     wf_kind, wf_ptr, wf_t, wf_v, wf_par = _waveform_arrays(waveforms)
+    task_ptr, task_end, task_node = boundary_tasks(ekind, node_ptr, node_end)
     return Layout(cp=cp, fp=fp, ep=ep, ekind=ekind, vstart=vstart, vn=vn,
                   node_ptr=np.array(node_ptr, dtype=np.int64),
                   node_end=np.array(node_end if node_end else [0], dtype=np.int64),
+                  task_ptr=task_ptr, task_end=task_end, task_node=task_node,
                   wf_kind=wf_kind, wf_ptr=wf_ptr, wf_t=wf_t, wf_v=wf_v, wf_par=wf_par,
                   vessel_index=vessel_index, port_end=port_end,
                   node_names=[j.name for j in model.junctions] + [s.name for s in model.stenoses],
                   z_cells=z_cells)
+
+
+def boundary_tasks(ekind, node_ptr, node_end):
+    """The kernel's boundary tasks: each port end and each node (junction or stenosis), in
+    the order of their first vessel end; task k solves the ends task_end[task_ptr[k]:
+    task_ptr[k+1]], of port task_node[k] = -1 or of node task_node[k].  Every end belongs
+    to one task, so tasks are independent (kernel._solve_tasks), and in this order a
+    contiguous range of tasks writes about the ends of a contiguous range of vessels: a
+    thread's boundary states stay in the cache lines its vessels read (partition.py)."""
+    tasks = [([e], -1) for e in range(len(ekind)) if ekind[e] != P.K_JUNCTION]
+    tasks += [(list(node_end[a:b]), nd) for nd, (a, b) in enumerate(zip(node_ptr[:-1], node_ptr[1:]))]
+    tasks.sort(key=lambda task: min(task[0]))
+    flat = [e for ends, _ in tasks for e in ends]
+    if sorted(flat) != list(range(len(ekind))):  # a layout bug, not a user's mistake
+        raise AssertionError("vessel ends and boundary tasks do not match one to one")
+    task_ptr = np.concatenate(([0], np.cumsum([len(ends) for ends, _ in tasks]))).astype(np.int64)
+    task_node = np.array([nd for _, nd in tasks], dtype=np.int64)
+    return task_ptr, np.array(flat, dtype=np.int64), task_node
 
 
 def set_stenosis_coefficients(ep, e_up, stenosis, blood):

@@ -148,69 +148,68 @@ def _thevenin_newton(p_src, R, w, k, beta, sqrt_a0, p0, a_guess, m):
 
 
 @numba.njit(cache=True, inline="always")
-def solve_ports(t, w_out, UbA, UbQ, ep, ekind, p_cap, wf_kind, wf_ptr, wf_t, wf_v, wf_par,
-                rho, info):
-    """Boundary state of every port end at time t (junction ends are left alone).
+def solve_port(e, t, w_out, UbA, UbQ, ep, ekind, p_cap, wf_kind, wf_ptr, wf_t, wf_v, wf_par,
+               rho, info):
+    """Boundary state of port end e (not a junction end) at time t.
 
     ``p_cap[e]`` is the capacitor pressure a Windkessel end sees at t (its state, or a
     prediction of it when the integrator needs the boundary before the state is advanced).
+    It reads and writes end e only (and info on failure), so ports can be solved on any
+    thread in any order.
     """
-    for e in range(UbA.shape[0]):
-        kind = ekind[e]
-        if kind == K_JUNCTION:
-            continue
-        sgn = 1.0 if e % 2 == 1 else -1.0
-        w = w_out[e]
-        beta = ep[E_BETA, e]
-        m = ep[E_M, e]
-        k = math.sqrt(beta / (2.0 * rho))
-        if kind == K_FLOW:
-            q = _port_value(e, t, ep, wf_kind, wf_ptr, wf_t, wf_v, wf_par)
-            a = area_for_outward_flow(sgn * q, w, k, UbA[e], m)
-            if a <= 0.0:
-                info[0] = e
-                info[1] = ERR_PORT
-                return ERR_PORT
-            UbA[e] = a
-            UbQ[e] = q
-        elif kind == K_PRESSURE:
-            p = _port_value(e, t, ep, wf_kind, wf_ptr, wf_t, wf_v, wf_par)
-            a = area_from_pressure(p, beta, ep[E_SQRTA0, e], ep[E_P0, e], m)
-            if a <= 0.0:
-                info[0] = e
-                info[1] = ERR_PORT
-                return ERR_PORT
-            UbA[e] = a
-            UbQ[e] = sgn * outward_flow(a, w, k, m)
-        elif kind == K_REFLECTIVE:
-            w0 = invariant_factor(m) * ep[E_C0, e]
-            v = -w0 - ep[E_RT, e] * (w - w0)
-            a = area_from_invariants(w, v, beta, rho, m)
-            UbA[e] = a
-            UbQ[e] = sgn * a * 0.5 * (w + v)
+    kind = ekind[e]
+    sgn = 1.0 if e % 2 == 1 else -1.0
+    w = w_out[e]
+    beta = ep[E_BETA, e]
+    m = ep[E_M, e]
+    k = math.sqrt(beta / (2.0 * rho))
+    if kind == K_FLOW:
+        q = _port_value(e, t, ep, wf_kind, wf_ptr, wf_t, wf_v, wf_par)
+        a = area_for_outward_flow(sgn * q, w, k, UbA[e], m)
+        if a <= 0.0:
+            info[0] = e
+            info[1] = ERR_PORT
+            return ERR_PORT
+        UbA[e] = a
+        UbQ[e] = q
+    elif kind == K_PRESSURE:
+        p = _port_value(e, t, ep, wf_kind, wf_ptr, wf_t, wf_v, wf_par)
+        a = area_from_pressure(p, beta, ep[E_SQRTA0, e], ep[E_P0, e], m)
+        if a <= 0.0:
+            info[0] = e
+            info[1] = ERR_PORT
+            return ERR_PORT
+        UbA[e] = a
+        UbQ[e] = sgn * outward_flow(a, w, k, m)
+    elif kind == K_REFLECTIVE:
+        w0 = invariant_factor(m) * ep[E_C0, e]
+        v = -w0 - ep[E_RT, e] * (w - w0)
+        a = area_from_invariants(w, v, beta, rho, m)
+        UbA[e] = a
+        UbQ[e] = sgn * a * 0.5 * (w + v)
+    else:
+        if kind == K_WINDKESSEL:
+            p_src = p_cap[e]
         else:
-            if kind == K_WINDKESSEL:
-                p_src = p_cap[e]
-            else:
-                p_src = ep[E_PS, e]
-            closed = ep[E_OPEN, e] == 0.0
-            a = UbA[e]
-            if not closed:
-                a = area_for_thevenin(p_src, ep[E_R, e], w, k, beta, ep[E_SQRTA0, e],
-                                      ep[E_P0, e], UbA[e], m)
-                if a <= 0.0:
-                    info[0] = e
-                    info[1] = ERR_PORT
-                    return ERR_PORT
-                q = sgn * outward_flow(a, w, k, m)
-                # a one-way valve passes forward (proximal -> distal) flow only
-                closed = ep[E_VALVE, e] != 0.0 and q < 0.0
-            if closed:
-                c = 0.5 * m * w  # q_out = 0  <=>  w = (2/m) c(A)
-                a = area_from_wave_speed(c, k, m)
-                q = 0.0
-            UbA[e] = a
-            UbQ[e] = q
+            p_src = ep[E_PS, e]
+        closed = ep[E_OPEN, e] == 0.0
+        a = UbA[e]
+        if not closed:
+            a = area_for_thevenin(p_src, ep[E_R, e], w, k, beta, ep[E_SQRTA0, e],
+                                  ep[E_P0, e], UbA[e], m)
+            if a <= 0.0:
+                info[0] = e
+                info[1] = ERR_PORT
+                return ERR_PORT
+            q = sgn * outward_flow(a, w, k, m)
+            # a one-way valve passes forward (proximal -> distal) flow only
+            closed = ep[E_VALVE, e] != 0.0 and q < 0.0
+        if closed:
+            c = 0.5 * m * w  # q_out = 0  <=>  w = (2/m) c(A)
+            a = area_from_wave_speed(c, k, m)
+            q = 0.0
+        UbA[e] = a
+        UbQ[e] = q
     return OK
 
 
@@ -222,11 +221,18 @@ def predict_capacitor_pressures(dt, UbQ, ep, ekind, pstate, p_cap):
     in the step is known; the prediction is O(dt^2) off, which keeps the step second order.
     """
     for e in range(UbQ.shape[0]):
-        p_cap[e] = pstate[S_PC, e]
-        if ekind[e] == K_WINDKESSEL:
-            sgn = 1.0 if e % 2 == 1 else -1.0
-            q_out = (pstate[S_PC, e] - ep[E_POUT, e]) / ep[E_R2, e]
-            p_cap[e] += dt * (sgn * UbQ[e] - q_out) / ep[E_C, e]
+        p_cap[e] = predicted_capacitor_pressure(e, dt, UbQ, ep, ekind, pstate)
+
+
+@numba.njit(cache=True, inline="always")
+def predicted_capacitor_pressure(e, dt, UbQ, ep, ekind, pstate):
+    """P_C of end e at t + dt (predict_capacitor_pressures; the state's P_C if no Windkessel)."""
+    p_c = pstate[S_PC, e]
+    if ekind[e] == K_WINDKESSEL:
+        sgn = 1.0 if e % 2 == 1 else -1.0
+        q_out = (pstate[S_PC, e] - ep[E_POUT, e]) / ep[E_R2, e]
+        p_c += dt * (sgn * UbQ[e] - q_out) / ep[E_C, e]
+    return p_c
 
 
 @numba.njit(cache=True, inline="always")

@@ -16,6 +16,7 @@ from . import ports as P
 from .errors import SimulationError
 from .model import DISTAL, Model
 from .network import build_layout, probe_arrays
+from .partition import task_groups, vessel_groups  # noqa: F401  (vessel_groups: the tests')
 from .integrators import cfl_fix, cfl_problem, integrator as _integrator
 from .physics import areas_shifted, pressure, pressures as _pressures, wave_speed
 from .units import MMHG
@@ -35,21 +36,6 @@ FIELD_CHUNK = 4_000_000
 MIN_CAPACITOR_MOVE_TOLERANCES = 1.0
 
 _STATE_ARRAYS = K.State._fields
-
-
-def vessel_groups(vn, threads) -> np.ndarray:
-    """Split the vessels (in order) into at most ``threads`` groups of about equal cells.
-
-    Returns group pointers: group g holds vessels groups[g] .. groups[g+1]-1. Contiguous
-    groups keep each thread's cells together in memory; small vessels may share a group,
-    so there can be fewer groups than threads.
-    """
-    n_groups = max(1, min(int(threads), len(vn)))
-    cum = np.concatenate(([0], np.cumsum(vn)))
-    targets = cum[-1] * np.arange(1, n_groups) / n_groups
-    cuts = np.searchsorted(cum, targets)
-    ptr = np.unique(np.concatenate(([0], np.clip(cuts, 1, len(vn) - 1), [len(vn)])))
-    return ptr.astype(np.int64)
 
 
 def _set_threads(n):
@@ -96,7 +82,8 @@ class Simulation:
                              else np.zeros(0, dtype=np.int64))
         lay = self.layout
         self._work, self._info = K.allocate_work(lay.n_cells, lay.fp.shape[1], lay.ep.shape[1],
-                                                 self._pr_i.shape[0], lay.vn.shape[0])
+                                                 self._pr_i.shape[0], lay.vn.shape[0],
+                                                 self._groups.shape[0] - 1)
         self._last_fields = (np.zeros((0, 0)), np.zeros((0, 0)))
         self.initial = initial_state_kind(model)
         self.reset()
@@ -117,6 +104,12 @@ class Simulation:
         self._threads = ctl.threads
         self._cfl = ctl.cfl
         self._groups = vessel_groups(self.layout.vn, ctl.threads)
+        self._task_groups = task_groups(self.layout.task_ptr, self.layout.task_end, self._groups)
+        n_groups = self._groups.shape[0] - 1
+        if hasattr(self, "_work") and self._work.group_info.shape[0] != n_groups:
+            group_res, group_info, scratch = K.group_work(n_groups, self.layout.ep.shape[1])
+            self._work = self._work._replace(group_res=group_res, group_info=group_info,
+                                             group_scratch=scratch)
 
     # ------------------------------------------------------------------ state
     def reset(self):
@@ -259,8 +252,9 @@ class Simulation:
         if self._groups.shape[0] > 2:
             _set_threads(self._groups.shape[0] - 1)
         state = K.State(*(getattr(self, k) for k in _STATE_ARRAYS))
-        geom = K.Geometry(lay.cp, lay.fp, lay.vstart, lay.vn, self._groups)
-        net = K.Network(lay.ep, lay.ekind, lay.node_ptr, lay.node_end)
+        geom = K.Geometry(lay.cp, lay.fp, lay.vstart, lay.vn, self._groups, self._task_groups)
+        net = K.Network(lay.ep, lay.ekind, lay.node_ptr, lay.node_end, lay.task_ptr,
+                        lay.task_end, lay.task_node)
         wf = K.Waveforms(lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
         probes = K.Probes(self._pr_i, self._pr_w, self._pr_par, samples, self._field_cells,
                           fieldA, fieldQ)

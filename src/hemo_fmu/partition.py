@@ -1,0 +1,51 @@
+"""How threads share a step out: contiguous groups of vessels and of boundary tasks.
+
+A threaded step has two parts (kernel._hancock_step): the boundary tasks (ports and
+junction nodes), then the vessels.  Each part is split into one group per thread; a
+thread's time is the work of its group, so the vessel groups are balanced by estimated
+cost, and the boundary tasks follow the vessels.  Groups are contiguous ranges: each
+thread's cells stay together in memory, and the tasks keep their serial order (the
+first failure reported is the serial one).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+# The fixed cost of a vessel per step (its loops' set-up, the end faces, the health check),
+# in cells: the per-cell rate of sherwin55 (55 vessels of 10-400 cells) against that of one
+# long vessel puts it at about 30
+VESSEL_COST_CELLS = 30
+
+
+def balanced_cuts(cost, n_groups) -> np.ndarray:
+    """Pointers of at most n_groups contiguous, non-empty groups of items of the given
+    costs: each cut is the item boundary nearest an equal share of the total."""
+    n_groups = max(1, min(int(n_groups), len(cost)))
+    cum = np.concatenate(([0.0], np.cumsum(cost, dtype=float)))
+    targets = cum[-1] * np.arange(1, n_groups) / n_groups
+    after = np.clip(np.searchsorted(cum, targets), 1, len(cost))
+    before = after - 1
+    nearer = np.where(targets - cum[before] < cum[after] - targets, before, after)
+    cuts = np.clip(nearer, 1, len(cost) - 1)
+    return np.unique(np.concatenate(([0], cuts, [len(cost)]))).astype(np.int64)
+
+
+def vessel_groups(vn, threads) -> np.ndarray:
+    """Split the vessels (in order) into at most ``threads`` groups of about equal cost.
+
+    Returns group pointers: group g holds vessels groups[g] .. groups[g+1]-1; small
+    vessels may share a group, so there can be fewer groups than threads.
+    """
+    return balanced_cuts(np.asarray(vn, dtype=float) + VESSEL_COST_CELLS, threads)
+
+
+def task_groups(task_ptr, task_end, groups) -> np.ndarray:
+    """Split the boundary tasks (network.boundary_tasks, in the order of their first end)
+    along the vessel groups: group g takes the tasks whose first end is one of its
+    vessels'.  The thread that solves a boundary then advances the vessel behind it
+    (their shared arrays stay in its cache; split by cost alone, two threads wrote the
+    same cache lines of the boundary arrays and the threaded solve ran slower than the
+    serial one on sherwin55)."""
+    first_end = np.minimum.reduceat(task_end, task_ptr[:-1])
+    cuts = np.searchsorted(first_end, 2 * np.asarray(groups[1:-1]))
+    return np.concatenate(([0], cuts, [len(task_ptr) - 1])).astype(np.int64)
