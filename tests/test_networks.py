@@ -237,9 +237,12 @@ def test_tapered_network_at_rest_stays_at_rest():
 
 
 # ---------------------------------------------------------------------- junction failure
-def test_junction_newton_failure_names_node_vessels_time_and_residual():
+@pytest.mark.parametrize("threads", [1, 2])  # 2: the report comes from a thread group's row
+def test_junction_newton_failure_names_node_vessels_time_and_residual(threads):
     model = _loop_model()
+    model.run.threads = threads
     sim = Simulation(model)
+    assert sim.time_loop.__name__.endswith("_threads") == (threads > 1)
     sim.advance(0.05)
     # a corrupted boundary state (as a runaway state would leave it) at one end of "merge":
     # its outgoing invariant turns NaN and the node's Newton cannot converge

@@ -1,8 +1,9 @@
 """Vessels advanced on several threads give bit-identical results (and the CLI option works).
 
-Each vessel's cells and faces are touched by exactly one thread and the junctions and
-ports are solved once per step on one thread, so the floating-point operations do not
-depend on the thread count: the states must be equal bit for bit, not within a tolerance.
+Each vessel's cells and faces are touched by exactly one thread, and each port and
+junction node (a boundary task) is solved by exactly one thread, once per stage, so the
+floating-point operations do not depend on the thread count: the states must be equal
+bit for bit, not within a tolerance.
 """
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import numpy as np
 import pytest
 
 from hemo_fmu import Simulation, load_scenario
-from hemo_fmu.simulation import vessel_groups
+from hemo_fmu.partition import task_groups, vessel_groups
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -70,3 +71,26 @@ def test_vessel_groups_balance_cells_and_cover_every_vessel():
     # contiguous split of 330 cells: the best possible is 205/125 or 105/225 -> within one vessel
     assert abs(halves[0] - halves[1]) <= vn.max()
     assert sum(cells) == vn.sum()
+
+
+def test_boundary_tasks_cover_every_end_once_and_follow_the_vessel_groups():
+    model = load_scenario(SCENARIOS / "circle_of_willis.toml")
+    lay = Simulation(model).layout
+    ptr, ends, nodes = lay.task_ptr, lay.task_end, lay.task_node
+    assert sorted(ends) == list(range(lay.ep.shape[1]))  # every vessel end in one task
+    first = [ends[a:b].min() for a, b in zip(ptr[:-1], ptr[1:])]
+    assert first == sorted(first)
+    for k, node in enumerate(nodes):
+        mine = list(ends[ptr[k]:ptr[k + 1]])
+        if node < 0:  # a port: one end that is no junction's
+            assert len(mine) == 1 and lay.ekind[mine[0]] != 0
+        else:  # a node: its ends in the junction solver's order
+            assert mine == list(lay.node_end[lay.node_ptr[node]:lay.node_ptr[node + 1]])
+    assert (nodes >= 0).sum() == lay.node_ptr.shape[0] - 1
+    for threads in (2, 3, 5):
+        groups = vessel_groups(lay.vn, threads)
+        tg = task_groups(ptr, ends, groups)
+        assert tg[0] == 0 and tg[-1] == len(nodes) and len(tg) == len(groups)
+        for g in range(len(groups) - 1):  # a group solves the tasks that start at its vessels
+            for k in range(tg[g], tg[g + 1]):
+                assert 2 * groups[g] <= first[k] < 2 * groups[g + 1]
