@@ -204,19 +204,15 @@ def _other_law_fluxes(hancock, A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, sl
 @numba.njit(cache=True, inline="always")
 def _face_health(f0, n, LAM, SUB):
     """Largest spectral radius of a vessel's interior faces, or -1 if a face state is NaN,
-    collapsed (the square root of a negative area is NaN) or supersonic.
-
-    Branch-free (no early exit, max() not a comparison and jump): a branch on each face's
-    speed is mispredicted whenever the speeds wander up and down along a vessel.  In the
-    first 0.1 s of the circle of Willis it made this check a third of the vessel pass
-    (15.6 against 11.5 ns per cell); over a periodic cycle the two measure the same."""
+    collapsed (the square root of a negative area is NaN) or supersonic."""
     lam_max = 0.0
-    healthy = True
     for f in range(f0 + 1, f0 + n):
         lam = LAM[f]
-        healthy &= (lam > 0.0) & (SUB[f] > 0.0)
-        lam_max = max(lam_max, lam)
-    return lam_max if healthy else -1.0
+        if not (lam > 0.0) or not (SUB[f] > 0.0):
+            return -1.0
+        if lam > lam_max:
+            lam_max = lam
+    return lam_max
 
 
 @numba.njit(cache=True, inline="always")
