@@ -277,13 +277,26 @@ def _ab2_update(A, Q, cp, s, n, f0, rho, FA, FQ, PhiA_prev, PhiQ_prev, dt, c1, c
         PhiQ_prev[i] = phiq
 
 
-@numba.njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
-def _ab2_vessels(A, Q, cp, vstart, vn, rho, FA, FQ, PhiA_prev, PhiQ_prev, dt, c1, c2):
-    """The AB2 update of every vessel (inlined: as an ordinary call the single vessel's AB2
-    rate fell by up to 8 %, measured with numba's reference counting still on)."""
-    for v in range(vstart.shape[0]):
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+def _ab2_vessels(v0, v1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_prev, PhiQ_prev,
+                 dt, c1, c2, w_out):
+    """The AB2 update of vessels v0 .. v1-1, after tracing their ends' outgoing invariants
+    in U^n over dt into w_out (an end's invariant reads its own vessel only, so each
+    group traces its own ends before it updates its own cells)."""
+    _outgoing_invariants(2 * v0, 2 * v1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out,
+                         w_out[:0])
+    for v in range(v0, v1):
         _ab2_update(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, FA, FQ, PhiA_prev,
                     PhiQ_prev, dt, c1, c2)
+
+
+@numba.njit(cache=True, inline="always")
+def _ab2_vessels_threads(groups, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_prev,
+                         PhiQ_prev, dt, c1, c2, w_out):
+    """_ab2_vessels with the vessel groups on numba's threads."""
+    for g in numba.prange(groups.shape[0] - 1):
+        _ab2_vessels(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ,
+                     PhiA_prev, PhiQ_prev, dt, c1, c2, w_out)
 
 
 @numba.njit(cache=True, _nrt=False)
@@ -304,55 +317,72 @@ def _locate_bad_cell(A, Q, cp, rho, info):
     info[1] = ERR_SUPERSONIC  # a reconstructed face state failed although no cell did
 
 
-@numba.njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
-def spatial_fluxes(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
-                   dev, slopeA, slopeQ, FA, FQ, LAM, SUB, info):
-    """Face fluxes of every vessel (boundary faces: the physical flux of the boundary
-    state); returns the CFL time step, or 0 with info set on a NaN, collapsed or
-    supersonic state."""
-    dt_min = 1e300
-    info[1] = OK
+@numba.njit(cache=True, inline="always")
+def _vessel_fluxes(v, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, slopeQ, FA, FQ,
+                   LAM, SUB):
+    """Face fluxes of vessel v (boundary faces: the physical flux of the boundary state);
+    returns its largest face speed, or -1 on a NaN, collapsed or supersonic face state."""
     a0_c = cp[C_A0]
     beta_f = fp[F_BETA]
     a0_f = fp[F_A0]
+    s = vstart[v]
+    n = vn[v]
+    f0 = s + v
+    e0 = 2 * v
+    _limited_slopes(A, Q, UbA, UbQ, a0_c, a0_f, s, n, f0, e0, dev, slopeA, slopeQ)
+    m = cp[C_M, s]
+    FA[f0] = UbQ[e0]
+    FQ[f0] = _momentum_flux(UbA[e0], UbQ[e0], beta_f[f0], rho, m)
+    FA[f0 + n] = UbQ[e0 + 1]
+    FQ[f0 + n] = _momentum_flux(UbA[e0 + 1], UbQ[e0 + 1], beta_f[f0 + n], rho, m)
+    if m == 0.5:  # the elastic law: m a constant (see _other_law_fluxes)
+        _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB,
+                     0.5)
+    else:
+        _other_law_fluxes(False, A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, dev,
+                          dev, rho, 0.0, FA, FQ, LAM, SUB, m)
+    return _face_health(f0, n, LAM, SUB)
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+def _flux_vessels(v0, v1, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, slopeQ, FA,
+                  FQ, LAM, SUB, lam_v):
+    """_vessel_fluxes of vessels v0 .. v1-1, their largest face speeds in lam_v."""
+    for v in range(v0, v1):
+        lam_v[v] = _vessel_fluxes(v, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA,
+                                  slopeQ, FA, FQ, LAM, SUB)
+
+
+@numba.njit(cache=True, inline="always")
+def _flux_vessels_threads(groups, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, slopeQ,
+                          FA, FQ, LAM, SUB, lam_v):
+    """_flux_vessels with the vessel groups on numba's threads."""
+    for g in numba.prange(groups.shape[0] - 1):
+        _flux_vessels(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev,
+                      slopeA, slopeQ, FA, FQ, LAM, SUB, lam_v)
+
+
+@numba.njit(cache=True, _nrt=False)
+def _flux_time_step(A, Q, cp, rho, vstart, lam_v, cfl, info):
+    """cfl times the smallest dz / lam over the vessels (a vessel without interior faces,
+    lam 0, sets no limit), or 0 with info naming the cell when a vessel was unhealthy."""
+    dt_min = 1e300
+    info[1] = OK
     for v in range(vstart.shape[0]):
-        s = vstart[v]
-        n = vn[v]
-        f0 = s + v
-        e0 = 2 * v
-        _limited_slopes(A, Q, UbA, UbQ, a0_c, a0_f, s, n, f0, e0, dev, slopeA, slopeQ)
-        m = cp[C_M, s]
-        FA[f0] = UbQ[e0]
-        FQ[f0] = _momentum_flux(UbA[e0], UbQ[e0], beta_f[f0], rho, m)
-        FA[f0 + n] = UbQ[e0 + 1]
-        FQ[f0 + n] = _momentum_flux(UbA[e0 + 1], UbQ[e0 + 1], beta_f[f0 + n], rho, m)
-        if m == 0.5:  # the elastic law: m a constant (see _other_law_fluxes)
-            _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB,
-                         0.5)
-        else:
-            _other_law_fluxes(False, A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, dev,
-                              dev, rho, 0.0, FA, FQ, LAM, SUB, m)
-        lam_max = _face_health(f0, n, LAM, SUB)
-        if lam_max < 0.0:
+        if lam_v[v] < 0.0:
             _locate_bad_cell(A, Q, cp, rho, info)
             return 0.0
-        dt_v = cp[C_DZ, s] / lam_max
+        dt_v = cp[C_DZ, vstart[v]] / lam_v[v]
         if dt_v < dt_min:
             dt_min = dt_v
     return cfl * dt_min
 
 
-@numba.njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
-def spatial_operator(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
-                     dev, slopeA, slopeQ, FA, FQ, LAM, SUB, PhiA, PhiQ, info):
-    """Phi(U) = -(F_{i+1/2} - F_{i-1/2})/dz + S for every cell; returns the CFL dt."""
-    dt = spatial_fluxes(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl,
-                        dev, slopeA, slopeQ, FA, FQ, LAM, SUB, info)
-    if info[1] != OK:
-        return 0.0
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+def _cell_rates_all(A, Q, cp, vstart, vn, rho, FA, FQ, PhiA, PhiQ):
+    """Phi(U) = -(F_{i+1/2} - F_{i-1/2})/dz + S for every cell, from the face fluxes."""
     for v in range(vstart.shape[0]):
         _cell_rates(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, FA, FQ, PhiA, PhiQ)
-    return dt
 
 
 @numba.njit(cache=True, inline="always")
@@ -365,8 +395,8 @@ def _foot_value(wb, w1, w2, foot, dz):
 
 
 @numba.njit(cache=True, _nrt=False)
-def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half):
-    """Outgoing invariant at every vessel end, traced back along its characteristic.
+def _outgoing_invariants(e0, e1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half):
+    """Outgoing invariant at the vessel ends e0 .. e1-1, traced back along their characteristics.
 
     In the end's outward orientation (s = -1 proximal, +1 distal) the outgoing
     invariant is w = s u + (2/m) c (4c for the elastic law); it is carried relative to
@@ -379,7 +409,7 @@ def _outgoing_invariants(A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_h
     those at t + dt/2 (from the same cell values).
     """
     half = w_half.shape[0] > 0
-    for e in range(2 * vstart.shape[0]):
+    for e in range(e0, e1):
         _end_invariants(e, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half, half)
 
 
@@ -656,15 +686,16 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
         lam_v[v] = _cell_speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho)
 
 
-# Each pass over the vessels is an ordinary function over a range of vessels, called once
+# Each pass over the vessels (this one; AB2's _flux_vessels and _ab2_vessels; the viscous
+# passes) and over the boundary tasks is an ordinary function over a range, called once
 # per step (inlined into the time loop, the Hancock pass saved 4 % per step on a single
 # vessel of 126 cells with reference counting on, nothing measurable on a network, and
 # cost 6 s of compile time),
-# and a threaded twin: a prange over the vessel groups, inlined into the threaded time
-# loops only (as a parallel function of its own, called from a serial loop, it cost
-# 20 % on the circle of Willis with 2 threads).  Each vessel touches only its own cells,
-# faces and lam_v entry, so the result does not depend on how the groups are spread
-# over threads (bit-identical for any thread count).
+# and a threaded twin: a prange over the groups, inlined into the threaded time loops
+# only (as a parallel function of its own, called from a serial loop, it cost 20 % on
+# the circle of Willis with 2 threads).  Each vessel touches only its own cells, faces
+# and lam_v entry, and each boundary task only its own ends, so the result does not
+# depend on how the groups are spread over threads (bit-identical for any thread count).
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
                      vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v):
@@ -762,9 +793,8 @@ def _hancock_boundaries(k0, k1, t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_hal
 
 @numba.njit(cache=True, inline="always")
 def _hancock_boundaries_threads(t, dt, state, geom, net, wf, rho, work, info):
-    """_hancock_boundaries with the task groups on numba's threads.  Each group reports into
-    its own row of work.group_info (and work.group_res); the first failing group's report
-    is the one the serial solve would give, because the groups split the tasks in order."""
+    """_hancock_boundaries with the task groups on numba's threads; each group reports into
+    its own row of work.group_info (and work.group_res)."""
     tg = geom.task_groups
     ginfo = work.group_info
     gres = work.group_res
@@ -775,13 +805,7 @@ def _hancock_boundaries_threads(t, dt, state, geom, net, wf, rho, work, info):
             geom.cp, geom.vstart, geom.vn, net.ep, net.ekind, net.task_ptr, net.task_end,
             net.task_node, net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t, wf.v, wf.par,
             rho, gres[g:g + 1], ginfo[g])
-    for g in range(tg.shape[0] - 1):
-        if ginfo[g, 3] != OK:
-            for j in range(3):
-                info[j] = ginfo[g, j]
-            work.newton_res[0] = gres[g]
-            return ginfo[g, 3]
-    return OK
+    return _first_group_failure(tg.shape[0] - 1, work, info)
 
 
 @numba.njit(cache=True, inline="always")
@@ -840,9 +864,11 @@ def _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
 
 # ---------------------------------------------------------------- AB2
 @numba.njit(cache=True, inline="always")
-def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
-    """One AB2 step (Heun on the first), entered with the face fluxes of U^n in FA/FQ and
-    the outgoing invariants in w_out; ends with the boundary states at t + dt."""
+def _ab2_step(threaded, t, dt, state, geom, net, wf, rho, cfl, work, info):
+    """One AB2 step (Heun on the first), entered with the face fluxes of U^n in FA/FQ: the
+    outgoing invariants traced in U^n, the update, the port volumes and states, and the
+    boundary states at t + dt.  The vessels and the boundaries run on the threads when
+    ``threaded`` (Heun's single step stays on one)."""
     A, Q, UbA, UbQ, vol, pstate = state.A, state.Q, state.UbA, state.UbQ, state.vol, state.pstate
     cp, vstart, vn = geom.cp, geom.vstart, geom.vn
     ep, ekind = net.ep, net.ekind
@@ -852,6 +878,8 @@ def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
     for e in range(NE):
         UbQ_old[e] = UbQ[e]
     if clock[CLK_STARTED] == 0.0:
+        _outgoing_invariants(0, NE, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, work.w_out,
+                             work.w_half[:0])
         status = _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info)
         if status != OK:
             return status
@@ -860,16 +888,78 @@ def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
         r = dt / clock[CLK_DT_PREV]
         c1 = 1.0 + 0.5 * r
         c2 = -0.5 * r
-        _ab2_vessels(A, Q, cp, vstart, vn, rho, work.FA, work.FQ, state.PhiA_prev,
-                     state.PhiQ_prev, dt, c1, c2)
+        if threaded:
+            _ab2_vessels_threads(geom.groups, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, work.FA,
+                                 work.FQ, state.PhiA_prev, state.PhiQ_prev, dt, c1, c2,
+                                 work.w_out)
+        else:
+            _ab2_vessels(0, vstart.shape[0], A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, work.FA,
+                         work.FQ, state.PhiA_prev, state.PhiQ_prev, dt, c1, c2, work.w_out)
         for e in range(NE):
             dv = dt * (c1 * UbQ_old[e] + c2 * pstate[_ports.S_QPREV, e])
             vol[e] += dv
             _ports.integrate_port_state(e, dv, dt, ekind, ep, pstate)
     for e in range(NE):
         pstate[_ports.S_QPREV, e] = UbQ_old[e]
+    if threaded:
+        return _boundaries_threads(t + dt, state, geom, net, wf, rho, work, info)
     return _solve_boundaries(t + dt, work.w_out, UbA, UbQ, pstate[_ports.S_PC], net, wf, rho,
                              work, work.newton_res, info)
+
+
+@numba.njit(cache=True, _nrt=False)
+def _boundaries_in_scratch(k0, k1, t_new, UbA, UbQ, w_out, p_cap, scr, ep, ekind, task_ptr,
+                           task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v,
+                           wf_par, rho, res, info):
+    """_solve_tasks k0 .. k1-1 iterating in the group's own scratch ``scr`` from the states
+    in UbA, UbQ, then written back once (see _hancock_boundaries: no shared cache lines
+    while Newton iterates)."""
+    a_new, q_new = scr[SCR_A], scr[SCR_Q]
+    for m in range(task_ptr[k0], task_ptr[k1]):
+        e = task_end[m]
+        a_new[e] = UbA[e]
+        q_new[e] = UbQ[e]
+    status = _solve_tasks(k0, k1, t_new, w_out, a_new, q_new, p_cap, ep, ekind, task_ptr,
+                          task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v,
+                          wf_par, rho, scr[SCR_DH], scr[SCR_DA], res, info)
+    if status != OK:
+        return status
+    for m in range(task_ptr[k0], task_ptr[k1]):
+        e = task_end[m]
+        UbA[e] = a_new[e]
+        UbQ[e] = q_new[e]
+    return OK
+
+
+@numba.njit(cache=True, inline="always")
+def _boundaries_threads(t_new, state, geom, net, wf, rho, work, info):
+    """_solve_boundaries (from the invariants in work.w_out and the capacitor pressures of
+    the state) with the task groups on numba's threads."""
+    tg = geom.task_groups
+    ginfo = work.group_info
+    gres = work.group_res
+    for g in numba.prange(tg.shape[0] - 1):
+        ginfo[g, 3] = _boundaries_in_scratch(
+            tg[g], tg[g + 1], t_new, state.UbA, state.UbQ, work.w_out,
+            state.pstate[_ports.S_PC], work.group_scratch[g], net.ep, net.ekind, net.task_ptr,
+            net.task_end, net.task_node, net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t,
+            wf.v, wf.par, rho, gres[g:g + 1], ginfo[g])
+    return _first_group_failure(tg.shape[0] - 1, work, info)
+
+
+@numba.njit(cache=True, inline="always")
+def _first_group_failure(n_groups, work, info):
+    """OK, or the status of the first thread group that failed, with its report copied to
+    info (and its Newton residual to work.newton_res[0]): the groups split the tasks in
+    order, so this is the report the serial solve would give."""
+    ginfo = work.group_info
+    for g in range(n_groups):
+        if ginfo[g, 3] != OK:
+            for j in range(3):
+                info[j] = ginfo[g, j]
+            work.newton_res[0] = work.group_res[g]
+            return ginfo[g, 3]
+    return OK
 
 
 # ---------------------------------------------------------------- Kelvin-Voigt wall
@@ -1162,9 +1252,15 @@ def _advance_body(integrator, threaded, t_end, sample_t0, sample_dt, n_samples, 
                 clock[CLK_STARTED] = 1.0
             dt = cfl * clock[CLK_DT1]
         else:
-            dt = spatial_fluxes(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl, work.dev,
-                                work.slopeA, work.slopeQ, work.FA, work.FQ, work.LAM,
-                                work.SUB, info)
+            if threaded:
+                _flux_vessels_threads(groups, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, work.dev,
+                                      work.slopeA, work.slopeQ, work.FA, work.FQ, work.LAM,
+                                      work.SUB, work.lam_v)
+            else:
+                _flux_vessels(0, nv, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, work.dev,
+                              work.slopeA, work.slopeQ, work.FA, work.FQ, work.LAM, work.SUB,
+                              work.lam_v)
+            dt = _flux_time_step(A, Q, cp, rho, vstart, work.lam_v, cfl, info)
             if info[1] != OK:
                 return info[1]
             # smooth growth keeps variable-step AB2 stable after a shortened step
@@ -1201,10 +1297,8 @@ def _advance_body(integrator, threaded, t_end, sample_t0, sample_dt, n_samples, 
             if dt1 == 0.0:
                 return info[1]
             clock[CLK_DT1] = dt1
-        else:
-            _outgoing_invariants(A, Q, UbA, UbQ, cp, net.ep, vstart, vn, rho, dt, work.w_out,
-                                 work.w_half[:0])
-            status = _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info)
+        else:  # (its characteristics: in _ab2_step)
+            status = _ab2_step(threaded, t, dt, state, geom, net, wf, rho, cfl, work, info)
             if status != OK:
                 return status
         if viscous:  # the implicit part, with the boundary states at t + dt
@@ -1301,8 +1395,7 @@ def _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info):
     FA, FQ, UbQ_old = work.FA, work.FQ, work.UbQ_old
     N = A.shape[0]
     NE = UbA.shape[0]
-    for v in range(vstart.shape[0]):
-        _cell_rates(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, FA, FQ, PhiA_prev, PhiQ_prev)
+    _cell_rates_all(A, Q, cp, vstart, vn, rho, FA, FQ, PhiA_prev, PhiQ_prev)
     for i in range(N):
         A_old[i] = A[i]
         Q_old[i] = Q[i]
@@ -1313,10 +1406,12 @@ def _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info):
                                work, work.newton_res, info)
     if status != OK:
         return status
-    spatial_operator(A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, cfl, work.dev, work.slopeA,
-                     work.slopeQ, FA, FQ, work.LAM, work.SUB, PhiA, PhiQ, info)
+    _flux_vessels(0, vstart.shape[0], A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, work.dev,
+                  work.slopeA, work.slopeQ, FA, FQ, work.LAM, work.SUB, work.lam_v)
+    _flux_time_step(A, Q, cp, rho, vstart, work.lam_v, cfl, info)
     if info[1] != OK:
         return info[1]
+    _cell_rates_all(A, Q, cp, vstart, vn, rho, FA, FQ, PhiA, PhiQ)
     for i in range(N):
         A[i] = A_old[i] + 0.5 * dt * (PhiA_prev[i] + PhiA[i])
         Q[i] = Q_old[i] + 0.5 * dt * (PhiQ_prev[i] + PhiQ[i])

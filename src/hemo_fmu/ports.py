@@ -214,19 +214,13 @@ def solve_port(e, t, w_out, UbA, UbQ, ep, ekind, p_cap, wf_kind, wf_ptr, wf_t, w
 
 
 @numba.njit(cache=True, inline="always")
-def predict_capacitor_pressures(dt, UbQ, ep, ekind, pstate, p_cap):
-    """Explicit-Euler prediction of every Windkessel's P_C at t + dt from the state at t.
+def predicted_capacitor_pressure(e, dt, UbQ, ep, ekind, pstate):
+    """Explicit-Euler prediction of the Windkessel P_C of end e at t + dt from the state at t
+    (the state's P_C if the end has no Windkessel).
 
     A one-step integrator needs the boundary state at t + dt before the volume that passes
     in the step is known; the prediction is O(dt^2) off, which keeps the step second order.
     """
-    for e in range(UbQ.shape[0]):
-        p_cap[e] = predicted_capacitor_pressure(e, dt, UbQ, ep, ekind, pstate)
-
-
-@numba.njit(cache=True, inline="always")
-def predicted_capacitor_pressure(e, dt, UbQ, ep, ekind, pstate):
-    """P_C of end e at t + dt (predict_capacitor_pressures; the state's P_C if no Windkessel)."""
     p_c = pstate[S_PC, e]
     if ekind[e] == K_WINDKESSEL:
         sgn = 1.0 if e % 2 == 1 else -1.0
