@@ -742,6 +742,47 @@ N_SCRATCH_ROWS = 9
 
 
 @numba.njit(cache=True, _nrt=False)
+def _boundaries_in_scratch(k0, k1, t_new, UbA, UbQ, w_out, p_cap, scr, ep, ekind, task_ptr,
+                           task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v,
+                           wf_par, rho, res, info):
+    """_solve_tasks k0 .. k1-1, Newton iterating in a thread group's own scratch ``scr``
+    (rows SCR_*) from the states in UbA, UbQ, each result written back once.  A junction's
+    ends lie anywhere in the end arrays, and two threads iterating in place on neighbouring
+    entries made the threaded solve slower than the serial one on sherwin55 (cache lines
+    passed back and forth at every iteration)."""
+    a_new, q_new = scr[SCR_A], scr[SCR_Q]
+    for m in range(task_ptr[k0], task_ptr[k1]):
+        e = task_end[m]
+        a_new[e] = UbA[e]
+        q_new[e] = UbQ[e]
+    status = _solve_tasks(k0, k1, t_new, w_out, a_new, q_new, p_cap, ep, ekind, task_ptr,
+                          task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v,
+                          wf_par, rho, scr[SCR_DH], scr[SCR_DA], res, info)
+    if status != OK:
+        return status
+    for m in range(task_ptr[k0], task_ptr[k1]):
+        e = task_end[m]
+        UbA[e] = a_new[e]
+        UbQ[e] = q_new[e]
+    return OK
+
+
+@numba.njit(cache=True, inline="always")
+def _first_group_failure(n_groups, work, info):
+    """OK, or the status of the first thread group that failed, with its report copied to
+    info (and its Newton residual to work.newton_res[0]): the groups split the tasks in
+    order, so this is the report the serial solve would give."""
+    ginfo = work.group_info
+    for g in range(n_groups):
+        if ginfo[g, 3] != OK:
+            for j in range(3):
+                info[j] = ginfo[g, j]
+            work.newton_res[0] = work.group_res[g]
+            return ginfo[g, 3]
+    return OK
+
+
+@numba.njit(cache=True, _nrt=False)
 def _hancock_boundaries(k0, k1, t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_half, UbQ_half,
                         scr, pstate, cp, vstart, vn, ep, ekind, task_ptr, task_end, task_node,
                         node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, res, info):
@@ -751,13 +792,10 @@ def _hancock_boundaries(k0, k1, t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_hal
     keep the states at t.
 
     It touches only these tasks' ends and reads only the cells, so task ranges can go to
-    different threads while no vessel is updated.  Newton iterates in ``scr``, the
-    group's own scratch (rows SCR_*), and each result is written out once: a junction's
-    ends lie anywhere in the end arrays, and two threads iterating in place on neighbouring
-    entries made the threaded solve slower than the serial one (cache lines passed back
-    and forth at every iteration)."""
+    different threads while no vessel is updated; Newton iterates in ``scr``, the group's
+    own scratch (see _boundaries_in_scratch)."""
     w_out, w_half, p_cap = scr[SCR_W], scr[SCR_W_HALF], scr[SCR_P_CAP]
-    a_half, q_half, a_new, q_new = scr[SCR_A_HALF], scr[SCR_Q_HALF], scr[SCR_A], scr[SCR_Q]
+    a_half, q_half = scr[SCR_A_HALF], scr[SCR_Q_HALF]
     for m in range(task_ptr[k0], task_ptr[k1]):
         e = task_end[m]
         _end_invariants(e, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half, True)
@@ -772,23 +810,16 @@ def _hancock_boundaries(k0, k1, t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_hal
     for m in range(task_ptr[k0], task_ptr[k1]):
         e = task_end[m]
         p_cap[e] = _ports.predicted_capacitor_pressure(e, dt, UbQ, ep, ekind, pstate)
-        guess = 2.0 * a_half[e] - UbA[e]  # Newton starts from t and t + dt/2, extrapolated
-        a_new[e] = guess if guess > 0.0 else UbA[e]
-        q_new[e] = UbQ[e]
-    status = _solve_tasks(k0, k1, t + dt, w_out, a_new, q_new, p_cap, ep, ekind, task_ptr,
-                          task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v,
-                          wf_par, rho, scr[SCR_DH], scr[SCR_DA], res, info)
-    if status != OK:
-        return status
-    for m in range(task_ptr[k0], task_ptr[k1]):
-        e = task_end[m]
         UbA_old[e] = UbA[e]
         UbQ_old[e] = UbQ[e]
         UbA_half[e] = a_half[e]
         UbQ_half[e] = q_half[e]
-        UbA[e] = a_new[e]
-        UbQ[e] = q_new[e]
-    return OK
+        guess = 2.0 * a_half[e] - UbA[e]  # Newton starts from t and t + dt/2, extrapolated
+        if guess > 0.0:
+            UbA[e] = guess
+    return _boundaries_in_scratch(k0, k1, t + dt, UbA, UbQ, w_out, p_cap, scr, ep, ekind,
+                                  task_ptr, task_end, task_node, node_ptr, node_end, wf_kind,
+                                  wf_ptr, wf_t, wf_v, wf_par, rho, res, info)
 
 
 @numba.njit(cache=True, inline="always")
@@ -907,30 +938,6 @@ def _ab2_step(threaded, t, dt, state, geom, net, wf, rho, cfl, work, info):
                              work, work.newton_res, info)
 
 
-@numba.njit(cache=True, _nrt=False)
-def _boundaries_in_scratch(k0, k1, t_new, UbA, UbQ, w_out, p_cap, scr, ep, ekind, task_ptr,
-                           task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v,
-                           wf_par, rho, res, info):
-    """_solve_tasks k0 .. k1-1 iterating in the group's own scratch ``scr`` from the states
-    in UbA, UbQ, then written back once (see _hancock_boundaries: no shared cache lines
-    while Newton iterates)."""
-    a_new, q_new = scr[SCR_A], scr[SCR_Q]
-    for m in range(task_ptr[k0], task_ptr[k1]):
-        e = task_end[m]
-        a_new[e] = UbA[e]
-        q_new[e] = UbQ[e]
-    status = _solve_tasks(k0, k1, t_new, w_out, a_new, q_new, p_cap, ep, ekind, task_ptr,
-                          task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v,
-                          wf_par, rho, scr[SCR_DH], scr[SCR_DA], res, info)
-    if status != OK:
-        return status
-    for m in range(task_ptr[k0], task_ptr[k1]):
-        e = task_end[m]
-        UbA[e] = a_new[e]
-        UbQ[e] = q_new[e]
-    return OK
-
-
 @numba.njit(cache=True, inline="always")
 def _boundaries_threads(t_new, state, geom, net, wf, rho, work, info):
     """_solve_boundaries (from the invariants in work.w_out and the capacitor pressures of
@@ -945,21 +952,6 @@ def _boundaries_threads(t_new, state, geom, net, wf, rho, work, info):
             net.task_end, net.task_node, net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t,
             wf.v, wf.par, rho, gres[g:g + 1], ginfo[g])
     return _first_group_failure(tg.shape[0] - 1, work, info)
-
-
-@numba.njit(cache=True, inline="always")
-def _first_group_failure(n_groups, work, info):
-    """OK, or the status of the first thread group that failed, with its report copied to
-    info (and its Newton residual to work.newton_res[0]): the groups split the tasks in
-    order, so this is the report the serial solve would give."""
-    ginfo = work.group_info
-    for g in range(n_groups):
-        if ginfo[g, 3] != OK:
-            for j in range(3):
-                info[j] = ginfo[g, j]
-            work.newton_res[0] = work.group_res[g]
-            return ginfo[g, 3]
-    return OK
 
 
 # ---------------------------------------------------------------- Kelvin-Voigt wall
