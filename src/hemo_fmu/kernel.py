@@ -66,13 +66,13 @@ Work = namedtuple("Work", [
     "hA", "hQ",  # cells: Hancock's half-step states
     "visc_rhs", "visc_c",  # cells: the viscous tridiagonal solve
     "FA", "FQ", "LAM", "SUB",  # faces: fluxes, speeds, subsonic margins
-    "w_out", "w_half", "UbA_old", "UbQ_old", "UbA_half", "UbQ_half", "p_cap", "qb_mid",
-    "newton_res", "jn_dH", "jn_dA",  # ends: invariants, boundary states, Newton scratch
+    "w_out", "UbA_old", "UbQ_old", "UbA_half", "UbQ_half", "qb_mid",
+    "newton_res",  # ends: invariants (AB2), boundary states, Newton residuals
     "aq_old", "aq_new",  # probes: (A, Q) before and after a step
     "lam_v",  # vessels: the largest characteristic speed
     "group_res", "group_info", "group_scratch",  # per thread group (group_work)
 ])
-_WORK_SIZES = ("cell",) * 11 + ("face",) * 4 + ("end",) * 11 + ("probe",) * 2 + ("vessel",)
+_WORK_SIZES = ("cell",) * 11 + ("face",) * 4 + ("end",) * 7 + ("probe",) * 2 + ("vessel",)
 
 
 @numba.njit(cache=True, inline="always")
@@ -283,8 +283,7 @@ def _ab2_vessels(v0, v1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_p
     """The AB2 update of vessels v0 .. v1-1, after tracing their ends' outgoing invariants
     in U^n over dt into w_out (an end's invariant reads its own vessel only, so each
     group traces its own ends before it updates its own cells)."""
-    _outgoing_invariants(2 * v0, 2 * v1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out,
-                         w_out[:0])
+    _outgoing_invariants(2 * v0, 2 * v1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out)
     for v in range(v0, v1):
         _ab2_update(A, Q, cp, vstart[v], vn[v], vstart[v] + v, rho, FA, FQ, PhiA_prev,
                     PhiQ_prev, dt, c1, c2)
@@ -395,7 +394,7 @@ def _foot_value(wb, w1, w2, foot, dz):
 
 
 @numba.njit(cache=True, _nrt=False)
-def _outgoing_invariants(e0, e1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half):
+def _outgoing_invariants(e0, e1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out):
     """Outgoing invariant at the vessel ends e0 .. e1-1, traced back along their characteristics.
 
     In the end's outward orientation (s = -1 proximal, +1 distal) the outgoing
@@ -405,12 +404,11 @@ def _outgoing_invariants(e0, e1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_
     at t + dt is the value at t at the foot of the characteristic, a distance
     (s u + c) dt inside the vessel, interpolated linearly between the boundary
     state (z = 0) and the cell centres (dz/2, 3dz/2), plus the friction it meets on
-    the way.  ``w_out`` gets the values at t + dt and, unless it is empty, ``w_half``
-    those at t + dt/2 (from the same cell values).
+    the way.  ``w_out`` gets the values at t + dt (_hancock_boundaries also takes those
+    at t + dt/2 from _end_invariants, from the same cell values).
     """
-    half = w_half.shape[0] > 0
     for e in range(e0, e1):
-        _end_invariants(e, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half, half)
+        _end_invariants(e, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_out, False)
 
 
 @numba.njit(cache=True, inline="always")
@@ -494,13 +492,14 @@ def _record_fields(field_cells, A, Q, fieldA, fieldQ, k):
 
 
 @numba.njit(cache=True, inline="always")
-def _solve_boundaries(t_new, w_out, UbA, UbQ, p_cap, net, wf, rho, work, res, info):
+def _solve_boundaries(t_new, w_out, UbA, UbQ, p_cap, net, wf, rho, work, info):
     """New boundary state at every end from its outgoing invariant: every port and junction
-    (``p_cap``: the Windkessel capacitor pressures at t_new; ``res``: Newton residuals)."""
+    (``p_cap``: the Windkessel capacitor pressures at t_new), on one thread, in place."""
+    scr = work.group_scratch[0]
     return _solve_tasks(0, net.task_node.shape[0], t_new, w_out, UbA, UbQ, p_cap, net.ep,
                         net.ekind, net.task_ptr, net.task_end, net.task_node, net.node_ptr,
-                        net.node_end, wf.kind, wf.ptr, wf.t, wf.v, wf.par, rho, work.jn_dH,
-                        work.jn_dA, res, info)
+                        net.node_end, wf.kind, wf.ptr, wf.t, wf.v, wf.par, rho, scr[SCR_DH],
+                        scr[SCR_DA], work.newton_res, info)
 
 
 @numba.njit(cache=True, _nrt=False)
@@ -909,8 +908,7 @@ def _ab2_step(threaded, t, dt, state, geom, net, wf, rho, cfl, work, info):
     for e in range(NE):
         UbQ_old[e] = UbQ[e]
     if clock[CLK_STARTED] == 0.0:
-        _outgoing_invariants(0, NE, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, work.w_out,
-                             work.w_half[:0])
+        _outgoing_invariants(0, NE, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, work.w_out)
         status = _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info)
         if status != OK:
             return status
@@ -935,7 +933,7 @@ def _ab2_step(threaded, t, dt, state, geom, net, wf, rho, cfl, work, info):
     if threaded:
         return _boundaries_threads(t + dt, state, geom, net, wf, rho, work, info)
     return _solve_boundaries(t + dt, work.w_out, UbA, UbQ, pstate[_ports.S_PC], net, wf, rho,
-                             work, work.newton_res, info)
+                             work, info)
 
 
 @numba.njit(cache=True, inline="always")
@@ -1395,7 +1393,7 @@ def _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info):
         Q[i] = Q_old[i] + dt * PhiQ_prev[i]
     # predictor boundary states at t + dt (port states are still those of t)
     status = _solve_boundaries(t + dt, work.w_out, UbA, UbQ, pstate[_ports.S_PC], net, wf, rho,
-                               work, work.newton_res, info)
+                               work, info)
     if status != OK:
         return status
     _flux_vessels(0, vstart.shape[0], A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, work.dev,
