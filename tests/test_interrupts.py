@@ -37,9 +37,17 @@ def _never_converging_cca(tmp_path) -> Path:
     return path
 
 
+def _as_in_a_terminal():
+    """SIGINT at its default, as for a command in a terminal's foreground: a test run started
+    in the background of a script inherits SIGINT ignored (POSIX shells ignore it for
+    background jobs), and Python then installs no KeyboardInterrupt for it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(args, cwd):
     return subprocess.Popen([sys.executable, "-m", "hemo_fmu", *args], cwd=str(cwd), text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+                            preexec_fn=_as_in_a_terminal)
 
 
 def _wait_for(proc, words, limit=400):
