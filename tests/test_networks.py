@@ -238,7 +238,8 @@ def test_tapered_network_at_rest_stays_at_rest():
 
 # ---------------------------------------------------------------------- junction failure
 @pytest.mark.parametrize("threads", [1, 2])  # 2: the report comes from a thread group's row
-def test_junction_newton_failure_names_node_vessels_time_and_residual(threads):
+def test_junction_newton_failure_names_node_vessels_time_and_residual(threads, monkeypatch):
+    monkeypatch.setattr("hemo_fmu.partition.THREAD_OVERHEAD_CELLS", 0)  # split it although small
     model = _loop_model()
     model.run.threads = threads
     sim = Simulation(model)

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from hemo_fmu import Simulation, load_scenario
+from hemo_fmu import partition
 from hemo_fmu.partition import task_groups, vessel_groups
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -33,7 +34,16 @@ def _state_after(name, threads, integrator, t_end):
 
 
 def _compare_thread_counts(integrator):
-    """Raise AssertionError unless 2 and 3 threads reproduce 1 thread bit for bit."""
+    """Raise AssertionError unless 2 and 3 threads reproduce 1 thread bit for bit (every
+    network split as asked, also the one too small for threads to pay)."""
+    saved, partition.THREAD_OVERHEAD_CELLS = partition.THREAD_OVERHEAD_CELLS, 0
+    try:
+        _compare_split_runs(integrator)
+    finally:
+        partition.THREAD_OVERHEAD_CELLS = saved
+
+
+def _compare_split_runs(integrator):
     for name, t_end in (("aortic_bifurcation", 0.05), ("circle_of_willis", 0.01)):
         ref, ref_samples = _state_after(name, 1, integrator, t_end)
         for threads in (2, 3):
@@ -61,16 +71,32 @@ def test_threads_give_bit_identical_results(integrator):
 def test_vessel_groups_balance_cells_and_cover_every_vessel():
     vn = np.array([100, 5, 5, 5, 100, 5, 80, 20, 10])
     for threads in (1, 2, 3, 4, 9, 20):
-        ptr = vessel_groups(vn, threads)
+        ptr = vessel_groups(vn, threads, overhead=0)
         assert ptr[0] == 0 and ptr[-1] == len(vn)
         assert np.all(np.diff(ptr) >= 1)  # no empty group
         assert len(ptr) - 1 <= min(threads, len(vn))
     cells = [vn[a:b].sum() for a, b in zip(ptr[:-1], ptr[1:])]
-    ptr2 = vessel_groups(vn, 2)
+    ptr2 = vessel_groups(vn, 2, overhead=0)
     halves = [vn[a:b].sum() for a, b in zip(ptr2[:-1], ptr2[1:])]
     # contiguous split of 330 cells: the best possible is 205/125 or 105/225 -> within one vessel
     assert abs(halves[0] - halves[1]) <= vn.max()
     assert sum(cells) == vn.sum()
+
+
+def test_threads_are_used_only_where_they_pay():
+    # per step, 2 threads cost the larger group's cells plus THREAD_OVERHEAD_CELLS: three
+    # vessels of 100 cells (best split 130 | 260 with the per-vessel cost) are faster on one
+    # (390 < 260 + 350), three of 1,000 on two (3,090 > 2,060 + 350)
+    assert len(vessel_groups(np.array([100, 100, 100]), 2)) - 1 == 1
+    assert len(vessel_groups(np.array([1000, 1000, 1000]), 2)) - 1 == 2
+    assert len(vessel_groups(np.array([1000, 1000, 1000]), 3)) - 1 == 3  # 1,030 + 350 < 2,410
+    small = load_scenario(SCENARIOS / "aortic_bifurcation.toml")  # 256 cells
+    small.run.threads = 2
+    sim = Simulation(small)
+    assert sim.threads_used == 1 and not sim.time_loop.__name__.endswith("_threads")
+    big = load_scenario(SCENARIOS / "sherwin55.toml")  # 7,340 cells
+    big.run.threads = 2
+    assert Simulation(big).threads_used == 2
 
 
 def test_boundary_tasks_cover_every_end_once_and_follow_the_vessel_groups():
@@ -88,7 +114,7 @@ def test_boundary_tasks_cover_every_end_once_and_follow_the_vessel_groups():
             assert mine == list(lay.node_end[lay.node_ptr[node]:lay.node_ptr[node + 1]])
     assert (nodes >= 0).sum() == lay.node_ptr.shape[0] - 1
     for threads in (2, 3, 5):
-        groups = vessel_groups(lay.vn, threads)
+        groups = vessel_groups(lay.vn, threads, overhead=0)
         tg = task_groups(ptr, ends, groups)
         assert tg[0] == 0 and tg[-1] == len(nodes) and len(tg) == len(groups)
         for g in range(len(groups) - 1):  # a group solves the tasks that start at its vessels

@@ -30,13 +30,31 @@ def balanced_cuts(cost, n_groups) -> np.ndarray:
     return np.unique(np.concatenate(([0], cuts, [len(cost)]))).astype(np.int64)
 
 
-def vessel_groups(vn, threads) -> np.ndarray:
+# What a threaded step costs beyond the work of its largest group, in cells: the threads
+# meet twice a step.  Measured on this project's 2-core machine (numba's OpenMP layer), one
+# thread against two: ibif (256 cells) 1.47x slower on two; the aortic bifurcation refined to
+# 1,024 cells even, to 2,048 cells 1.2x faster (its best split is 1:2); each gives 280-350
+THREAD_OVERHEAD_CELLS = 350
+
+
+def vessel_groups(vn, threads, overhead=None) -> np.ndarray:
     """Split the vessels (in order) into at most ``threads`` groups of about equal cost.
 
-    Returns group pointers: group g holds vessels groups[g] .. groups[g+1]-1; small
-    vessels may share a group, so there can be fewer groups than threads.
+    Returns group pointers: group g holds vessels groups[g] .. groups[g+1]-1.  There can be
+    fewer groups than threads: small vessels share a group, and the count is the one of
+    least estimated time per step (the largest group's cost, plus ``overhead`` cells,
+    THREAD_OVERHEAD_CELLS by default, when there is more than one group), so a network too
+    small for threads to pay runs on one.
     """
-    return balanced_cuts(np.asarray(vn, dtype=float) + VESSEL_COST_CELLS, threads)
+    cost = np.asarray(vn, dtype=float) + VESSEL_COST_CELLS
+    overhead = THREAD_OVERHEAD_CELLS if overhead is None else overhead
+    best, best_time = balanced_cuts(cost, 1), cost.sum()
+    for n in range(2, int(threads) + 1):
+        cuts = balanced_cuts(cost, n)
+        step_time = np.add.reduceat(cost, cuts[:-1]).max() + overhead
+        if step_time < best_time:
+            best, best_time = cuts, step_time
+    return best
 
 
 def task_groups(task_ptr, task_end, groups) -> np.ndarray:

@@ -163,6 +163,12 @@ class Simulation:
     def steps(self) -> int:
         return int(self.clock[K.CLK_STEPS])
 
+    @property
+    def threads_used(self) -> int:
+        """The vessel groups the kernel runs in parallel: run.threads, or fewer where the
+        network is too small for more to pay (partition.vessel_groups)."""
+        return int(self._groups.shape[0] - 1)
+
     # ------------------------------------------------------------------ ports
     def _end(self, port_name):
         try:

@@ -97,6 +97,10 @@ def cmd_run(args):
         loop = sim.time_loop.__name__
         compiling = not solver_is_cached(loop)
         announce_compile(loop=loop)
+        if sim.threads_used < model.run.threads:
+            print(f"{model.name}: {model.run.threads} threads asked, {sim.threads_used} used "
+                  f"({sim.layout.n_cells} cells in {len(model.vessels)} vessels: more threads "
+                  "would cost more than they save)", file=sys.stderr)
         print(f"{model.name}: {estimate}{' (after the compile)' if compiling else ''}", file=sys.stderr,
               flush=True)
     progress = None if args.quiet else ProgressBar(model.name, bound=model.run.end_time is None)
