@@ -201,18 +201,36 @@ def _other_law_fluxes(hancock, A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, sl
         _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, m)
 
 
+# The bit pattern of +inf: a double of sign 0 is NaN iff its bits (as int64) are above it
+_INF_BITS = 0x7FF0000000000000
+
+
 @numba.njit(cache=True, inline="always")
 def _face_health(f0, n, LAM, SUB):
     """Largest spectral radius of a vessel's interior faces, or -1 if a face state is NaN,
-    collapsed (the square root of a negative area is NaN) or supersonic."""
-    lam_max = 0.0
-    for f in range(f0 + 1, f0 + n):
-        lam = LAM[f]
-        if not (lam > 0.0) or not (SUB[f] > 0.0):
-            return -1.0
-        if lam > lam_max:
-            lam_max = lam
-    return lam_max
+    collapsed (the square root of a negative area is NaN) or supersonic.
+
+    It reduces the faces' bit patterns (int64 views): for doubles of sign 0 the integer
+    order is the floating-point order, a negative, zero or NaN value of either sign falls
+    outside 0 < bits <= _INF_BITS (+inf passes, as it passes lam > 0), and integer
+    min/max reductions vectorise, where floating-point ones need fast-math's no-NaN, which
+    a health check cannot assume (the loop with an early exit cost 9 % of a sherwin55
+    step; tests/test_health_check.py holds it to the floating-point rule)."""
+    lam_bits = LAM.view(np.int64)
+    sub_bits = SUB.view(np.int64)
+    lam_hi = 0
+    lo = _INF_BITS
+    sub_hi = 0
+    fu = _U(f0)
+    for j in range(_U(1), _U(n)):
+        b = lam_bits[fu + j]
+        sb = sub_bits[fu + j]
+        lam_hi = max(lam_hi, b)
+        sub_hi = max(sub_hi, sb)
+        lo = min(lo, min(b, sb))
+    if n > 1 and not (lo > 0 and lam_hi <= _INF_BITS and sub_hi <= _INF_BITS):
+        return -1.0
+    return np.int64(lam_hi).view(np.float64)
 
 
 @numba.njit(cache=True, inline="always")
