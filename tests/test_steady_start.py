@@ -302,3 +302,24 @@ def test_capacitor_moves_stop_at_a_tight_tolerance():
     res = Simulation(model).run(progress=lambda done, total, diff: diffs.append(diff))
     assert res.converged and res.cycles <= 8
     assert diffs[-1] < 1e-3
+
+
+def test_the_steady_solve_keeps_openblas_to_one_thread(monkeypatch):
+    # OpenBLAS factorises the circle of Willis's 120-odd unknowns on all its threads, which
+    # then spin and take the cores from the kernel's threads: the solve must hold it to one
+    import threadpoolctl
+    during = []
+    solve = np.linalg.solve
+
+    def spy(M, rhs):
+        during.append({i["num_threads"] for i in threadpoolctl.threadpool_info()
+                       if i["user_api"] == "blas"})
+        return solve(M, rhs)
+
+    monkeypatch.setattr(np.linalg, "solve", spy)
+    model = load_scenario(SCENARIOS / "circle_of_willis.toml")
+    with threadpoolctl.threadpool_limits(limits=2, user_api="blas"):  # numpy's own on 2 cores
+        steady_state(model)
+        after = {i["num_threads"] for i in threadpoolctl.threadpool_info() if i["user_api"] == "blas"}
+    assert during and all(threads == {1} for threads in during), during
+    assert after == {2}  # and gives the user's setting back
