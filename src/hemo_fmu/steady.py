@@ -40,6 +40,7 @@ round-off.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 
@@ -353,22 +354,21 @@ def initial_state_kind(model: Model) -> str:
     return initial
 
 
-def _solve_on_one_blas_thread(M, rhs):
-    """np.linalg.solve with OpenBLAS held to one thread for the call.
+def _one_blas_thread():
+    """A context that holds OpenBLAS to one thread (threadpoolctl), for the steady solve.
 
-    The systems are small (three unknowns per vessel), but above 100 x 100 OpenBLAS
-    factorises on all its threads, which then spin for about 0.1 s after the call: on a
-    2-core machine they took the second core from the kernel's threads, and the circle of
-    Willis on 2 threads ran 2x slower than on one for 0.1-0.2 s after every steady solve
-    (the start and each capacitor re-balance).  threadpoolctl is the standard tool for
-    limiting a native thread pool at run time; an FMU host's Python may lack it (an FMU
-    needs only numpy, scipy and numba there), and then the solve runs as before."""
+    Its systems are small (117 unknowns for the circle of Willis, 192 for sherwin55), but
+    OpenBLAS factorises those on all its threads, which then spin for about 0.1 s after the
+    call: on a 2-core machine they took the second core from the kernel's threads, and
+    the circle of Willis on 2 threads ran 2x slower than on one for 0.1-0.2 s after every
+    steady solve (the start and each capacitor re-balance).  threadpoolctl is the standard
+    tool for limiting a native thread pool at run time; an FMU host's Python may lack it
+    (an FMU needs only numpy, scipy and numba there), and then the solve runs as before."""
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:
-        return np.linalg.solve(M, rhs)
-    with threadpool_limits(limits=1, user_api="blas"):
-        return np.linalg.solve(M, rhs)
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def steady_state(model: Model, capacitors: dict | None = None) -> SteadyState:
@@ -395,7 +395,8 @@ def steady_state(model: Model, capacitors: dict | None = None) -> SteadyState:
         eqs = _assemble(model, pts, P, A, u, r, b, ports_at, junction_of, valve_closed,
                         capacitors)
         try:
-            x = _solve_on_one_blas_thread(eqs.M, eqs.rhs)
+            with _one_blas_thread():
+                x = np.linalg.solve(eqs.M, eqs.rhs)
         except np.linalg.LinAlgError:
             raise NoSteadyState(
                 "the network has no steady mean state (its flow-split problem is singular: "
