@@ -28,13 +28,12 @@ import math
 import numba
 
 from .physics import end_state, outward_flow
-from .rows import OK, ERR_JUNCTION, E_BETA, E_M, E_P0, E_SQRTA0, E_STEN
+from .rows import OK, ERR_JUNCTION, E_BETA, E_M, E_P0, E_SQRTA0, E_STEN, NEWTON_LAST_STEP
 from . import stenosis as _stenosis
 
 # _nrt=False: no reference counting in these compiled functions (see kernel.py, _FAST)
 
 MAX_IT = 40
-RTOL = 1e-12
 
 
 @numba.njit(cache=True, _nrt=False)
@@ -84,23 +83,25 @@ def solve_node(nd, w_out, UbA, UbQ, ep, node_ptr, node_end, rho, dH_end, dA_end,
             dH = H - H1
             if abs(dH) > hmax:
                 hmax = abs(dH)
-            num += a_e * dH / h_e
-            den += h1 * a_e / h_e
+            r = a_e / h_e
+            num += r * dH
+            den += h1 * r
             dH_end[e] = dH  # kept for the update below, at the same linearisation point
             dA_end[e] = h_e
         resid = abs(mass) / (qscale + 1e-30) + hmax / (abs(H1) + 1.0)
         d1 = (-mass + num) / den
-        step_max = abs(d1) / UbA[e1]
-        a_new = UbA[e1] + d1
-        UbA[e1] = a_new if a_new > 0.0 else 0.5 * UbA[e1]
+        a_old = UbA[e1]
+        small = abs(d1) <= NEWTON_LAST_STEP * a_old  # the relative step, without a division
+        a_new = a_old + d1
+        UbA[e1] = a_new if a_new > 0.0 else 0.5 * a_old
         for m in range(lo + 1, hi):
             e = node_end[m]
             de = (h1 * d1 - dH_end[e]) / dA_end[e]
-            if abs(de) / UbA[e] > step_max:
-                step_max = abs(de) / UbA[e]
-            a_new = UbA[e] + de
-            UbA[e] = a_new if a_new > 0.0 else 0.5 * UbA[e]
-        if step_max <= RTOL or (resid < 1e-14):
+            a_old = UbA[e]
+            small = small and abs(de) <= NEWTON_LAST_STEP * a_old
+            a_new = a_old + de
+            UbA[e] = a_new if a_new > 0.0 else 0.5 * a_old
+        if small or resid < 1e-14:
             converged = True
             break
     if not converged:

@@ -39,12 +39,11 @@ from .rows import (  # noqa: F401
     E_STEN, E_STEN_RT, E_STEN_RV, E_VALUE, E_VALVE, E_WF, KIND_NAMES, K_FLOW, K_JUNCTION,
     K_PRESSURE, K_REFLECTIVE, K_THEVENIN, K_WINDKESSEL, N_END_PARAMS, N_PORT_STATE,
     PORT_INPUTS, S_PC, S_QPREV, S_VOUT, WF_CONSTANT, WF_HALF_SINE, WF_TABLE, WP_AMPLITUDE,
-    WP_DURATION, WP_PERIOD, WP_SCALE, OK, ERR_PORT)
+    WP_DURATION, WP_PERIOD, WP_SCALE, OK, ERR_PORT, NEWTON_LAST_STEP)
 
 # _nrt=False: no reference counting in these compiled functions (see kernel.py, _FAST)
 
 NEWTON_MAX_IT = 50
-NEWTON_RTOL = 1e-13
 
 
 
@@ -114,7 +113,7 @@ def _outward_flow_newton(q_out, w, k, a_guess, m):
         a_new = a - f / df
         if a_new <= 0.0:
             a_new = 0.5 * a
-        if abs(a_new - a) <= NEWTON_RTOL * a:
+        if abs(a_new - a) <= NEWTON_LAST_STEP * a:
             return a_new
         a = a_new
     return -1.0
@@ -141,7 +140,7 @@ def _thevenin_newton(p_src, R, w, k, beta, sqrt_a0, p0, a_guess, m):
         a_new = a - f / df
         if a_new <= 0.0:
             a_new = 0.5 * a
-        if abs(a_new - a) <= NEWTON_RTOL * a:
+        if abs(a_new - a) <= NEWTON_LAST_STEP * a:
             return a_new
         a = a_new
     return -1.0

@@ -25,6 +25,14 @@ N_FACE_PARAMS = 3
 # Status codes returned by ``advance`` (and by the port, junction and stenosis solves)
 OK, ERR_NONFINITE, ERR_SUPERSONIC, ERR_JUNCTION, ERR_PORT, ERR_MAXSTEPS = range(6)
 
+# Newton's stopping rule in the boundary solves (ports.py, junctions.py, stenosis.py):
+# stop after a step whose relative size is at most NEWTON_LAST_STEP.  Newton converges
+# quadratically, so the error such a step leaves is of the order of its square, 1e-16:
+# round-off.  (Waiting for a step at round-off to confirm it cost one more iteration per
+# solve: sherwin55's two boundary solves per step took 12.6 us instead of 8.5; results
+# moved by 3e-14 relative.)
+NEWTON_LAST_STEP = 1e-8
+
 # Entries of ``State.clock``
 CLK_T, CLK_DT_PREV, CLK_STEPS, CLK_STARTED, CLK_DT1 = range(5)
 N_CLOCK = 5

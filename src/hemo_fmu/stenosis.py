@@ -26,13 +26,13 @@ import numba
 import numpy as np
 
 from .physics import end_state, outward_flow
-from .rows import OK, ERR_JUNCTION, E_BETA, E_M, E_P0, E_SQRTA0, E_STEN_RT, E_STEN_RV
+from .rows import (OK, ERR_JUNCTION, E_BETA, E_M, E_P0, E_SQRTA0, E_STEN_RT, E_STEN_RV,
+                   NEWTON_LAST_STEP)
 
 # _nrt=False: no reference counting in these compiled functions (see kernel.py, _FAST)
 
 KT_DEFAULT = 1.52
 MAX_IT = 40
-RTOL = 1e-12
 
 
 def young_tsai_coefficients(A0, A_s, length, mu, rho, Kv=None, Kt=KT_DEFAULT):
@@ -79,7 +79,8 @@ def solve_stenosis(e1, e2, w_out, UbA, UbQ, ep, rho, res):
         n2 = a2 + d2
         UbA[e1] = n1 if n1 > 0.0 else 0.5 * a1
         UbA[e2] = n2 if n2 > 0.0 else 0.5 * a2
-        if max(abs(d1) / a1, abs(d2) / a2) <= RTOL or resid < 1e-14:
+        small = abs(d1) <= NEWTON_LAST_STEP * a1 and abs(d2) <= NEWTON_LAST_STEP * a2
+        if small or resid < 1e-14:
             for e in (e1, e2):
                 sgn = 1.0 if e % 2 == 1 else -1.0
                 k = math.sqrt(ep[E_BETA, e] / (2.0 * rho))
