@@ -308,9 +308,9 @@ def _ab2_vessels(v0, v1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_p
 
 
 @numba.njit(cache=True, inline="always")
-def _ab2_vessels_threads(groups, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_prev,
+def _ab2_vessels_groups(groups, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_prev,
                          PhiQ_prev, dt, c1, c2, w_out):
-    """_ab2_vessels with the vessel groups on numba's threads."""
+    """_ab2_vessels over the vessel groups (see _hancock_vessels)."""
     for g in numba.prange(groups.shape[0] - 1):
         _ab2_vessels(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ,
                      PhiA_prev, PhiQ_prev, dt, c1, c2, w_out)
@@ -371,9 +371,9 @@ def _flux_vessels(v0, v1, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, 
 
 
 @numba.njit(cache=True, inline="always")
-def _flux_vessels_threads(groups, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, slopeQ,
+def _flux_vessels_groups(groups, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, slopeQ,
                           FA, FQ, LAM, SUB, lam_v):
-    """_flux_vessels with the vessel groups on numba's threads."""
+    """_flux_vessels over the vessel groups (see _hancock_vessels)."""
     for g in numba.prange(groups.shape[0] - 1):
         _flux_vessels(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev,
                       slopeA, slopeQ, FA, FQ, LAM, SUB, lam_v)
@@ -708,11 +708,14 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
 # per step (inlined into the time loop, the Hancock pass saved 4 % per step on a single
 # vessel of 126 cells with reference counting on, nothing measurable on a network, and
 # cost 6 s of compile time),
-# and a threaded twin: a prange over the groups, inlined into the threaded time loops
-# only (as a parallel function of its own, called from a serial loop, it cost 20 % on
-# the circle of Willis with 2 threads).  Each vessel touches only its own cells, faces
-# and lam_v entry, and each boundary task only its own ends, so the result does not
-# depend on how the groups are spread over threads (bit-identical for any thread count).
+# and a twin over the groups (``_groups``): a prange, inlined into every time loop.  In a
+# parallel time loop the groups go to numba's threads (as a parallel function of its own,
+# called from a serial loop, it cost 20 % on the circle of Willis with 2 threads); in a
+# serial one prange is a plain range over the one group, so the serial and the parallel
+# loops are one code, with no branch on the thread count.
+# Each vessel touches only its own cells, faces and lam_v entry, and each boundary task
+# only its own ends, so the result does not depend on how the groups are spread over
+# threads (bit-identical for any thread count).
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
                      vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v):
@@ -724,10 +727,10 @@ def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, Ub
 
 
 @numba.njit(cache=True, inline="always")
-def _hancock_vessels_threads(groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ,
+def _hancock_vessels_groups(groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ,
                              cp, fp, vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ,
                              LAM, SUB, lam_v):
-    """_hancock_vessels with the vessel groups on numba's threads."""
+    """_hancock_vessels over the vessel groups (see _hancock_vessels)."""
     for g in numba.prange(groups.shape[0] - 1):
         _hancock_vessels(groups[g], groups[g + 1], A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half,
                          UbA, UbQ, cp, fp, vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ,
@@ -840,9 +843,9 @@ def _hancock_boundaries(k0, k1, t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_hal
 
 
 @numba.njit(cache=True, inline="always")
-def _hancock_boundaries_threads(t, dt, state, geom, net, wf, rho, work, info):
-    """_hancock_boundaries with the task groups on numba's threads; each group reports into
-    its own row of work.group_info (and work.group_res)."""
+def _hancock_boundaries_groups(t, dt, state, geom, net, wf, rho, work, info):
+    """_hancock_boundaries over the task groups (on the threads in a parallel time loop);
+    each group reports into its own row of work.group_info (and work.group_res)."""
     tg = geom.task_groups
     ginfo = work.group_info
     gres = work.group_res
@@ -857,12 +860,12 @@ def _hancock_boundaries_threads(t, dt, state, geom, net, wf, rho, work, info):
 
 
 @numba.njit(cache=True, inline="always")
-def _hancock_step(threaded, t, dt, state, geom, net, wf, rho, work, info):
+def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
     """One MUSCL-Hancock step: the boundary states at t + dt/2 and t + dt from the
     characteristics of U^n, then one pass per vessel (predictor, fluxes, update), then
-    the port volumes and states.  Each of the two parts runs on the threads when
-    ``threaded``; the vessels do not wait for each other within a part, the boundaries
-    wait for every vessel (their characteristics read the end cells).
+    the port volumes and states.  Each of the two parts runs over the groups (on the
+    threads in a parallel time loop); the vessels do not wait for each other within a
+    part, the boundaries wait for every vessel (their characteristics read the end cells).
 
     Returns the Courant-1 time step of the new state's faces (the next step's dt / cfl),
     or 0 on failure with info set.
@@ -870,31 +873,18 @@ def _hancock_step(threaded, t, dt, state, geom, net, wf, rho, work, info):
     A, Q, UbA, UbQ, vol, pstate = state.A, state.Q, state.UbA, state.UbQ, state.vol, state.pstate
     ep, ekind = net.ep, net.ekind
     NE = UbA.shape[0]
-    UbA_old, UbQ_old, UbA_half, UbQ_half = work.UbA_old, work.UbQ_old, work.UbA_half, work.UbQ_half
     cp, vstart, vn = geom.cp, geom.vstart, geom.vn
-    if threaded:
-        status = _hancock_boundaries_threads(t, dt, state, geom, net, wf, rho, work, info)
-    else:
-        status = _hancock_boundaries(
-            0, net.task_node.shape[0], t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_half,
-            UbQ_half, work.group_scratch[0], pstate, cp, vstart, vn, ep, ekind, net.task_ptr,
-            net.task_end, net.task_node, net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t,
-            wf.v, wf.par, rho, work.newton_res, info)
+    status = _hancock_boundaries_groups(t, dt, state, geom, net, wf, rho, work, info)
     if status != OK:
         return 0.0
-    if threaded:
-        _hancock_vessels_threads(geom.groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA,
-                                 UbQ, cp, geom.fp, vstart, vn, rho, dt, work.dev, work.slopeA,
-                                 work.slopeQ, work.hA, work.hQ, work.FA, work.FQ, work.LAM,
-                                 work.SUB, work.lam_v)
-    else:
-        _hancock_vessels(0, vstart.shape[0], A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA,
-                         UbQ, cp, geom.fp, vstart, vn, rho, dt, work.dev, work.slopeA,
-                         work.slopeQ, work.hA, work.hQ, work.FA, work.FQ, work.LAM, work.SUB,
-                         work.lam_v)
+    _hancock_vessels_groups(geom.groups, A, Q, work.UbA_old, work.UbQ_old, work.UbA_half,
+                            work.UbQ_half, UbA, UbQ, cp, geom.fp, vstart, vn, rho, dt, work.dev,
+                            work.slopeA, work.slopeQ, work.hA, work.hQ, work.FA, work.FQ,
+                            work.LAM, work.SUB, work.lam_v)
     dt1 = _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, work.lam_v, info)
     if dt1 == 0.0:
         return 0.0
+    UbQ_half = work.UbQ_half
     for e in range(NE):
         dv = dt * UbQ_half[e]
         vol[e] += dv
@@ -912,11 +902,11 @@ def _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
 
 # ---------------------------------------------------------------- AB2
 @numba.njit(cache=True, inline="always")
-def _ab2_step(threaded, t, dt, state, geom, net, wf, rho, cfl, work, info):
+def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
     """One AB2 step (Heun on the first), entered with the face fluxes of U^n in FA/FQ: the
     outgoing invariants traced in U^n, the update, the port volumes and states, and the
-    boundary states at t + dt.  The vessels and the boundaries run on the threads when
-    ``threaded`` (Heun's single step stays on one)."""
+    boundary states at t + dt.  The vessels and the boundaries run over the groups (on the
+    threads in a parallel time loop; Heun's single step stays on one)."""
     A, Q, UbA, UbQ, vol, pstate = state.A, state.Q, state.UbA, state.UbQ, state.vol, state.pstate
     cp, vstart, vn = geom.cp, geom.vstart, geom.vn
     ep, ekind = net.ep, net.ekind
@@ -935,29 +925,21 @@ def _ab2_step(threaded, t, dt, state, geom, net, wf, rho, cfl, work, info):
         r = dt / clock[CLK_DT_PREV]
         c1 = 1.0 + 0.5 * r
         c2 = -0.5 * r
-        if threaded:
-            _ab2_vessels_threads(geom.groups, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, work.FA,
-                                 work.FQ, state.PhiA_prev, state.PhiQ_prev, dt, c1, c2,
-                                 work.w_out)
-        else:
-            _ab2_vessels(0, vstart.shape[0], A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, work.FA,
-                         work.FQ, state.PhiA_prev, state.PhiQ_prev, dt, c1, c2, work.w_out)
+        _ab2_vessels_groups(geom.groups, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, work.FA,
+                            work.FQ, state.PhiA_prev, state.PhiQ_prev, dt, c1, c2, work.w_out)
         for e in range(NE):
             dv = dt * (c1 * UbQ_old[e] + c2 * pstate[_ports.S_QPREV, e])
             vol[e] += dv
             _ports.integrate_port_state(e, dv, dt, ekind, ep, pstate)
     for e in range(NE):
         pstate[_ports.S_QPREV, e] = UbQ_old[e]
-    if threaded:
-        return _boundaries_threads(t + dt, state, geom, net, wf, rho, work, info)
-    return _solve_boundaries(t + dt, work.w_out, UbA, UbQ, pstate[_ports.S_PC], net, wf, rho,
-                             work, info)
+    return _boundaries_groups(t + dt, state, geom, net, wf, rho, work, info)
 
 
 @numba.njit(cache=True, inline="always")
-def _boundaries_threads(t_new, state, geom, net, wf, rho, work, info):
+def _boundaries_groups(t_new, state, geom, net, wf, rho, work, info):
     """_solve_boundaries (from the invariants in work.w_out and the capacitor pressures of
-    the state) with the task groups on numba's threads."""
+    the state) over the task groups (on the threads in a parallel time loop)."""
     tg = geom.task_groups
     ginfo = work.group_info
     gres = work.group_res
@@ -1149,9 +1131,9 @@ def _viscous_half_steps(v0, v1, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn,
 
 
 @numba.njit(cache=True, inline="always")
-def _viscous_half_steps_threads(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho,
+def _viscous_half_steps_groups(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho,
                                 tau, ew, cw):
-    """_viscous_half_steps with the vessel groups on numba's threads."""
+    """_viscous_half_steps over the vessel groups (see _hancock_vessels)."""
     for g in numba.prange(groups.shape[0] - 1):
         _viscous_half_steps(groups[g], groups[g + 1], A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp,
                             vstart, vn, rho, tau, ew, cw)
@@ -1168,8 +1150,8 @@ def _viscous_explicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
 
 
 @numba.njit(cache=True, inline="always")
-def _viscous_explicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
-    """_viscous_explicit with the vessel groups on numba's threads."""
+def _viscous_explicit_groups(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
+    """_viscous_explicit over the vessel groups (see _hancock_vessels)."""
     for g in numba.prange(groups.shape[0] - 1):
         _viscous_explicit(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h,
                           ew)
@@ -1185,8 +1167,8 @@ def _viscous_implicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw
 
 
 @numba.njit(cache=True, inline="always")
-def _viscous_implicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw):
-    """_viscous_implicit with the vessel groups on numba's threads."""
+def _viscous_implicit_groups(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw):
+    """_viscous_implicit over the vessel groups (see _hancock_vessels)."""
     for g in numba.prange(groups.shape[0] - 1):
         _viscous_implicit(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h,
                           ew, cw)
@@ -1208,7 +1190,7 @@ def _extrapolated_end_flows(UbQ, UbQ_prev, dt_prev, ahead, out):
 
 
 @numba.njit(cache=True, inline="always")
-def _advance_body(integrator, threaded, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl,
+def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl,
                   rho, state, geom, net, wf, probes, work, info):
     """Advance the network from ``clock[CLK_T]`` to exactly ``t_end``.
 
@@ -1236,7 +1218,6 @@ def _advance_body(integrator, threaded, t_end, sample_t0, sample_dt, n_samples, 
     A, Q, UbA, UbQ, clock, pstate = state.A, state.Q, state.UbA, state.UbQ, state.clock, state.pstate
     cp, fp, vstart, vn, groups = geom.cp, geom.fp, geom.vstart, geom.vn, geom.groups
     viscous = has_viscous_wall(cp, vstart)
-    nv = vstart.shape[0]
     pr_i, pr_w, pr_par, samples = probes.cells, probes.weights, probes.par, probes.samples
     field_cells, fieldA, fieldQ = probes.field_cells, probes.fieldA, probes.fieldQ
     aq_old = work.aq_old.reshape((-1, 2))
@@ -1260,14 +1241,9 @@ def _advance_body(integrator, threaded, t_end, sample_t0, sample_dt, n_samples, 
                 clock[CLK_STARTED] = 1.0
             dt = cfl * clock[CLK_DT1]
         else:
-            if threaded:
-                _flux_vessels_threads(groups, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, work.dev,
-                                      work.slopeA, work.slopeQ, work.FA, work.FQ, work.LAM,
-                                      work.SUB, work.lam_v)
-            else:
-                _flux_vessels(0, nv, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, work.dev,
-                              work.slopeA, work.slopeQ, work.FA, work.FQ, work.LAM, work.SUB,
-                              work.lam_v)
+            _flux_vessels_groups(groups, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, work.dev,
+                                 work.slopeA, work.slopeQ, work.FA, work.FQ, work.LAM,
+                                 work.SUB, work.lam_v)
             dt = _flux_time_step(A, Q, cp, rho, vstart, work.lam_v, cfl, info)
             if info[1] != OK:
                 return info[1]
@@ -1286,45 +1262,28 @@ def _advance_body(integrator, threaded, t_end, sample_t0, sample_dt, n_samples, 
             if integrator == INT_HANCOCK:  # Strang: the first half step, ends' flows at t, t + dt/2
                 _extrapolated_end_flows(UbQ, pstate[_ports.S_QPREV], clock[CLK_DT_PREV],
                                         0.5 * dt, work.qb_mid)
-                if threaded:
-                    _viscous_half_steps_threads(groups, A, Q, UbA, UbQ, work.qb_mid, cp, fp,
-                                                vstart, vn, rho, 0.5 * dt, work.visc_rhs,
-                                                work.visc_c)
-                else:
-                    _viscous_half_steps(0, nv, A, Q, UbA, UbQ, work.qb_mid, cp, fp, vstart, vn,
-                                        rho, 0.5 * dt, work.visc_rhs, work.visc_c)
+                _viscous_half_steps_groups(groups, A, Q, UbA, UbQ, work.qb_mid, cp, fp, vstart,
+                                           vn, rho, 0.5 * dt, work.visc_rhs, work.visc_c)
             else:  # CNAB: dt/2 L(A^n) Q^n, kept for the implicit half after the step
-                if threaded:
-                    _viscous_explicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho,
-                                              0.5 * dt, work.visc_rhs)
-                else:
-                    _viscous_explicit(0, nv, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, 0.5 * dt,
-                                      work.visc_rhs)
+                _viscous_explicit_groups(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho,
+                                         0.5 * dt, work.visc_rhs)
         if integrator == INT_HANCOCK:  # (its characteristics: in _hancock_boundaries)
-            dt1 = _hancock_step(threaded, t, dt, state, geom, net, wf, rho, work, info)
+            dt1 = _hancock_step(t, dt, state, geom, net, wf, rho, work, info)
             if dt1 == 0.0:
                 return info[1]
             clock[CLK_DT1] = dt1
         else:  # (its characteristics: in _ab2_step)
-            status = _ab2_step(threaded, t, dt, state, geom, net, wf, rho, cfl, work, info)
+            status = _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info)
             if status != OK:
                 return status
         if viscous:  # the implicit part, with the boundary states at t + dt
             if integrator == INT_HANCOCK:  # Strang: the second half step
-                if threaded:
-                    _viscous_half_steps_threads(groups, A, Q, UbA, work.UbQ_half, UbQ, cp, fp,
-                                                vstart, vn, rho, 0.5 * dt, work.visc_rhs,
-                                                work.visc_c)
-                else:
-                    _viscous_half_steps(0, nv, A, Q, UbA, work.UbQ_half, UbQ, cp, fp, vstart,
-                                        vn, rho, 0.5 * dt, work.visc_rhs, work.visc_c)
+                _viscous_half_steps_groups(groups, A, Q, UbA, work.UbQ_half, UbQ, cp, fp,
+                                           vstart, vn, rho, 0.5 * dt, work.visc_rhs,
+                                           work.visc_c)
             else:
-                if threaded:
-                    _viscous_implicit_threads(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho,
-                                              0.5 * dt, work.visc_rhs, work.visc_c)
-                else:
-                    _viscous_implicit(0, nv, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, 0.5 * dt,
-                                      work.visc_rhs, work.visc_c)
+                _viscous_implicit_groups(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho,
+                                         0.5 * dt, work.visc_rhs, work.visc_c)
         clock[CLK_T] = t + dt
         clock[CLK_DT_PREV] = dt
         clock[CLK_STEPS] += 1.0
@@ -1345,14 +1304,15 @@ def _advance_body(integrator, threaded, t_end, sample_t0, sample_dt, n_samples, 
     return OK
 
 
-# One compiled time loop per integrator (and per serial/threaded): ``integrator`` is a
+# One compiled time loop per integrator, serial and parallel: ``integrator`` is a
 # constant in each, so numba prunes the other integrator's branches before typing, and a
 # run compiles only the loop it uses (the first run after install: cold compile time).
+# The serial and the parallel loop are one code; only ``parallel=True`` tells them apart.
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def advance_hancock(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                     state, geom, net, wf, probes, work, info):
     """The MUSCL-Hancock time loop on one thread (see _advance_body)."""
-    return _advance_body(INT_HANCOCK, False, t_end, sample_t0, sample_dt, n_samples,
+    return _advance_body(INT_HANCOCK, t_end, sample_t0, sample_dt, n_samples,
                          max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
 
 
@@ -1360,7 +1320,7 @@ def advance_hancock(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
 def advance_ab2(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                 state, geom, net, wf, probes, work, info):
     """The AB2 time loop on one thread (see _advance_body)."""
-    return _advance_body(INT_AB2, False, t_end, sample_t0, sample_dt, n_samples,
+    return _advance_body(INT_AB2, t_end, sample_t0, sample_dt, n_samples,
                          max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
 
 
@@ -1368,7 +1328,7 @@ def advance_ab2(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
 def advance_hancock_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                             state, geom, net, wf, probes, work, info):
     """The MUSCL-Hancock time loop, vessel groups on numba's threads (compiled on first use)."""
-    return _advance_body(INT_HANCOCK, True, t_end, sample_t0, sample_dt, n_samples,
+    return _advance_body(INT_HANCOCK, t_end, sample_t0, sample_dt, n_samples,
                          max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
 
 
@@ -1376,7 +1336,7 @@ def advance_hancock_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, c
 def advance_ab2_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                         state, geom, net, wf, probes, work, info):
     """The AB2 time loop, vessel groups on numba's threads (compiled on first use)."""
-    return _advance_body(INT_AB2, True, t_end, sample_t0, sample_dt, n_samples,
+    return _advance_body(INT_AB2, t_end, sample_t0, sample_dt, n_samples,
                          max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
 
 
