@@ -1222,7 +1222,7 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
     field_cells, fieldA, fieldQ = probes.field_cells, probes.fieldA, probes.fieldQ
     aq_old = work.aq_old.reshape((-1, 2))
     aq_new = work.aq_new.reshape((-1, 2))
-    k_sample = 0
+    k_sample = np.int64(0)  # not the literal 0: one compiled _write_sample, not two
     # first sample may coincide with the current time
     while k_sample < n_samples and sample_t0 + k_sample * sample_dt <= clock[CLK_T] + 1e-12:
         _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq_new)
