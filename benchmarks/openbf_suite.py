@@ -8,7 +8,8 @@ runs; compilation is excluded by a short warm-up run on a throwaway Simulation f
 Printed: our wall time beside openBF 2.8's published one (the minimum of 5 whole runs, one
 thread, from openBF's benchmark/results/after_phase5_t1.json; its machine is not ours),
 cells, cycles to the periodic state, time steps per cycle and wall time per cycle.
-The circle of Willis has no published openBF figure; its target here is 1.0 s per cycle.
+The circle of Willis has no published openBF figure.  adan56 is openBF's 77-segment body
+network (ADAN56, Boileau et al. 2015), the largest model openBF's harness times.
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ MODELS = {
     "cca": (DATA / "boileau2015_cca" / "cca.yaml", 0.168),
     "ibif": (DATA / "boileau2015_ibif" / "ibif.yaml", 0.850),
     "circle_of_willis": (DATA / "alastruey2007_circle_of_willis" / "circle_of_willis.yaml", None),
+    "adan56": (DATA / "boileau2015_adan56" / "adan56.yaml", 20.388),
 }
 
 

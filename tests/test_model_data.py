@@ -16,7 +16,8 @@ from hemo_fmu.profiles import Linear, RadiusArea, WallStiffness
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 NETWORKS = ["cca", "cca_stenosis", "aortic_bifurcation_visco", "fmu_aortic_bifurcation",
             "circle_of_willis", "single_vessel_visco"]
-OPENBF = ["boileau2015_ibif/ibif.yaml", "alastruey2007_circle_of_willis/circle_of_willis.yaml"]
+OPENBF = ["boileau2015_ibif/ibif.yaml", "alastruey2007_circle_of_willis/circle_of_willis.yaml",
+          "boileau2015_adan56/adan56.yaml"]
 
 
 def _load(name):
