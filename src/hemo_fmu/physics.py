@@ -138,8 +138,10 @@ def area_from_invariants(w_out, w_in, G, rho, m=0.5):
 @numba.njit(cache=True, inline="always")
 def pressure_flux(A, G, rho, m=0.5):
     """(1/rho) int_0^A a dP/da da = G A^(m+1) / (2 rho (m+1)) [m^4/s^2]: the pressure part
-    of the momentum flux (beta A^(3/2) / (3 rho) for the elastic law)."""
-    return G * A * area_power(A, m) / (2.0 * (m + 1.0) * rho)
+    of the momentum flux (beta A^(3/2) / (3 rho) for the elastic law).  Times a reciprocal:
+    in a loop the compiled kernel divides once, not per cell (it keeps IEEE arithmetic,
+    so it would not rewrite a division itself), the same operations as the Rusanov face's."""
+    return G * A * area_power(A, m) * (1.0 / (2.0 * (m + 1.0) * rho))
 
 
 @numba.njit(cache=True, inline="always")
