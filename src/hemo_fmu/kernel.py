@@ -180,25 +180,30 @@ def _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LA
 
 
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
-def _other_law_fluxes(hancock, A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
-                      rho, dt, FA, FQ, LAM, SUB, m):
-    """The interior face fluxes of a vessel whose tube law is not the elastic one (exponent
-    m, powers), with the Hancock predictor first when ``hancock`` (hA, hQ are then its
-    output; otherwise unused).
+def _other_law_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB,
+                      m):
+    """The interior face fluxes (AB2) of a vessel whose tube law is not the elastic one
+    (exponent m, powers).
 
     An elastic vessel's loops are inlined into the time loop with m = 1/2 as a constant
     (square roots: the hot path as fast as before the tube-law family); these are one
-    ordinary call, compiled once, so the other laws add little compile time.  Such a
-    vessel is uniform (the scenario refuses a tapered one).
+    ordinary call per integrator (this one and _other_law_hancock_fluxes), compiled once
+    and only by the time loop that uses it, so the other laws add little compile time.
+    Such a vessel is uniform (the scenario refuses a tapered one).
     """
-    if hancock:
-        half_dt = 0.5 * dt
-        _uniform_predictor(A, Q, cp[C_KR], beta_f[f0] * (0.5 / rho), half_dt * (1.0 / cp[C_DZ, s]),
-                           half_dt, _U(s), n, slopeA, slopeQ, hA, hQ, m)
-        _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
-                             FA, FQ, LAM, SUB, m)
-    else:
-        _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, m)
+    _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, m)
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+def _other_law_hancock_fluxes(A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
+                              rho, dt, FA, FQ, LAM, SUB, m):
+    """_other_law_fluxes of the Hancock step: the predictor first (its output in hA, hQ),
+    then the fluxes of the predicted edge states."""
+    half_dt = 0.5 * dt
+    _uniform_predictor(A, Q, cp[C_KR], beta_f[f0] * (0.5 / rho), half_dt * (1.0 / cp[C_DZ, s]),
+                       half_dt, _U(s), n, slopeA, slopeQ, hA, hQ, m)
+    _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
+                         FA, FQ, LAM, SUB, m)
 
 
 # The bit pattern of +inf: a double of sign 0 is NaN iff its bits (as int64) are above it
@@ -356,8 +361,8 @@ def _vessel_fluxes(v, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, slop
         _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB,
                      0.5)
     else:
-        _other_law_fluxes(False, A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, dev,
-                          dev, rho, 0.0, FA, FQ, LAM, SUB, m)
+        _other_law_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM,
+                          SUB, m)
     return _face_health(f0, n, LAM, SUB)
 
 
@@ -582,7 +587,7 @@ def _hancock_half_step(A, Q, cp, beta_f, a0_f, s, n, f0, rho, dt, dev, slopeA, s
     with dF2/dA = c^2 - u^2 and dF2/dQ = 2u (second order like the exact difference, at
     one division and one square root per cell instead of three and two).  A tapered
     vessel keeps the exact difference: at rest it cancels the taper source, so the step
-    stays well balanced.  The elastic law's (other laws: _other_law_fluxes).
+    stays well balanced.  The elastic law's (other laws: _other_law_hancock_fluxes).
     """
     inv_dz = 1.0 / cp[C_DZ, s]
     half_dt = 0.5 * dt
@@ -688,8 +693,8 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
         _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
                              FA, FQ, LAM, SUB, 0.5)
     else:
-        _other_law_fluxes(True, A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
-                          rho, dt, FA, FQ, LAM, SUB, m)
+        _other_law_hancock_fluxes(A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA,
+                                  hQ, rho, dt, FA, FQ, LAM, SUB, m)
     for e, f in ((e0, f0), (e0 + 1, f0 + n)):
         FA[f] = UbQ_half[e]
         FQ[f] = _momentum_flux(UbA_half[e], UbQ_half[e], beta_f[f], rho, m)
