@@ -13,7 +13,9 @@ For sherwin55 and circle_of_willis it prints the number of cells, time steps per
 cycle, wall time per cycle, cell-updates per second (cells x steps / wall, the median over
 the cycles run, robust to a passing load spike on a shared machine), the cycles to the
 scenario's periodic-state tolerance and the last cycle's systolic/diastolic pressure at v1
-(ascending aorta midpoint); for aortic_bifurcation the cycles to its 0.05 mmHg tolerance.
+(ascending aorta midpoint), and, for each integrator, the network's cell-stage update rate
+over the single vessel's, measured in alternating runs; for aortic_bifurcation the cycles
+to its 0.05 mmHg tolerance.
 Compile time is excluded: a warm-up run of a few steps on a throwaway Simulation comes first.
 """
 from __future__ import annotations
@@ -96,6 +98,28 @@ def paired_speedup(name, threads=2, rounds=5):
     return best[1] / best[threads], best
 
 
+def paired_rate_ratio(name, integrator, rounds=5, span=0.1):
+    """The network's cell-stage update rate over the single vessel's (single_vessel.toml,
+    2,500 cells), from alternating runs: the two Simulations take turns advancing ``span``
+    seconds, ``rounds`` times each, and the fastest of each counts (see paired_speedup)."""
+    sims = {}
+    for key in (name, "single_vessel"):
+        model = load_scenario(SCENARIOS / f"{key}.toml")
+        model.run.integrator = integrator
+        model.run.cfl = INTEGRATORS[integrator].default_cfl
+        sims[key] = Simulation(model)
+        sims[key].advance(0.02)  # compile (cache load) and leave the first transient
+    best = {key: 0.0 for key in sims}
+    for _ in range(rounds):
+        for key, sim in sims.items():
+            t0, steps0 = sim.t, sim.steps
+            wall = time.perf_counter()
+            sim.advance(t0 + span)
+            wall = time.perf_counter() - wall
+            best[key] = max(best[key], sim.layout.n_cells * (sim.steps - steps0) / wall)
+    return best[name] / best["single_vessel"], best
+
+
 def _report(m):
     state = (f"periodic after {m['cycles']} cycles (max RMSE {m['difference']:.3g} mmHg < "
              f"{m['tolerance']} mmHg)" if m["converged"] else
@@ -133,6 +157,11 @@ def main(argv):
               f"{DEFAULT_INTEGRATOR} vs ab2 on one thread "
               f"{one['ab2']['wall_per_cycle'] / one[DEFAULT_INTEGRATOR]['wall_per_cycle']:.2f}x",
               flush=True)
+        for integrator in INTEGRATORS:
+            ratio, rates = paired_rate_ratio(name, integrator)
+            print(f"{name}: {integrator} network rate {rates[name]:.3g} against the single "
+                  f"vessel's {rates['single_vessel']:.3g} cell-stage updates/s = "
+                  f"{100 * ratio:.0f} % (alternating runs, best of 5 each)", flush=True)
 
 
 if __name__ == "__main__":
