@@ -65,7 +65,7 @@ Work = namedtuple("Work", [
     "slopeA", "slopeQ", "dev", "PhiA", "PhiQ", "A_old", "Q_old",  # cells (AB2 / Heun)
     "hA", "hQ",  # cells: Hancock's half-step states
     "visc_rhs", "visc_c",  # cells: the viscous tridiagonal solve
-    "FA", "FQ", "LAM", "SUB",  # faces: fluxes, speeds, subsonic margins
+    "FA", "FQ", "LAM", "SUB",  # faces: fluxes, speeds, subsonic margins (AB2's)
     "w_out", "UbA_old", "UbQ_old", "UbA_half", "UbQ_half", "qb_mid",
     "newton_res",  # ends: invariants (AB2), boundary states, Newton residuals
     "aq_old", "aq_new",  # probes: (A, Q) before and after a step
@@ -196,14 +196,14 @@ def _other_law_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, F
 
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def _other_law_hancock_fluxes(A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
-                              rho, dt, FA, FQ, LAM, SUB, m):
+                              rho, dt, FA, FQ, m):
     """_other_law_fluxes of the Hancock step: the predictor first (its output in hA, hQ),
-    then the fluxes of the predicted edge states."""
+    then the fluxes of the predicted edge states; returns their health."""
     half_dt = 0.5 * dt
     _uniform_predictor(A, Q, cp[C_KR], beta_f[f0] * (0.5 / rho), half_dt * (1.0 / cp[C_DZ, s]),
                        half_dt, _U(s), n, slopeA, slopeQ, hA, hQ, m)
-    _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
-                         FA, FQ, LAM, SUB, m)
+    return _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
+                                FA, FQ, m)
 
 
 # The bit pattern of +inf: a double of sign 0 is NaN iff its bits (as int64) are above it
@@ -220,19 +220,27 @@ def _face_health(f0, n, LAM, SUB):
     outside 0 < bits <= _INF_BITS (+inf passes, as it passes lam > 0), and integer
     min/max reductions vectorise, where floating-point ones need fast-math's no-NaN, which
     a health check cannot assume (the loop with an early exit cost 9 % of a sherwin55
-    step; tests/test_health_check.py holds it to the floating-point rule)."""
+    step; tests/test_health_check.py holds it to the floating-point rule).  The Hancock
+    face loop takes the same reduction face by face (_health_add, _health_value)."""
     lam_bits = LAM.view(np.int64)
     sub_bits = SUB.view(np.int64)
-    lam_hi = 0
-    lo = _INF_BITS
-    sub_hi = 0
+    lam_hi, lo, sub_hi = 0, _INF_BITS, 0
     fu = _U(f0)
     for j in range(_U(1), _U(n)):
-        b = lam_bits[fu + j]
-        sb = sub_bits[fu + j]
-        lam_hi = max(lam_hi, b)
-        sub_hi = max(sub_hi, sb)
-        lo = min(lo, min(b, sb))
+        lam_hi, lo, sub_hi = _health_add(lam_hi, lo, sub_hi, lam_bits[fu + j], sub_bits[fu + j])
+    return _health_value(n, lam_hi, lo, sub_hi)
+
+
+@numba.njit(cache=True, inline="always")
+def _health_add(lam_hi, lo, sub_hi, b, sb):
+    """One face's spectral radius and subsonic margin (their bits b, sb) into the
+    reduction (see _face_health)."""
+    return max(lam_hi, b), min(lo, min(b, sb)), max(sub_hi, sb)
+
+
+@numba.njit(cache=True, inline="always")
+def _health_value(n, lam_hi, lo, sub_hi):
+    """The health check's answer from its reduction (see _face_health)."""
     if n > 1 and not (lo > 0 and lam_hi <= _INF_BITS and sub_hi <= _INF_BITS):
         return -1.0
     return np.int64(lam_hi).view(np.float64)
@@ -628,9 +636,11 @@ def _uniform_predictor(A, Q, kr, k2, h, half_dt, su, n, slopeA, slopeQ, hA, hQ, 
 
 @numba.njit(cache=True, inline="always")
 def _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
-                         FA, FQ, LAM, SUB, m):
-    """Rusanov flux of each interior face from the predicted (t + dt/2) edge states."""
+                         FA, FQ, m):
+    """Rusanov flux of each interior face from the predicted (t + dt/2) edge states; returns
+    the faces' health (_face_health, reduced in the same loop: one pass less per vessel)."""
     su, fu, one = _U(s), _U(f0), _U(1)
+    lam_hi, lo, sub_hi = 0, _INF_BITS, 0
     for j in range(_U(n) - one):
         iL = su + j
         iR = iL + one
@@ -642,8 +652,9 @@ def _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
             beta_f[f], rho, m)
         FA[f] = fa
         FQ[f] = fq
-        LAM[f] = lam
-        SUB[f] = margin
+        lam_hi, lo, sub_hi = _health_add(lam_hi, lo, sub_hi, np.float64(lam).view(np.int64),
+                                         np.float64(margin).view(np.int64))
+    return _health_value(n, lam_hi, lo, sub_hi)
 
 
 @numba.njit(cache=True, inline="always")
@@ -668,7 +679,7 @@ def _hancock_update(A, Q, cp, s, n, f0, rho, dt, FA, FQ, hA, hQ):
 
 @numba.njit(cache=True, inline="always")
 def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp, vstart,
-                    vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v):
+                    vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, lam_v):
     """One MUSCL-Hancock step of vessel v; lam_v[v] = its largest face speed (-1 if unhealthy).
 
     The slopes of the end cells use the boundary states at t; the boundary faces carry the
@@ -690,15 +701,14 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
     if m == 0.5:  # the elastic law, m a constant (see _other_law_fluxes)
         _hancock_half_step(A, Q, cp, beta_f, a0_f, s, n, f0, rho, dt, dev, slopeA, slopeQ, hA,
                            hQ)
-        _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ, rho,
-                             FA, FQ, LAM, SUB, 0.5)
+        lam = _hancock_face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
+                                   rho, FA, FQ, 0.5)
     else:
-        _other_law_hancock_fluxes(A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA,
-                                  hQ, rho, dt, FA, FQ, LAM, SUB, m)
+        lam = _other_law_hancock_fluxes(A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ,
+                                        hA, hQ, rho, dt, FA, FQ, m)
     for e, f in ((e0, f0), (e0 + 1, f0 + n)):
         FA[f] = UbQ_half[e]
         FQ[f] = _momentum_flux(UbA_half[e], UbQ_half[e], beta_f[f], rho, m)
-    lam = _face_health(f0, n, LAM, SUB)
     lam_v[v] = lam
     if lam < 0.0:
         return
@@ -723,23 +733,22 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
 # threads (bit-identical for any thread count).
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
-                     vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB, lam_v):
+                     vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, lam_v):
     """The MUSCL-Hancock step of vessels v0 .. v1-1."""
     for v in range(v0, v1):
         _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
-                        vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, LAM, SUB,
-                        lam_v)
+                        vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, lam_v)
 
 
 @numba.njit(cache=True, inline="always")
 def _hancock_vessels_groups(groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ,
-                             cp, fp, vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ,
-                             LAM, SUB, lam_v):
+                            cp, fp, vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ,
+                            lam_v):
     """_hancock_vessels over the vessel groups (see _hancock_vessels)."""
     for g in numba.prange(groups.shape[0] - 1):
         _hancock_vessels(groups[g], groups[g + 1], A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half,
                          UbA, UbQ, cp, fp, vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ,
-                         FA, FQ, LAM, SUB, lam_v)
+                         FA, FQ, lam_v)
 
 
 @numba.njit(cache=True, _nrt=False)
@@ -885,7 +894,7 @@ def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
     _hancock_vessels_groups(geom.groups, A, Q, work.UbA_old, work.UbQ_old, work.UbA_half,
                             work.UbQ_half, UbA, UbQ, cp, geom.fp, vstart, vn, rho, dt, work.dev,
                             work.slopeA, work.slopeQ, work.hA, work.hQ, work.FA, work.FQ,
-                            work.LAM, work.SUB, work.lam_v)
+                            work.lam_v)
     dt1 = _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, work.lam_v, info)
     if dt1 == 0.0:
         return 0.0
