@@ -71,6 +71,32 @@ def measure(name, integrator=DEFAULT_INTEGRATOR, threads=1, max_cycles=None):
                 systolic=float(p_v1.max()), diastolic=float(p_v1.min()))
 
 
+def _started(name, integrator, threads=1, t=0.02):
+    """A Simulation of scenario ``name`` advanced to ``t`` (compiled or loaded from the
+    cache, and past the first transient)."""
+    model = load_scenario(SCENARIOS / f"{name}.toml")
+    model.run.integrator = integrator
+    model.run.cfl = INTEGRATORS[integrator].default_cfl
+    model.run.threads = threads
+    sim = Simulation(model)
+    sim.advance(t)
+    return sim
+
+
+def _fastest_steps(sims, span, rounds=5):
+    """Seconds per time step of each Simulation in ``sims`` (a dict): the Simulations take
+    turns advancing ``span`` seconds, ``rounds`` times each, and the fastest turn counts."""
+    best = {key: float("inf") for key in sims}
+    for _ in range(rounds):
+        for key, sim in sims.items():
+            t0, steps0 = sim.t, sim.steps
+            wall = time.perf_counter()
+            sim.advance(t0 + span)
+            wall = time.perf_counter() - wall
+            best[key] = min(best[key], wall / (sim.steps - steps0))
+    return best
+
+
 def paired_speedup(name, threads=2, rounds=5):
     """2-thread speed-up from alternating one-cycle runs: a one-thread and a two-thread
     Simulation of the same model take turns advancing one period, ``rounds`` times each,
@@ -78,23 +104,8 @@ def paired_speedup(name, threads=2, rounds=5):
     speed drifts from minute to minute (measured: the same threaded run took 29 or 41 us
     per step on the circle of Willis, from one process to the next), so runs measured
     minutes apart can disagree by 30 %; taking turns and the best of each filters that."""
-    sims = {}
-    for n in (1, threads):
-        model = load_scenario(SCENARIOS / f"{name}.toml")
-        model.run.integrator = DEFAULT_INTEGRATOR
-        model.run.cfl = INTEGRATORS[DEFAULT_INTEGRATOR].default_cfl
-        model.run.threads = n
-        sims[n] = Simulation(model)
-        sims[n].advance(0.01)  # compile (cache load) and leave the initial transient
-    period = sims[1].model.run.period
-    best = {1: float("inf"), threads: float("inf")}
-    for _ in range(rounds):
-        for n, sim in sims.items():
-            t0, steps0 = sim.t, sim.steps
-            wall = time.perf_counter()
-            sim.advance(t0 + period)
-            wall = time.perf_counter() - wall
-            best[n] = min(best[n], wall / (sim.steps - steps0))
+    sims = {n: _started(name, DEFAULT_INTEGRATOR, n, t=0.01) for n in (1, threads)}
+    best = _fastest_steps(sims, sims[1].model.run.period, rounds)
     return best[1] / best[threads], best
 
 
@@ -102,22 +113,10 @@ def paired_rate_ratio(name, integrator, rounds=5, span=0.1):
     """The network's cell-stage update rate over the single vessel's (single_vessel.toml,
     2,500 cells), from alternating runs: the two Simulations take turns advancing ``span``
     seconds, ``rounds`` times each, and the fastest of each counts (see paired_speedup)."""
-    sims = {}
-    for key in (name, "single_vessel"):
-        model = load_scenario(SCENARIOS / f"{key}.toml")
-        model.run.integrator = integrator
-        model.run.cfl = INTEGRATORS[integrator].default_cfl
-        sims[key] = Simulation(model)
-        sims[key].advance(0.02)  # compile (cache load) and leave the first transient
-    best = {key: 0.0 for key in sims}
-    for _ in range(rounds):
-        for key, sim in sims.items():
-            t0, steps0 = sim.t, sim.steps
-            wall = time.perf_counter()
-            sim.advance(t0 + span)
-            wall = time.perf_counter() - wall
-            best[key] = max(best[key], sim.layout.n_cells * (sim.steps - steps0) / wall)
-    return best[name] / best["single_vessel"], best
+    sims = {key: _started(key, integrator) for key in (name, "single_vessel")}
+    best = _fastest_steps(sims, span, rounds)
+    rates = {key: sim.layout.n_cells / best[key] for key, sim in sims.items()}
+    return rates[name] / rates["single_vessel"], rates
 
 
 def _report(m):
