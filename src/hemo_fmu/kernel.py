@@ -322,7 +322,7 @@ def _ab2_vessels(v0, v1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_p
 
 @numba.njit(cache=True, inline="always")
 def _ab2_vessels_groups(groups, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_prev,
-                         PhiQ_prev, dt, c1, c2, w_out):
+                        PhiQ_prev, dt, c1, c2, w_out):
     """_ab2_vessels over the vessel groups (see _hancock_vessels)."""
     for g in numba.prange(groups.shape[0] - 1):
         _ab2_vessels(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ,
@@ -385,7 +385,7 @@ def _flux_vessels(v0, v1, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, 
 
 @numba.njit(cache=True, inline="always")
 def _flux_vessels_groups(groups, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, slopeQ,
-                          FA, FQ, LAM, SUB, lam_v):
+                         FA, FQ, LAM, SUB, lam_v):
     """_flux_vessels over the vessel groups (see _hancock_vessels)."""
     for g in numba.prange(groups.shape[0] - 1):
         _flux_vessels(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev,
@@ -1146,7 +1146,7 @@ def _viscous_half_steps(v0, v1, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn,
 
 @numba.njit(cache=True, inline="always")
 def _viscous_half_steps_groups(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho,
-                                tau, ew, cw):
+                               tau, ew, cw):
     """_viscous_half_steps over the vessel groups (see _hancock_vessels)."""
     for g in numba.prange(groups.shape[0] - 1):
         _viscous_half_steps(groups[g], groups[g + 1], A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp,
