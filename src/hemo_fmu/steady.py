@@ -386,6 +386,14 @@ def steady_state(model: Model, capacitors: dict | None = None) -> SteadyState:
     ports_at = {_end_index(model, p.vessel, p.end): p for p in model.ports}
     junction_of = {_end_index(model, name, end): j
                    for j, junction in enumerate(model.junctions) for name, end in junction.ends}
+    with _one_blas_thread():  # once for all the iterations' solves (see _one_blas_thread)
+        P, Qv, iteration = _iterate(model, pts, rho, ports_at, junction_of, capacitors)
+    _segment_drops(P, Qv, pts, rho)  # the final state must be subsonic and open too
+    return _state(model, pts, P, Qv, ports_at, iteration, capacitors)
+
+
+def _iterate(model, pts, rho, ports_at, junction_of, capacitors):
+    """The fixed-point iteration of steady_state: (P, Qv, iterations taken)."""
     nv = len(model.vessels)
     P = pts.p0.copy()
     Qv = np.zeros(nv)
@@ -395,8 +403,7 @@ def steady_state(model: Model, capacitors: dict | None = None) -> SteadyState:
         eqs = _assemble(model, pts, P, A, u, r, b, ports_at, junction_of, valve_closed,
                         capacitors)
         try:
-            with _one_blas_thread():
-                x = np.linalg.solve(eqs.M, eqs.rhs)
+            x = np.linalg.solve(eqs.M, eqs.rhs)
         except np.linalg.LinAlgError:
             raise NoSteadyState(
                 "the network has no steady mean state (its flow-split problem is singular: "
@@ -409,12 +416,9 @@ def steady_state(model: Model, capacitors: dict | None = None) -> SteadyState:
         P = P_new
         valves_changed = _update_valves(ports_at, P_end, Qv, valve_closed)
         if change <= PRESSURE_RTOL and not valves_changed:
-            break
-    else:
-        raise SimulationError(f"the steady mean state did not converge in {MAX_ITERATIONS} "
-                              "iterations. Fix: set [run] initial = \"rest\"")
-    _segment_drops(P, Qv, pts, rho)  # the final state must be subsonic and open too
-    return _state(model, pts, P, Qv, ports_at, iteration, capacitors)
+            return P, Qv, iteration
+    raise SimulationError(f"the steady mean state did not converge in {MAX_ITERATIONS} "
+                          "iterations. Fix: set [run] initial = \"rest\"")
 
 
 def _profile(pts, P_end, Qv, r, b, nv):
