@@ -1363,6 +1363,17 @@ def time_loop(integrator, threaded):
     return _TIME_LOOPS[integrator, bool(threaded)]
 
 
+def entry_point(loop, args):
+    """The compiled function that ``loop(*args)`` runs (compiled, or loaded from the cache,
+    on first use), to be called with arguments of the same types as ``args`` only.
+
+    numba's dispatcher finds it anew on every call by typing every argument, and it types
+    named tuples in Python: about 2 ms for the 60 arrays of a time loop's tuples, 30 times
+    the solver's own work in a 1 ms FMU step (measured on the closed-loop system).  The
+    entry point unboxes the same arguments natively, without that search."""
+    return loop.compile(tuple(loop.typeof_pyval(a) for a in args))
+
+
 @numba.njit(cache=True, _nrt=False)
 def _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info):
     """The first step: Heun (second order, one-step), so AB2 starts from a true Phi^{n-1}.

@@ -38,6 +38,18 @@ MIN_CAPACITOR_MOVE_TOLERANCES = 1.0
 _STATE_ARRAYS = K.State._fields
 
 
+def _lasting_arrays(args):
+    """The arrays in a time loop's arguments that live between calls: all but the probes'
+    samples and fields, which Simulation.advance makes anew for every call."""
+    for x in args:
+        if isinstance(x, K.Probes):
+            yield from (x.cells, x.weights, x.par, x.field_cells)
+        elif isinstance(x, tuple):
+            yield from x
+        elif isinstance(x, np.ndarray):
+            yield x
+
+
 def _set_threads(n):
     """Ask numba for n threads (at most what it was started with: NUMBA_NUM_THREADS)."""
     import numba
@@ -85,6 +97,7 @@ class Simulation:
                                                  self._pr_i.shape[0], lay.vn.shape[0],
                                                  self._groups.shape[0] - 1)
         self._last_fields = (np.zeros((0, 0)), np.zeros((0, 0)))
+        self._last_entry = None  # (time loop, its arrays, entry point): see _entry_point
         self.initial = initial_state_kind(model)
         self.reset()
 
@@ -264,13 +277,27 @@ class Simulation:
         wf = K.Waveforms(lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
         probes = K.Probes(self._pr_i, self._pr_w, self._pr_par, samples, self._field_cells,
                           fieldA, fieldQ)
-        status = kernel(float(t_end), float(sample_t0), float(sample_dt),
-                        int(n_samples), MAX_STEPS_PER_CALL, ctl.cfl, self.model.blood.rho,
-                        state, geom, net, wf, probes, self._work, self._info)
+        args = (float(t_end), float(sample_t0), float(sample_dt), int(n_samples),
+                MAX_STEPS_PER_CALL, float(ctl.cfl), float(self.model.blood.rho),
+                state, geom, net, wf, probes, self._work, self._info)
+        status = self._entry_point(kernel, args)(*args)
         if status != K.OK:
             raise self._error(status)
         self._last_fields = (fieldA, fieldQ)
         return samples
+
+    def _entry_point(self, kernel, args):
+        """kernel.entry_point of ``kernel`` for ``args``, found again only when one of the
+        arrays that live between calls is another object than at the last call (a new
+        object may have another type).  The scalars are converted to float or int by
+        advance, and the arrays it makes anew on every call (the samples and fields)
+        always have one type: float64, C order, the same dimensions."""
+        arrays = list(_lasting_arrays(args))
+        last = self._last_entry
+        if last is None or last[0] is not kernel or len(last[1]) != len(arrays) or any(
+                a is not b for a, b in zip(last[1], arrays)):
+            last = self._last_entry = (kernel, arrays, K.entry_point(kernel, args))
+        return last[2]
 
     def _speeds(self, i) -> str:
         """'u = .. m/s, c = .. m/s, rho = .. kg/m^3' in cell i: which of them made u >= c."""
