@@ -57,7 +57,7 @@ unit's volume changes by exactly (sum Q_in - Q_mv) h up to round-off.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 from ..errors import StepTooLongError
 from .heart import DoubleHillActivation, HeartParameters
@@ -93,7 +93,8 @@ class VenousReturnParameters:
     dt_max: float = 1.0e-4  # s
 
     def check(self):
-        for name, value in asdict(self).items():
+        for f in fields(self):  # (not asdict: it deep-copies, and this runs every step)
+            name, value = f.name, getattr(self, f.name)
             if not math.isfinite(value):
                 raise ValueError(f"venous-return parameter {name} = {value!r} must be finite")
         for name in ("E_sv", "R_tc", "E_es_rv", "P0_rv", "lambda_rv", "R_pv", "E_pa", "R_pul", "E_pu",
