@@ -27,6 +27,7 @@ from collections import namedtuple
 
 import numba
 import numpy as np
+from numba.core.compiler import Compiler
 
 from .physics import area_power, invariant_factor, pressure, pressure_flux, wave_speed
 from . import ports as _ports
@@ -110,6 +111,25 @@ _FAST = {"nsz"}
 _U = numba.uint64  # hot-loop index type (see _limited_slopes)
 
 
+class _NoAliasCompiler(Compiler):
+    """numba's compiler, with LLVM told that no two array arguments of the function share
+    memory (numba's flag for its parallel loops' bodies): without it LLVM checks at run time,
+    before every vectorised loop, whether any array written overlaps any other, and runs a
+    scalar copy of the loop if so; 55 vessels x 5 loops of those checks a step cost sherwin55
+    4 % (77.2 against 73.8 us per step, alternating runs; results bit-identical)."""
+
+    def define_pipelines(self):
+        self.state.flags.noalias = True
+        return super().define_pipelines()
+
+
+# The passes over vessels' cells (``_VESSEL_PASS``): each array argument is a separate
+# allocation (allocate_work, the State) or a row of one, and none is passed twice, as the
+# no-alias promise requires.
+_VESSEL_PASS = dict(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False,
+                    pipeline_class=_NoAliasCompiler)
+
+
 @numba.njit(cache=True, inline="always")
 def _limited_slopes(A, Q, UbA, UbQ, a0_c, a0_f, s, n, f0, e0, dev, slopeA, slopeQ):
     """minmod slopes (as differences per cell) of d = A - A0 and Q in one vessel.
@@ -179,7 +199,7 @@ def _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LA
         SUB[f] = margin
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+@numba.njit(**_VESSEL_PASS)
 def _other_law_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB,
                       m):
     """The interior face fluxes (AB2) of a vessel whose tube law is not the elastic one
@@ -194,7 +214,7 @@ def _other_law_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, F
     _face_fluxes(Q, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, rho, FA, FQ, LAM, SUB, m)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+@numba.njit(**_VESSEL_PASS)
 def _other_law_hancock_fluxes(A, Q, cp, beta_f, a0_f, s, n, f0, dev, slopeA, slopeQ, hA, hQ,
                               rho, dt, FA, FQ, m):
     """_other_law_fluxes of the Hancock step: the predictor first (its output in hA, hQ),
@@ -308,7 +328,7 @@ def _ab2_update(A, Q, cp, s, n, f0, rho, FA, FQ, PhiA_prev, PhiQ_prev, dt, c1, c
         PhiQ_prev[i] = phiq
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+@numba.njit(**_VESSEL_PASS)
 def _ab2_vessels(v0, v1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_prev, PhiQ_prev,
                  dt, c1, c2, w_out):
     """The AB2 update of vessels v0 .. v1-1, after tracing their ends' outgoing invariants
@@ -374,7 +394,7 @@ def _vessel_fluxes(v, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, slop
     return _face_health(f0, n, LAM, SUB)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+@numba.njit(**_VESSEL_PASS)
 def _flux_vessels(v0, v1, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, slopeQ, FA,
                   FQ, LAM, SUB, lam_v):
     """_vessel_fluxes of vessels v0 .. v1-1, their largest face speeds in lam_v."""
@@ -408,7 +428,7 @@ def _flux_time_step(A, Q, cp, rho, vstart, lam_v, cfl, info):
     return cfl * dt_min
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+@numba.njit(**_VESSEL_PASS)
 def _cell_rates_all(A, Q, cp, vstart, vn, rho, FA, FQ, PhiA, PhiQ):
     """Phi(U) = -(F_{i+1/2} - F_{i-1/2})/dz + S for every cell, from the face fluxes."""
     for v in range(vstart.shape[0]):
@@ -731,7 +751,7 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
 # Each vessel touches only its own cells, faces and lam_v entry, and each boundary task
 # only its own ends, so the result does not depend on how the groups are spread over
 # threads (bit-identical for any thread count).
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+@numba.njit(**_VESSEL_PASS)
 def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
                      vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, lam_v):
     """The MUSCL-Hancock step of vessels v0 .. v1-1."""
@@ -1133,7 +1153,7 @@ def _viscous_cn_vessel(v, A, Q, UbA, qb_exp, qb_imp, cp, fp, vstart, vn, rho, h,
     _back_substitute(Q, cw, dw, s, n)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+@numba.njit(**_VESSEL_PASS)
 def _viscous_half_steps(v0, v1, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho, tau,
                         ew, cw):
     """Crank-Nicolson over tau of dQ/dt = L Q in the viscoelastic vessels among v0 .. v1-1
@@ -1153,7 +1173,7 @@ def _viscous_half_steps_groups(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vsta
                             vstart, vn, rho, tau, ew, cw)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+@numba.njit(**_VESSEL_PASS)
 def _viscous_explicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
     """ew = h L(A) Q in the viscoelastic vessels among v0 .. v1-1 (CNAB's explicit half)."""
     for v in range(v0, v1):
@@ -1171,7 +1191,7 @@ def _viscous_explicit_groups(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h,
                           ew)
 
 
-@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+@numba.njit(**_VESSEL_PASS)
 def _viscous_implicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw):
     """Q <- (I - h L)^{-1} (Q + ew) in the viscoelastic vessels among v0 .. v1-1 (CNAB's
     implicit half)."""
