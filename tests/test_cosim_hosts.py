@@ -18,7 +18,7 @@ masters"):
   1e-6 mmHg (aortic bifurcation: in fmpy itself, 16 beats; the circle of Willis and the
   closed loop, whose transients decay over 16 and 75 beats, through our zero-start run).
 
-Compared: the tree's inlet pressure (the aortic root) after every step.  Slow: about 4 minutes.
+Compared: the tree's inlet pressure (the aortic root) after every step.  Slow: about 2 minutes.
 """
 from __future__ import annotations
 
