@@ -1387,10 +1387,12 @@ def entry_point(loop, args):
     """The compiled function that ``loop(*args)`` runs (compiled, or loaded from the cache,
     on first use), to be called with arguments of the same types as ``args`` only.
 
-    numba's dispatcher finds it anew on every call by typing every argument, and it types
-    named tuples in Python: about 2 ms for the 60 arrays of a time loop's tuples, 30 times
-    the solver's own work in a 1 ms FMU step (measured on the closed-loop system).  The
-    entry point unboxes the same arguments natively, without that search."""
+    numba's dispatcher finds it anew on every call, through type codes keyed by a
+    fingerprint of each argument that does not name a named tuple's class: when another
+    copy of this kernel (an FMU's private one) typed its tuples first in the process, no
+    compiled loop matches and every call types the ~60 arrays in Python, 1.3 ms (30 times
+    the solver's work in a 1 ms FMU step; tests/test_kernel_dispatch.py).  The entry point
+    unboxes the same arguments natively, without that search."""
     return loop.compile(tuple(loop.typeof_pyval(a) for a in args))
 
 
