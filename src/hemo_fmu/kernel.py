@@ -1383,17 +1383,33 @@ def time_loop(integrator, threaded):
     return _TIME_LOOPS[integrator, bool(threaded)]
 
 
+try:  # numba's C fingerprint of an argument's type (the dispatcher's own key)
+    from numba._dispatcher import compute_fingerprint as _fingerprint
+except ImportError:  # another numba: the dispatcher itself, which is right, only slower
+    _fingerprint = None
+
+_ENTRY_POINTS = {}  # (time loop, argument classes, their fingerprints) -> entry point
+
+
 def entry_point(loop, args):
     """The compiled function that ``loop(*args)`` runs (compiled, or loaded from the cache,
-    on first use), to be called with arguments of the same types as ``args`` only.
+    on first use), for arguments of exactly the types of ``args``.
 
     numba's dispatcher finds it anew on every call, through type codes keyed by a
-    fingerprint of each argument that does not name a named tuple's class: when another
-    copy of this kernel (an FMU's private one) typed its tuples first in the process, no
-    compiled loop matches and every call types the ~60 arrays in Python, 1.3 ms (30 times
-    the solver's work in a 1 ms FMU step; tests/test_kernel_dispatch.py).  The entry point
-    unboxes the same arguments natively, without that search."""
-    return loop.compile(tuple(loop.typeof_pyval(a) for a in args))
+    fingerprint of each argument; a named tuple's fingerprint holds its class's name and
+    fields, not the class, so when another copy of this kernel (an FMU's private one)
+    typed its tuples first in the process, no compiled loop matches and every call types
+    the ~60 arrays in Python, 1.3 ms (30 times the solver's work in a 1 ms FMU step;
+    tests/test_kernel_dispatch.py).  Here the key is the fingerprints and the classes
+    themselves, and the entry point unboxes the arguments natively, without that search.
+    """
+    if _fingerprint is None:
+        return loop
+    key = (loop, tuple(map(type, args)), tuple(map(_fingerprint, args)))
+    found = _ENTRY_POINTS.get(key)
+    if found is None:
+        found = _ENTRY_POINTS[key] = loop.compile(tuple(map(loop.typeof_pyval, args)))
+    return found
 
 
 @numba.njit(cache=True, _nrt=False)
