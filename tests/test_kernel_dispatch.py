@@ -6,8 +6,9 @@ tuple of the same arrays was typed first in the process (an FMU's private copy o
 next to the installed one, in ``hemo-fmu cosim`` or a user's fmpy script), the kernel's tuples
 get its type codes, no compiled loop matches, and every call types its ~60 arrays in Python
 (measured: 1.3 ms a call, 30 times the solver's work in a 1 ms FMU step).  advance calls the
-loop's entry point instead (kernel.entry_point), so the Python typing runs at most once per
-Simulation: counted here, in a fresh process where such a twin is typed first.
+loop's entry point instead (kernel.entry_point, a table keyed by numba's C fingerprints and
+the argument classes), so the Python typing runs once per process and argument types: counted
+here, in a fresh process where such a twin is typed first.
 """
 from __future__ import annotations
 
@@ -44,7 +45,10 @@ _RUN = textwrap.dedent("""
     first = len(typed)
     for k in range(1, 11):
         sim.advance(k * 1e-3 + 1e-3)
-    print(first, len(typed) - first, sim.steps)
+    later = len(typed) - first
+    other = Simulation(load_scenario(sys.argv[1]))  # same types: found in the table
+    other.advance(1e-3)
+    print(first, later, len(typed) - first - later, sim.steps)
 """)
 
 
@@ -52,7 +56,8 @@ def test_advance_types_the_arguments_once_when_a_twin_tuple_was_typed_first():
     out = subprocess.run([sys.executable, "-c", _RUN, str(CCA)], capture_output=True, text=True,
                          timeout=600)
     assert out.returncode == 0, out.stderr
-    first, later, steps = map(int, out.stdout.split())
+    first, later, other, steps = map(int, out.stdout.split())
     assert steps > 10  # the loop ran
     assert first > 0  # the first call typed its arguments in Python (the twins' type codes)...
-    assert later == 0  # ...and the ten calls after it typed nothing
+    assert later == 0  # ...the ten calls after it typed nothing...
+    assert other == 0  # ...nor did a second Simulation of the same types
