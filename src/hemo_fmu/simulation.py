@@ -289,8 +289,9 @@ class Simulation:
     def _entry_point(self, kernel, args):
         """kernel.entry_point of ``kernel`` for ``args``, looked up again only when one of
         the arrays that live between calls is another object than at the last call (a new
-        object may have another type; comparing objects costs a third of the lookup, and
-        advance runs every FMU step).  The scalars are converted to float or int by
+        object may have another type).  Comparing the objects is cheaper than the lookup's
+        fingerprints: 26-27 against 32-35 us per call in all (measured alternating), and
+        advance runs every FMU step.  The scalars are converted to float or int by
         advance, and the arrays it makes anew on every call (the samples and fields)
         always have one type: float64, C order, the same dimensions."""
         arrays = list(_lasting_arrays(args))
