@@ -3,7 +3,9 @@
 Each vessel's cells and faces are touched by exactly one thread, and each port and
 junction node (a boundary task) is solved by exactly one thread, once per stage, so the
 floating-point operations do not depend on the thread count: the states must be equal
-bit for bit, not within a tolerance.
+bit for bit, not within a tolerance.  That holds also when numba has fewer threads than
+the team has members (they then run one after another: team.py), and a failure found
+on a helper's thread is reported as the serial run reports it.
 """
 from __future__ import annotations
 
@@ -16,20 +18,28 @@ import numba
 import numpy as np
 import pytest
 
-from hemo_fmu import Simulation, load_scenario
-from hemo_fmu import partition
+from hemo_fmu import Simulation, SimulationError, load_scenario
+from hemo_fmu import partition, simulation
 from hemo_fmu.partition import task_groups, vessel_groups
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
-def _state_after(name, threads, integrator, t_end):
+def _state_after(name, threads, integrator, t_end, numba_threads=None):
+    """The simulation and its samples after t_end; with ``numba_threads``, numba runs that
+    many threads whatever the groups (Simulation asks for one per group)."""
     model = load_scenario(SCENARIOS / f"{name}.toml")
     model.run.threads = threads
     model.run.integrator = integrator
     model.run.cfl = 0.9 if integrator == "hancock" else 0.25
     sim = Simulation(model)
-    samples = sim.advance(t_end, 0.0, t_end / 50, 51)
+    saved = simulation._set_threads
+    if numba_threads is not None:
+        simulation._set_threads = lambda n: numba.set_num_threads(numba_threads)
+    try:
+        samples = sim.advance(t_end, 0.0, t_end / 50, 51)
+    finally:
+        simulation._set_threads = saved
     return sim, samples
 
 
@@ -44,13 +54,15 @@ def _compare_thread_counts(integrator):
 
 
 def _compare_split_runs(integrator):
+    # (groups, numba threads): one thread each; two members on one thread, three on two
     for name, t_end in (("aortic_bifurcation", 0.05), ("circle_of_willis", 0.01)):
         ref, ref_samples = _state_after(name, 1, integrator, t_end)
-        for threads in (2, 3):
-            sim, samples = _state_after(name, threads, integrator, t_end)
+        for threads, numba_threads in ((2, None), (3, None), (2, 1), (3, 2)):
+            sim, samples = _state_after(name, threads, integrator, t_end, numba_threads)
             assert sim._groups.shape[0] - 1 == threads
             for key in ("A", "Q", "UbA", "UbQ", "vol", "pstate", "clock"):
-                assert np.array_equal(getattr(sim, key), getattr(ref, key)), (name, threads, key)
+                assert np.array_equal(getattr(sim, key), getattr(ref, key)), (
+                    name, threads, numba_threads, key)
             assert np.array_equal(samples, ref_samples, equal_nan=True)
 
 
@@ -66,6 +78,42 @@ def test_threads_give_bit_identical_results(integrator):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=dict(os.environ, NUMBA_NUM_THREADS="3"), timeout=900)
     assert done.returncode == 0 and "same" in done.stdout, done.stdout + done.stderr
+
+
+def _failure(threads, integrator, spoil):
+    """The SimulationError of a circle of Willis run whose state ``spoil(sim)`` made bad."""
+    model = load_scenario(SCENARIOS / "circle_of_willis.toml")
+    model.run.threads = threads
+    model.run.integrator = integrator
+    model.run.cfl = 0.9 if integrator == "hancock" else 0.25
+    sim = Simulation(model)
+    assert sim.threads_used == threads
+    spoil(sim)
+    with pytest.raises(SimulationError) as raised:
+        sim.advance(0.01)
+    return str(raised.value), sim.t
+
+
+@pytest.mark.parametrize("integrator", ["hancock", "ab2"])
+def test_a_failure_on_a_helper_thread_is_reported_as_the_serial_run_reports_it(
+        integrator, monkeypatch):
+    monkeypatch.setattr(partition, "THREAD_OVERHEAD_CELLS", 0)  # split the circle of Willis
+
+    def last_group_vessel(sim):  # the first vessel of the last of two groups (a helper's)
+        return int(vessel_groups(sim.layout.vn, 2, overhead=0)[-2])
+
+    def inner_cell(sim):  # found by that vessel's pass
+        v = last_group_vessel(sim)
+        sim.A[sim.layout.vstart[v] + sim.layout.vn[v] // 2] = np.nan
+
+    def end_cell(sim):  # read first by the boundary task at the vessel's distal end
+        v = last_group_vessel(sim)
+        sim.A[sim.layout.vstart[v] + sim.layout.vn[v] - 1] = -1.0
+
+    for spoil in (inner_cell, end_cell):
+        serial = _failure(1, integrator, spoil)
+        assert "vessel" in serial[0] or "junction" in serial[0] or "port" in serial[0]
+        assert _failure(2, integrator, spoil) == serial, spoil.__name__
 
 
 def test_vessel_groups_balance_cells_and_cover_every_vessel():

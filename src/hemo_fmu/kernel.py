@@ -27,11 +27,14 @@ from collections import namedtuple
 
 import numba
 import numpy as np
+from numba import types
 from numba.core.compiler import Compiler
+from numba.extending import overload
 
 from .physics import area_power, invariant_factor, pressure, pressure_flux, wave_speed
 from . import ports as _ports
 from . import junctions as _junctions
+from . import team as _team
 
 # The rows of the arrays and the status codes (rows.py; re-exported: K.C_BETA, K.OK, ...)
 from .rows import (  # noqa: F401
@@ -72,6 +75,7 @@ Work = namedtuple("Work", [
     "aq_old", "aq_new",  # probes: (A, Q) before and after a step
     "lam_v",  # vessels: the largest characteristic speed
     "group_res", "group_info", "group_scratch",  # per thread group (group_work)
+    "team", "team_par",  # the threads' control words and phase parameters (team.py)
 ])
 _WORK_SIZES = ("cell",) * 11 + ("face",) * 4 + ("end",) * 7 + ("probe",) * 2 + ("vessel",)
 
@@ -340,15 +344,6 @@ def _ab2_vessels(v0, v1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_p
                     PhiQ_prev, dt, c1, c2)
 
 
-@numba.njit(cache=True, inline="always")
-def _ab2_vessels_groups(groups, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_prev,
-                        PhiQ_prev, dt, c1, c2, w_out):
-    """_ab2_vessels over the vessel groups (see _hancock_vessels)."""
-    for g in numba.prange(groups.shape[0] - 1):
-        _ab2_vessels(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ,
-                     PhiA_prev, PhiQ_prev, dt, c1, c2, w_out)
-
-
 @numba.njit(cache=True, _nrt=False)
 def _locate_bad_cell(A, Q, cp, rho, info):
     """After a failed health check: the first cell that is non-finite, collapsed or supersonic."""
@@ -401,15 +396,6 @@ def _flux_vessels(v0, v1, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, 
     for v in range(v0, v1):
         lam_v[v] = _vessel_fluxes(v, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA,
                                   slopeQ, FA, FQ, LAM, SUB)
-
-
-@numba.njit(cache=True, inline="always")
-def _flux_vessels_groups(groups, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, slopeQ,
-                         FA, FQ, LAM, SUB, lam_v):
-    """_flux_vessels over the vessel groups (see _hancock_vessels)."""
-    for g in numba.prange(groups.shape[0] - 1):
-        _flux_vessels(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev,
-                      slopeA, slopeQ, FA, FQ, LAM, SUB, lam_v)
 
 
 @numba.njit(cache=True, _nrt=False)
@@ -740,14 +726,10 @@ def _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp,
 
 # Each pass over the vessels (this one; AB2's _flux_vessels and _ab2_vessels; the viscous
 # passes) and over the boundary tasks is an ordinary function over a range, called once
-# per step (inlined into the time loop, the Hancock pass saved 4 % per step on a single
-# vessel of 126 cells with reference counting on, nothing measurable on a network, and
-# cost 6 s of compile time),
-# and a twin over the groups (``_groups``): a prange, inlined into every time loop.  In a
-# parallel time loop the groups go to numba's threads (as a parallel function of its own,
-# called from a serial loop, it cost 20 % on the circle of Willis with 2 threads); in a
-# serial one prange is a plain range over the one group, so the serial and the parallel
-# loops are one code, with no branch on the thread count.
+# per step and per group (inlined into the time loop, the Hancock pass saved 4 % per step
+# on a single vessel of 126 cells with reference counting on, nothing measurable on a
+# network, and cost 6 s of compile time); a *phase* runs it over the groups (_run_task,
+# _phase_alone in the serial loop, _phase_with_team on the team's threads in a threaded one).
 # Each vessel touches only its own cells, faces and lam_v entry, and each boundary task
 # only its own ends, so the result does not depend on how the groups are spread over
 # threads (bit-identical for any thread count).
@@ -758,17 +740,6 @@ def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, Ub
     for v in range(v0, v1):
         _hancock_vessel(v, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ, cp, fp,
                         vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, lam_v)
-
-
-@numba.njit(cache=True, inline="always")
-def _hancock_vessels_groups(groups, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, UbQ,
-                            cp, fp, vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ,
-                            lam_v):
-    """_hancock_vessels over the vessel groups (see _hancock_vessels)."""
-    for g in numba.prange(groups.shape[0] - 1):
-        _hancock_vessels(groups[g], groups[g + 1], A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half,
-                         UbA, UbQ, cp, fp, vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ,
-                         FA, FQ, lam_v)
 
 
 @numba.njit(cache=True, _nrt=False)
@@ -877,29 +848,13 @@ def _hancock_boundaries(k0, k1, t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_hal
 
 
 @numba.njit(cache=True, inline="always")
-def _hancock_boundaries_groups(t, dt, state, geom, net, wf, rho, work, info):
-    """_hancock_boundaries over the task groups (on the threads in a parallel time loop);
-    each group reports into its own row of work.group_info (and work.group_res)."""
-    tg = geom.task_groups
-    ginfo = work.group_info
-    gres = work.group_res
-    for g in numba.prange(tg.shape[0] - 1):
-        ginfo[g, 3] = _hancock_boundaries(
-            tg[g], tg[g + 1], t, dt, state.A, state.Q, state.UbA, state.UbQ, work.UbA_old,
-            work.UbQ_old, work.UbA_half, work.UbQ_half, work.group_scratch[g], state.pstate,
-            geom.cp, geom.vstart, geom.vn, net.ep, net.ekind, net.task_ptr, net.task_end,
-            net.task_node, net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t, wf.v, wf.par,
-            rho, gres[g:g + 1], ginfo[g])
-    return _first_group_failure(tg.shape[0] - 1, work, info)
-
-
-@numba.njit(cache=True, inline="always")
-def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
+def _hancock_step(phase, t, dt, state, geom, net, wf, rho, work, info):
     """One MUSCL-Hancock step: the boundary states at t + dt/2 and t + dt from the
     characteristics of U^n, then one pass per vessel (predictor, fluxes, update), then
-    the port volumes and states.  Each of the two parts runs over the groups (on the
-    threads in a parallel time loop); the vessels do not wait for each other within a
-    part, the boundaries wait for every vessel (their characteristics read the end cells).
+    the port volumes and states.  Each of the two passes is a phase over the groups (on
+    the team's threads in a threaded time loop); the vessels do not wait for each other
+    within a phase, the boundaries wait for every vessel (their characteristics read the
+    end cells).
 
     Returns the Courant-1 time step of the new state's faces (the next step's dt / cfl),
     or 0 on failure with info set.
@@ -907,15 +862,15 @@ def _hancock_step(t, dt, state, geom, net, wf, rho, work, info):
     A, Q, UbA, UbQ, vol, pstate = state.A, state.Q, state.UbA, state.UbQ, state.vol, state.pstate
     ep, ekind = net.ep, net.ekind
     NE = UbA.shape[0]
-    cp, vstart, vn = geom.cp, geom.vstart, geom.vn
-    status = _hancock_boundaries_groups(t, dt, state, geom, net, wf, rho, work, info)
-    if status != OK:
+    n_groups = geom.groups.shape[0] - 1
+    phase(_hancock_boundaries_task, n_groups, t, dt, 0.0, state, geom, net, wf, rho,
+           work)
+    if _first_group_failure(n_groups, work, info) != OK:
         return 0.0
-    _hancock_vessels_groups(geom.groups, A, Q, work.UbA_old, work.UbQ_old, work.UbA_half,
-                            work.UbQ_half, UbA, UbQ, cp, geom.fp, vstart, vn, rho, dt, work.dev,
-                            work.slopeA, work.slopeQ, work.hA, work.hQ, work.FA, work.FQ,
-                            work.lam_v)
-    dt1 = _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, work.lam_v, info)
+    phase(_hancock_vessels_task, n_groups, dt, 0.0, 0.0, state, geom, net, wf, rho,
+           work)
+    dt1 = _courant_time_step(A, Q, UbA, UbQ, geom.cp, geom.vstart, geom.vn, rho, work.lam_v,
+                             info)
     if dt1 == 0.0:
         return 0.0
     UbQ_half = work.UbQ_half
@@ -936,16 +891,17 @@ def _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
 
 # ---------------------------------------------------------------- AB2
 @numba.njit(cache=True, inline="always")
-def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
+def _ab2_step(phase, t, dt, state, geom, net, wf, rho, cfl, work, info):
     """One AB2 step (Heun on the first), entered with the face fluxes of U^n in FA/FQ: the
     outgoing invariants traced in U^n, the update, the port volumes and states, and the
-    boundary states at t + dt.  The vessels and the boundaries run over the groups (on the
-    threads in a parallel time loop; Heun's single step stays on one)."""
+    boundary states at t + dt.  The vessels and the boundaries are phases over the groups
+    (on the team's threads in a threaded time loop; Heun's single step stays on one)."""
     A, Q, UbA, UbQ, vol, pstate = state.A, state.Q, state.UbA, state.UbQ, state.vol, state.pstate
     cp, vstart, vn = geom.cp, geom.vstart, geom.vn
     ep, ekind = net.ep, net.ekind
     clock = state.clock
     NE = UbA.shape[0]
+    n_groups = geom.groups.shape[0] - 1
     UbQ_old = work.UbQ_old
     for e in range(NE):
         UbQ_old[e] = UbQ[e]
@@ -959,31 +915,17 @@ def _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info):
         r = dt / clock[CLK_DT_PREV]
         c1 = 1.0 + 0.5 * r
         c2 = -0.5 * r
-        _ab2_vessels_groups(geom.groups, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, work.FA,
-                            work.FQ, state.PhiA_prev, state.PhiQ_prev, dt, c1, c2, work.w_out)
+        phase(_ab2_vessels_task, n_groups, dt, c1, c2, state, geom, net, wf, rho,
+               work)
         for e in range(NE):
             dv = dt * (c1 * UbQ_old[e] + c2 * pstate[_ports.S_QPREV, e])
             vol[e] += dv
             _ports.integrate_port_state(e, dv, dt, ekind, ep, pstate)
     for e in range(NE):
         pstate[_ports.S_QPREV, e] = UbQ_old[e]
-    return _boundaries_groups(t + dt, state, geom, net, wf, rho, work, info)
-
-
-@numba.njit(cache=True, inline="always")
-def _boundaries_groups(t_new, state, geom, net, wf, rho, work, info):
-    """_solve_boundaries (from the invariants in work.w_out and the capacitor pressures of
-    the state) over the task groups (on the threads in a parallel time loop)."""
-    tg = geom.task_groups
-    ginfo = work.group_info
-    gres = work.group_res
-    for g in numba.prange(tg.shape[0] - 1):
-        ginfo[g, 3] = _boundaries_in_scratch(
-            tg[g], tg[g + 1], t_new, state.UbA, state.UbQ, work.w_out,
-            state.pstate[_ports.S_PC], work.group_scratch[g], net.ep, net.ekind, net.task_ptr,
-            net.task_end, net.task_node, net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t,
-            wf.v, wf.par, rho, gres[g:g + 1], ginfo[g])
-    return _first_group_failure(tg.shape[0] - 1, work, info)
+    phase(_boundaries_task, n_groups, t + dt, 0.0, 0.0, state, geom, net, wf, rho,
+           work)
+    return _first_group_failure(n_groups, work, info)
 
 
 # ---------------------------------------------------------------- Kelvin-Voigt wall
@@ -1164,15 +1106,6 @@ def _viscous_half_steps(v0, v1, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn,
                                0.5 * tau, cw, ew)
 
 
-@numba.njit(cache=True, inline="always")
-def _viscous_half_steps_groups(groups, A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp, vstart, vn, rho,
-                               tau, ew, cw):
-    """_viscous_half_steps over the vessel groups (see _hancock_vessels)."""
-    for g in numba.prange(groups.shape[0] - 1):
-        _viscous_half_steps(groups[g], groups[g + 1], A, Q, UbA, UbQ_exp, UbQ_imp, cp, fp,
-                            vstart, vn, rho, tau, ew, cw)
-
-
 @numba.njit(**_VESSEL_PASS)
 def _viscous_explicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
     """ew = h L(A) Q in the viscoelastic vessels among v0 .. v1-1 (CNAB's explicit half)."""
@@ -1183,14 +1116,6 @@ def _viscous_explicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
             _viscous_apply(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew)
 
 
-@numba.njit(cache=True, inline="always")
-def _viscous_explicit_groups(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew):
-    """_viscous_explicit over the vessel groups (see _hancock_vessels)."""
-    for g in numba.prange(groups.shape[0] - 1):
-        _viscous_explicit(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h,
-                          ew)
-
-
 @numba.njit(**_VESSEL_PASS)
 def _viscous_implicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw):
     """Q <- (I - h L)^{-1} (Q + ew) in the viscoelastic vessels among v0 .. v1-1 (CNAB's
@@ -1198,14 +1123,6 @@ def _viscous_implicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw
     for v in range(v0, v1):
         if cp[C_VISC, vstart[v]] != 0.0:
             _viscous_solve(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw)
-
-
-@numba.njit(cache=True, inline="always")
-def _viscous_implicit_groups(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw):
-    """_viscous_implicit over the vessel groups (see _hancock_vessels)."""
-    for g in numba.prange(groups.shape[0] - 1):
-        _viscous_implicit(groups[g], groups[g + 1], A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h,
-                          ew, cw)
 
 
 @numba.njit(cache=True, _nrt=False)
@@ -1220,13 +1137,194 @@ def _extrapolated_end_flows(UbQ, UbQ_prev, dt_prev, ahead, out):
         UbQ_prev[e] = UbQ[e]
 
 
+# ---------------------------------------------------------------- phases
+# The passes a step runs over its groups: a *phase* is the tasks g = 0 .. n_groups-1 of
+# one pass, independent of each other.  Each task function below runs task g of its
+# pass, with the phase's parameters p0, p1, p2 (named at each) and one signature for all
+# (``kind`` is unused: it is the helpers' dispatch argument, see _run_task).  A call
+# site names the task function, so the serial loop and the team's leader call it
+# directly (and compile only the passes their loop uses); the helpers learn the phase's
+# kind, its index in PHASE_TASKS (phase_kind).
+@numba.njit(cache=True, inline="always")
+def _hancock_boundaries_task(kind, g, t, dt, p2, state, geom, net, wf, rho, work):
+    """_hancock_boundaries of task group g (status in work.group_info[g, 3])."""
+    tg = geom.task_groups
+    work.group_info[g, 3] = _hancock_boundaries(
+        tg[g], tg[g + 1], t, dt, state.A, state.Q, state.UbA, state.UbQ, work.UbA_old,
+        work.UbQ_old, work.UbA_half, work.UbQ_half, work.group_scratch[g], state.pstate,
+        geom.cp, geom.vstart, geom.vn, net.ep, net.ekind, net.task_ptr, net.task_end,
+        net.task_node, net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t, wf.v, wf.par, rho,
+        work.group_res[g:g + 1], work.group_info[g])
+
+
+@numba.njit(cache=True, inline="always")
+def _hancock_vessels_task(kind, g, dt, p1, p2, state, geom, net, wf, rho, work):
+    """_hancock_vessels of vessel group g."""
+    _hancock_vessels(geom.groups[g], geom.groups[g + 1], state.A, state.Q, work.UbA_old,
+                     work.UbQ_old, work.UbA_half, work.UbQ_half, state.UbA, state.UbQ,
+                     geom.cp, geom.fp, geom.vstart, geom.vn, rho, dt, work.dev, work.slopeA,
+                     work.slopeQ, work.hA, work.hQ, work.FA, work.FQ, work.lam_v)
+
+
+@numba.njit(cache=True, inline="always")
+def _boundaries_task(kind, g, t_new, p1, p2, state, geom, net, wf, rho, work):
+    """The boundary states at t_new of task group g, from the invariants in work.w_out
+    (status in work.group_info[g, 3])."""
+    tg = geom.task_groups
+    work.group_info[g, 3] = _boundaries_in_scratch(
+        tg[g], tg[g + 1], t_new, state.UbA, state.UbQ, work.w_out, state.pstate[_ports.S_PC],
+        work.group_scratch[g], net.ep, net.ekind, net.task_ptr, net.task_end, net.task_node,
+        net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t, wf.v, wf.par, rho,
+        work.group_res[g:g + 1], work.group_info[g])
+
+
+@numba.njit(cache=True, inline="always")
+def _flux_vessels_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work):
+    """_flux_vessels of vessel group g."""
+    _flux_vessels(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA, state.UbQ,
+                  geom.cp, geom.fp, rho, geom.vstart, geom.vn, work.dev, work.slopeA,
+                  work.slopeQ, work.FA, work.FQ, work.LAM, work.SUB, work.lam_v)
+
+
+@numba.njit(cache=True, inline="always")
+def _ab2_vessels_task(kind, g, dt, c1, c2, state, geom, net, wf, rho, work):
+    """_ab2_vessels of vessel group g (c1, c2: AB2's weights)."""
+    _ab2_vessels(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA, state.UbQ,
+                 geom.cp, net.ep, geom.vstart, geom.vn, rho, work.FA, work.FQ,
+                 state.PhiA_prev, state.PhiQ_prev, dt, c1, c2, work.w_out)
+
+
+@numba.njit(cache=True, inline="always")
+def _viscous_opening_task(kind, g, tau, p1, p2, state, geom, net, wf, rho, work):
+    """Strang's first viscous half step (tau = dt/2) of vessel group g: the ends' flows
+    at t, then extrapolated to t + dt/2 (work.qb_mid)."""
+    _viscous_half_steps(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA,
+                        state.UbQ, work.qb_mid, geom.cp, geom.fp, geom.vstart, geom.vn, rho,
+                        tau, work.visc_rhs, work.visc_c)
+
+
+@numba.njit(cache=True, inline="always")
+def _viscous_closing_task(kind, g, tau, p1, p2, state, geom, net, wf, rho, work):
+    """Strang's second viscous half step (tau = dt/2) of vessel group g: the ends' flows
+    at t + dt/2 (work.UbQ_half), then t + dt."""
+    _viscous_half_steps(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA,
+                        work.UbQ_half, state.UbQ, geom.cp, geom.fp, geom.vstart, geom.vn, rho,
+                        tau, work.visc_rhs, work.visc_c)
+
+
+@numba.njit(cache=True, inline="always")
+def _viscous_explicit_task(kind, g, h, p1, p2, state, geom, net, wf, rho, work):
+    """CNAB's explicit viscous half (h = dt/2) of vessel group g."""
+    _viscous_explicit(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA,
+                      state.UbQ, geom.cp, geom.fp, geom.vstart, geom.vn, rho, h, work.visc_rhs)
+
+
+@numba.njit(cache=True, inline="always")
+def _viscous_implicit_task(kind, g, h, p1, p2, state, geom, net, wf, rho, work):
+    """CNAB's implicit viscous half (h = dt/2) of vessel group g."""
+    _viscous_implicit(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA,
+                      state.UbQ, geom.cp, geom.fp, geom.vstart, geom.vn, rho, h,
+                      work.visc_rhs, work.visc_c)
+
+
+PHASE_TASKS = (_hancock_boundaries_task, _hancock_vessels_task, _boundaries_task,
+               _flux_vessels_task, _ab2_vessels_task, _viscous_opening_task,
+               _viscous_closing_task, _viscous_explicit_task, _viscous_implicit_task)
+
+
+def phase_kind(task):
+    """The kind of a phase whose tasks ``task`` runs: its index in PHASE_TASKS, from 1
+    (a compile-time constant in compiled code)."""
+    return PHASE_TASKS.index(task) + 1
+
+
+@overload(phase_kind)
+def _phase_kind_constant(task):
+    if isinstance(task, types.Dispatcher):
+        kind = phase_kind(task.dispatcher)
+        return lambda task: kind
+
+
+@numba.njit(cache=True, inline="always")
+def _run_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work):
+    """Task g of a phase of a kind known only at run time (the helpers')."""
+    if kind == phase_kind(_hancock_boundaries_task):
+        _hancock_boundaries_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+    elif kind == phase_kind(_hancock_vessels_task):
+        _hancock_vessels_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+    elif kind == phase_kind(_boundaries_task):
+        _boundaries_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+    elif kind == phase_kind(_flux_vessels_task):
+        _flux_vessels_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+    elif kind == phase_kind(_ab2_vessels_task):
+        _ab2_vessels_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+    elif kind == phase_kind(_viscous_opening_task):
+        _viscous_opening_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+    elif kind == phase_kind(_viscous_closing_task):
+        _viscous_closing_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+    elif kind == phase_kind(_viscous_explicit_task):
+        _viscous_explicit_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+    elif kind == phase_kind(_viscous_implicit_task):
+        _viscous_implicit_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+
+
+@numba.njit(cache=True, inline="always")
+def _take_tasks(team, seq, kind, n_tasks, task, p0, p1, p2, state, geom, net, wf, rho, work):
+    """Run phase seq's tasks (``task(kind, g, ...)``) until none is left to claim."""
+    while True:
+        g = _team.claim(team, seq, n_tasks)
+        if g < 0:
+            return
+        task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+        _team.done(team)
+
+
+@numba.njit(cache=True, inline="always")
+def _phase_alone(task, n_tasks, p0, p1, p2, state, geom, net, wf, rho, work):
+    """The phase of ``task`` (one of PHASE_TASKS) in the serial loop: its tasks in order."""
+    kind = phase_kind(task)
+    for g in range(n_tasks):
+        task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+
+
+@numba.njit(cache=True, inline="always")
+def _phase_with_team(task, n_tasks, p0, p1, p2, state, geom, net, wf, rho, work):
+    """The phase of ``task`` (one of PHASE_TASKS) in a threaded loop: published to the
+    team, its tasks taken with it, and waited for (every task done before the loop goes
+    on)."""
+    team, par = work.team, work.team_par
+    par[0] = p0
+    par[1] = p1
+    par[2] = p2
+    kind = phase_kind(task)
+    seq = _team.publish(team, kind, n_tasks)
+    _take_tasks(team, seq, kind, n_tasks, task, p0, p1, p2, state, geom, net, wf, rho, work)
+    _team.wait_all_done(team, n_tasks)
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+def _help(state, geom, net, wf, rho, work):
+    """A helper of the team: take the tasks of each phase the leader publishes, until it
+    ends the run (team.py says why this cannot wait forever)."""
+    team, par = work.team, work.team_par
+    seq = 0
+    while True:
+        seq = _team.next_phase(team, seq)
+        if seq == 0:
+            return
+        kind, n_tasks = _team.phase_kind(team)
+        _take_tasks(team, seq, kind, n_tasks, _run_task, par[0], par[1], par[2], state, geom,
+                    net, wf, rho, work)
+
+
 # ---------------------------------------------------------------- the time loop
 
 
 @numba.njit(cache=True, inline="always")
-def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl,
-                  rho, state, geom, net, wf, probes, work, info):
-    """Advance the network from ``clock[CLK_T]`` to exactly ``t_end``.
+def _advance_body(integrator, phase, t_end, sample_t0, sample_dt, n_samples, max_steps,
+                  cfl, rho, state, geom, net, wf, probes, work, info):
+    """Advance the network from ``clock[CLK_T]`` to exactly ``t_end``, running each phase
+    with ``phase``: _phase_alone, or _phase_with_team as the leader of a team.
 
     ``clock`` = [t, dt_prev, steps_taken, started, dt_courant1]; ``vol[e]`` accumulates
     the volume through end e in the vessel's direction (the time integral of the
@@ -1250,7 +1348,8 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
     step stays the hyperbolic one.
     """
     A, Q, UbA, UbQ, clock, pstate = state.A, state.Q, state.UbA, state.UbQ, state.clock, state.pstate
-    cp, fp, vstart, vn, groups = geom.cp, geom.fp, geom.vstart, geom.vn, geom.groups
+    cp, vstart, vn = geom.cp, geom.vstart, geom.vn
+    n_groups = geom.groups.shape[0] - 1
     viscous = has_viscous_wall(cp, vstart)
     pr_i, pr_w, pr_par, samples = probes.cells, probes.weights, probes.par, probes.samples
     field_cells, fieldA, fieldQ = probes.field_cells, probes.fieldA, probes.fieldQ
@@ -1275,9 +1374,8 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
                 clock[CLK_STARTED] = 1.0
             dt = cfl * clock[CLK_DT1]
         else:
-            _flux_vessels_groups(groups, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, work.dev,
-                                 work.slopeA, work.slopeQ, work.FA, work.FQ, work.LAM,
-                                 work.SUB, work.lam_v)
+            phase(_flux_vessels_task, n_groups, 0.0, 0.0, 0.0, state, geom, net, wf,
+                   rho, work)
             dt = _flux_time_step(A, Q, cp, rho, vstart, work.lam_v, cfl, info)
             if info[1] != OK:
                 return info[1]
@@ -1296,28 +1394,27 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
             if integrator == INT_HANCOCK:  # Strang: the first half step, ends' flows at t, t + dt/2
                 _extrapolated_end_flows(UbQ, pstate[_ports.S_QPREV], clock[CLK_DT_PREV],
                                         0.5 * dt, work.qb_mid)
-                _viscous_half_steps_groups(groups, A, Q, UbA, UbQ, work.qb_mid, cp, fp, vstart,
-                                           vn, rho, 0.5 * dt, work.visc_rhs, work.visc_c)
+                phase(_viscous_opening_task, n_groups, 0.5 * dt, 0.0, 0.0, state, geom,
+                       net, wf, rho, work)
             else:  # CNAB: dt/2 L(A^n) Q^n, kept for the implicit half after the step
-                _viscous_explicit_groups(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho,
-                                         0.5 * dt, work.visc_rhs)
+                phase(_viscous_explicit_task, n_groups, 0.5 * dt, 0.0, 0.0, state, geom,
+                       net, wf, rho, work)
         if integrator == INT_HANCOCK:  # (its characteristics: in _hancock_boundaries)
-            dt1 = _hancock_step(t, dt, state, geom, net, wf, rho, work, info)
+            dt1 = _hancock_step(phase, t, dt, state, geom, net, wf, rho, work, info)
             if dt1 == 0.0:
                 return info[1]
             clock[CLK_DT1] = dt1
         else:  # (its characteristics: in _ab2_step)
-            status = _ab2_step(t, dt, state, geom, net, wf, rho, cfl, work, info)
+            status = _ab2_step(phase, t, dt, state, geom, net, wf, rho, cfl, work, info)
             if status != OK:
                 return status
         if viscous:  # the implicit part, with the boundary states at t + dt
             if integrator == INT_HANCOCK:  # Strang: the second half step
-                _viscous_half_steps_groups(groups, A, Q, UbA, work.UbQ_half, UbQ, cp, fp,
-                                           vstart, vn, rho, 0.5 * dt, work.visc_rhs,
-                                           work.visc_c)
+                phase(_viscous_closing_task, n_groups, 0.5 * dt, 0.0, 0.0, state, geom,
+                       net, wf, rho, work)
             else:
-                _viscous_implicit_groups(groups, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho,
-                                         0.5 * dt, work.visc_rhs, work.visc_c)
+                phase(_viscous_implicit_task, n_groups, 0.5 * dt, 0.0, 0.0, state, geom,
+                       net, wf, rho, work)
         clock[CLK_T] = t + dt
         clock[CLK_DT_PREV] = dt
         clock[CLK_STEPS] += 1.0
@@ -1338,15 +1435,16 @@ def _advance_body(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps,
     return OK
 
 
-# One compiled time loop per integrator, serial and parallel: ``integrator`` is a
+# One compiled time loop per integrator, serial and threaded: ``integrator`` is a
 # constant in each, so numba prunes the other integrator's branches before typing, and a
 # run compiles only the loop it uses (the first run after install: cold compile time).
-# The serial and the parallel loop are one code; only ``parallel=True`` tells them apart.
+# The serial and the threaded loop are one code (_advance_body); the threaded one runs it
+# as the leader of a team (team.py), whose other members take the phases' tasks with it.
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def advance_hancock(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                     state, geom, net, wf, probes, work, info):
     """The MUSCL-Hancock time loop on one thread (see _advance_body)."""
-    return _advance_body(INT_HANCOCK, t_end, sample_t0, sample_dt, n_samples,
+    return _advance_body(INT_HANCOCK, _phase_alone, t_end, sample_t0, sample_dt, n_samples,
                          max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
 
 
@@ -1354,24 +1452,47 @@ def advance_hancock(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
 def advance_ab2(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                 state, geom, net, wf, probes, work, info):
     """The AB2 time loop on one thread (see _advance_body)."""
-    return _advance_body(INT_AB2, t_end, sample_t0, sample_dt, n_samples,
+    return _advance_body(INT_AB2, _phase_alone, t_end, sample_t0, sample_dt, n_samples,
                          max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
 
 
+@numba.njit(cache=True, inline="always")
+def _member(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+            state, geom, net, wf, probes, work, info):
+    """A member of a threaded time loop's team: the first to arrive leads."""
+    if _team.take_lead(work.team):
+        status = _advance_body(integrator, _phase_with_team, t_end, sample_t0, sample_dt,
+                               n_samples, max_steps, cfl, rho, state, geom, net, wf, probes,
+                               work, info)
+        _team.end(work.team, status)
+    else:
+        _help(state, geom, net, wf, rho, work)
+
+
+# A threaded time loop forks numba's threads once per call (team.py says why): one
+# member per vessel group; Simulation asks numba for that many threads.
 @numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def advance_hancock_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                             state, geom, net, wf, probes, work, info):
-    """The MUSCL-Hancock time loop, vessel groups on numba's threads (compiled on first use)."""
-    return _advance_body(INT_HANCOCK, t_end, sample_t0, sample_dt, n_samples,
-                         max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
+    """The MUSCL-Hancock time loop, vessel groups on a team of numba's threads (compiled on
+    first use)."""
+    _team.reset(work.team)
+    for _ in numba.prange(geom.groups.shape[0] - 1):
+        _member(INT_HANCOCK, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+                state, geom, net, wf, probes, work, info)
+    return work.team[_team.STATUS]
 
 
 @numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def advance_ab2_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
                         state, geom, net, wf, probes, work, info):
-    """The AB2 time loop, vessel groups on numba's threads (compiled on first use)."""
-    return _advance_body(INT_AB2, t_end, sample_t0, sample_dt, n_samples,
-                         max_steps, cfl, rho, state, geom, net, wf, probes, work, info)
+    """The AB2 time loop, vessel groups on a team of numba's threads (compiled on first
+    use)."""
+    _team.reset(work.team)
+    for _ in numba.prange(geom.groups.shape[0] - 1):
+        _member(INT_AB2, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+                state, geom, net, wf, probes, work, info)
+    return work.team[_team.STATUS]
 
 
 _TIME_LOOPS = {(INT_HANCOCK, False): advance_hancock, (INT_AB2, False): advance_ab2,
@@ -1462,7 +1583,8 @@ def allocate_work(n_cells, n_faces, n_ends, n_probes, n_vessels, n_groups=1):
     n = {"cell": n_cells, "face": n_faces, "end": n_ends, "probe": 2 * max(1, n_probes),
          "vessel": n_vessels}
     shared = [np.zeros(n[kind]) for kind in _WORK_SIZES]
-    return Work(*shared, *group_work(n_groups, n_ends)), np.zeros(4, dtype=np.int64)
+    return (Work(*shared, *group_work(n_groups, n_ends), *_team.allocate_team()),
+            np.zeros(4, dtype=np.int64))
 
 
 def group_work(n_groups, n_ends):
