@@ -20,8 +20,8 @@ import_graph = importlib.util.module_from_spec(_spec)
 sys.modules["import_graph"] = import_graph
 _spec.loader.exec_module(import_graph)
 
-# physics -> ports/junctions/stenosis -> kernel -> network -> simulation, with the plain model
-CORE = {"physics", "ports", "junctions", "stenosis", "kernel", "network", "partition", "simulation", "steady",
+# physics -> ports/junctions/stenosis -> kernel (its threads: team) -> network -> simulation, with the plain model
+CORE = {"physics", "ports", "junctions", "stenosis", "kernel", "team", "network", "partition", "simulation", "steady",
         "model", "profiles", "units", "rows", "integrators", "errors"}
 CLI = "hemo_fmu.cli"
 

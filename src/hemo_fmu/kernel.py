@@ -1469,6 +1469,25 @@ def _member(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, 
         _help(state, geom, net, wf, rho, work)
 
 
+# Each member runs as a function of its own: inlined into the prange body (where numba's
+# parfor passes transform the code), the time loop missed a failed junction's status and
+# ran on with NaN boundary states (tests/test_networks.py caught it).
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+def _hancock_member(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+                    state, geom, net, wf, probes, work, info):
+    """A member of advance_hancock_threads' team."""
+    _member(INT_HANCOCK, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+            state, geom, net, wf, probes, work, info)
+
+
+@numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
+def _ab2_member(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+                state, geom, net, wf, probes, work, info):
+    """A member of advance_ab2_threads' team."""
+    _member(INT_AB2, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+            state, geom, net, wf, probes, work, info)
+
+
 # A threaded time loop forks numba's threads once per call (team.py says why): one
 # member per vessel group; Simulation asks numba for that many threads.
 @numba.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy", _nrt=False)
@@ -1478,8 +1497,8 @@ def advance_hancock_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, c
     first use)."""
     _team.reset(work.team)
     for _ in numba.prange(geom.groups.shape[0] - 1):
-        _member(INT_HANCOCK, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
-                state, geom, net, wf, probes, work, info)
+        _hancock_member(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+                        state, geom, net, wf, probes, work, info)
     return work.team[_team.STATUS]
 
 
@@ -1490,8 +1509,8 @@ def advance_ab2_threads(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, 
     use)."""
     _team.reset(work.team)
     for _ in numba.prange(geom.groups.shape[0] - 1):
-        _member(INT_AB2, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
-                state, geom, net, wf, probes, work, info)
+        _ab2_member(t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+                    state, geom, net, wf, probes, work, info)
     return work.team[_team.STATUS]
 
 
