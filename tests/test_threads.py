@@ -132,12 +132,12 @@ def test_vessel_groups_balance_cells_and_cover_every_vessel():
 
 
 def test_threads_are_used_only_where_they_pay():
-    # per step, 2 threads cost the larger group's cells plus THREAD_OVERHEAD_CELLS: three
-    # vessels of 100 cells (best split 130 | 260 with the per-vessel cost) are faster on one
-    # (390 < 260 + 350), three of 1,000 on two (3,090 > 2,060 + 350)
+    # per step, 2 threads cost the larger group's cells plus THREAD_OVERHEAD_CELLS (150):
+    # three vessels of 100 cells (best split 130 | 260 with the per-vessel cost) are faster
+    # on one (390 < 260 + 150), three of 1,000 on two (3,090 > 2,060 + 150)
     assert len(vessel_groups(np.array([100, 100, 100]), 2)) - 1 == 1
     assert len(vessel_groups(np.array([1000, 1000, 1000]), 2)) - 1 == 2
-    assert len(vessel_groups(np.array([1000, 1000, 1000]), 3)) - 1 == 3  # 1,030 + 350 < 2,410
+    assert len(vessel_groups(np.array([1000, 1000, 1000]), 3)) - 1 == 3  # 1,030 + 150 < 2,210
     small = load_scenario(SCENARIOS / "aortic_bifurcation.toml")  # 256 cells
     small.run.threads = 2
     sim = Simulation(small)

@@ -31,10 +31,14 @@ def balanced_cuts(cost, n_groups) -> np.ndarray:
 
 
 # What a threaded step costs beyond the work of its largest group, in cells: the threads
-# meet twice a step.  Measured on this project's 2-core machine (numba's OpenMP layer), one
-# thread against two: ibif (256 cells) 1.47x slower on two; the aortic bifurcation refined to
-# 1,024 cells even, to 2,048 cells 1.2x faster (its best split is 1:2); each gives 280-350
-THREAD_OVERHEAD_CELLS = 350
+# meet twice a step (kernel.py's phases, on team.py's team).  Measured on this project's
+# 2-core machine, one thread against two, the best of alternating runs: ibif (256 cells,
+# best split 1:2) 1.13x faster on two in one process, 0.94x in another; the aortic
+# bifurcation refined to 1,024 cells 1.31-1.33x, to 2,048 cells 1.20-1.38x; each gives
+# 76-146 (with numba's OpenMP loops per phase it was 280-350).  150 keeps networks the
+# size of ibif on one thread, where two gain little and lose in the machine's slow
+# two-thread mode.
+THREAD_OVERHEAD_CELLS = 150
 
 
 def vessel_groups(vn, threads, overhead=None) -> np.ndarray:
