@@ -7,7 +7,9 @@ than a few mm keep at least 3 cells), each integrator's default CFL (printed).  
 network runs with each integrator on one thread, then with the default integrator on
 two threads.  The 2-thread speed-up is printed twice: the ratio of those runs' median
 wall times per cycle, and the ratio of the best cycles of a one-thread and a two-thread
-run that take turns (paired_speedup: robust to the drift of a shared machine).
+run that take turns (paired_speedup: robust to the drift of a shared machine), beside
+what two threads give two independent vector loops just before and after
+(two_core_ceiling: a shared virtual machine's two cores may be one physical core).
 
 For sherwin55 and circle_of_willis it prints the number of cells, time steps per cardiac
 cycle, wall time per cycle, cell-updates per second (cells x steps / wall, the median over
@@ -30,6 +32,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "2")
 # checks between cycles) and slow the kernel's threads: one thread, as hemo-fmu run sets
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hemo_fmu import Simulation, load_scenario  # noqa: E402
@@ -109,6 +112,39 @@ def paired_speedup(name, threads=2, rounds=5):
     return best[1] / best[threads], best
 
 
+@numba.njit(parallel=True, cache=True)
+def _independent_vector_loops(buffers, reps):
+    """Each thread streams over its own 32 kB buffer (in its core's L1 cache), ``reps``
+    times: vector arithmetic with nothing shared, the kind of work the kernel's vessel
+    passes do."""
+    for k in numba.prange(buffers.shape[0]):
+        a = buffers[k]
+        for _ in range(reps):
+            for i in range(a.shape[0]):
+                a[i] = a[i] * 0.999 + 0.001
+    return buffers[0, 0]
+
+
+def two_core_ceiling(rounds=3, reps=100_000):
+    """What two threads can give here and now: two independent vector loops on one thread
+    against two (best of ``rounds`` each).  On this project's virtual machine it is 1.9-2x
+    when its two virtual cores sit on two physical cores and 1.1-1.45x in the hours when
+    they share one (their vector units), which caps every threaded kernel alike."""
+    buffers = np.ones((2, 4096))
+    _independent_vector_loops(buffers, 1)
+    saved, best = numba.get_num_threads(), {}
+    try:
+        for _ in range(rounds):
+            for n in (1, 2):
+                numba.set_num_threads(n)
+                wall = time.perf_counter()
+                _independent_vector_loops(buffers, reps)
+                best[n] = min(best.get(n, float("inf")), time.perf_counter() - wall)
+    finally:
+        numba.set_num_threads(saved)
+    return best[1] / best[2]
+
+
 def paired_rate_ratio(name, integrator, rounds=5, span=0.1):
     """The network's cell-stage update rate over the single vessel's (single_vessel.toml,
     2,500 cells), from alternating runs: the two Simulations take turns advancing ``span``
@@ -148,13 +184,17 @@ def main(argv):
             _report(one[integrator])
         two = measure(name, DEFAULT_INTEGRATOR, threads=2)
         _report(two)
+        ab2_ratio = one["ab2"]["wall_per_cycle"] / one[DEFAULT_INTEGRATOR]["wall_per_cycle"]
+        ceiling_before = two_core_ceiling()
         paired, best = paired_speedup(name)
+        ceiling_after = two_core_ceiling()
         print(f"{name}: 2-thread speed-up ({DEFAULT_INTEGRATOR}) "
               f"{one[DEFAULT_INTEGRATOR]['wall_per_cycle'] / two['wall_per_cycle']:.2f}x "
               f"(median cycles of the runs above), {paired:.2f}x (alternating one-cycle runs, "
               f"best of 5 each: {1e6 * best[1]:.1f} against {1e6 * best[2]:.1f} us per step); "
-              f"{DEFAULT_INTEGRATOR} vs ab2 on one thread "
-              f"{one['ab2']['wall_per_cycle'] / one[DEFAULT_INTEGRATOR]['wall_per_cycle']:.2f}x",
+              f"the machine's ceiling just before and after, two independent vector loops: "
+              f"{ceiling_before:.2f}x, {ceiling_after:.2f}x; {DEFAULT_INTEGRATOR} vs ab2 on one "
+              f"thread {ab2_ratio:.2f}x",
               flush=True)
         for integrator in INTEGRATORS:
             ratio, rates = paired_rate_ratio(name, integrator)
