@@ -27,11 +27,13 @@ import zipfile
 import numpy as np
 import pytest
 
-from hemo_fmu.cosim import FMUFailure, Parameter, load_system, read_ssd, run_cosim, write_ssd
+from hemo_fmu.cosim import (FMUFailure, Parameter, ParameterBinding, load_system, read_ssd,
+                            run_cosim, write_ssd)
 from hemo_fmu.systems.bundled import (BUNDLED_SYSTEMS, build_fmus, bundled_system, fmu_files,
                                     make_system, scenarios_dir, windkessel_values, write_ssp)
 from hemo_fmu.systems.monolithic import rms, run_bundled_monolithic, stroke_volume
 from hemo_fmu.scenario import load_scenario
+from hemo_fmu.simulation import Simulation
 
 pytestmark = pytest.mark.slow
 
@@ -122,6 +124,34 @@ def test_circle_of_willis_system_runs(fmu_dir, work):
     assert r.complete and r.data.shape[0] == 21 and np.all(np.isfinite(r.data))
     assert len([c for c in r.columns if c.startswith("wk_") and c.endswith(".P_C")]) == 11
     assert r["tree.inlet.Q"].max() > 0.0  # the heart ejects
+
+
+def test_the_tree_fmu_on_two_threads_reproduces_one_thread_bit_for_bit(fmu_dir, work):
+    """The circle of Willis tree (3,312 cells: two vessel groups) with its ``threads``
+    parameter at 2: the team of threads runs inside the FMU's own copy of the solver, in
+    the master's process, and every column of 40 steps of the heart-driven system equals
+    the one-thread run's exactly."""
+    bs = bundled_system("heart_circle_of_willis")
+    sources = {role: str(fmu_dir / f) for role, f in fmu_files(bs).items()}
+    tree_scenario = load_scenario(scenarios_dir() / bs.tree_scenario)
+    tree_scenario.run.threads = 2
+    assert Simulation(tree_scenario).threads_used == 2
+
+    def run(threads):
+        system = make_system(bs, sources, cycles=1)
+        system.stop_time = 0.04
+        system.component("tree").bindings.append(
+            ParameterBinding([Parameter("threads", "Integer", threads)]))
+        return run_cosim(write_ssd(system, work / f"cow_threads_{threads}.ssd"), None,
+                         progress=False)
+
+    with pytest.raises(FMUFailure, match="threads"):  # the binding reaches the tree
+        run(0)
+    data = {threads: run(threads) for threads in (1, 2)}
+    assert all(r.complete and r.data.shape[0] == 41 for r in data.values())
+    assert data[1].columns == data[2].columns
+    assert data[1]["tree.inlet.Q"].max() > 0.0  # the heart ejects
+    assert np.array_equal(data[1].data, data[2].data)
 
 
 def test_command_line_writes_and_runs_a_system(fmu_dir, work, capsys):
