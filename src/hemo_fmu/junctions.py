@@ -36,7 +36,7 @@ from . import stenosis as _stenosis
 MAX_IT = 40
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _end_terms(a, w, ep, e, rho):
     """(q, H, dq/dA, dH/dA) of end e at area a (physics.end_state with the end's law; the
     elastic law's exponent as the constant 1/2: square roots, no division by m)."""

@@ -40,8 +40,8 @@ from . import team as _team
 from .rows import (  # noqa: F401
     CLK_DT1, CLK_DT_PREV, CLK_STARTED, CLK_STEPS, CLK_T, C_A0, C_BAL, C_BETA, C_C0, C_DBETA,
     C_DSQRTA0, C_DZ, C_KR, C_M, C_P0, C_SQRTA0, C_TAPER, C_VISC, ERR_JUNCTION, ERR_MAXSTEPS,
-    ERR_NONFINITE, ERR_PORT, ERR_SUPERSONIC, F_A0, F_BETA, F_VISC, INT_AB2, INT_HANCOCK,
-    N_CELL_PARAMS, N_CLOCK, N_FACE_PARAMS, OK)
+    ERR_NONFINITE, ERR_PORT, ERR_RAISED, ERR_SUPERSONIC, F_A0, F_BETA, F_VISC, INT_AB2,
+    INT_HANCOCK, N_CELL_PARAMS, N_CLOCK, N_FACE_PARAMS, OK)
 
 # The kernel's contract: its arrays come as a few named tuples, one per role (numba
 # compiles a namedtuple's fields as attributes: no magic indices, no 30-argument calls).
@@ -100,9 +100,10 @@ def _momentum_flux(A, Q, beta, rho, m):
 # only for the sign of zero): the serial and the threaded kernel, and the copy of this
 # package inside each FMU, are separate compilations, and only a fixed order of operations
 # without FMA contraction makes them give bit-identical results (with reassociation or
-# contraction they differed in the last bit; measured cost about 6 %). error_model="numpy":
-# x/0 gives inf/NaN, caught by the health check, instead of a Python exception whose check
-# stops vectorisation.
+# contraction they differed in the last bit; measured cost about 6 %). error_model="numpy"
+# on every compiled function of the step (here and in ports, junctions, stenosis): x/0
+# gives inf/NaN, caught by the health check, instead of a Python exception whose check
+# stops vectorisation, and which would leave a thread team waiting (team.py).
 _FAST = {"nsz"}
 # ``_nrt=False`` on every compiled function of the step that is not inlined (here and in
 # ports, junctions, stenosis): numba's reference counting is off there.  They allocate
@@ -344,7 +345,7 @@ def _ab2_vessels(v0, v1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, FA, FQ, PhiA_p
                     PhiQ_prev, dt, c1, c2)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _locate_bad_cell(A, Q, cp, rho, info):
     """After a failed health check: the first cell that is non-finite, collapsed or supersonic."""
     for i in range(A.shape[0]):
@@ -398,7 +399,7 @@ def _flux_vessels(v0, v1, A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, dev, slopeA, 
                                   slopeQ, FA, FQ, LAM, SUB)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _flux_time_step(A, Q, cp, rho, vstart, lam_v, cfl, info):
     """cfl times the smallest dz / lam over the vessels (a vessel without interior faces,
     lam 0, sets no limit), or 0 with info naming the cell when a vessel was unhealthy."""
@@ -430,7 +431,7 @@ def _foot_value(wb, w1, w2, foot, dz):
     return w1 + (w2 - w1) * (foot - 0.5 * dz) / dz
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _outgoing_invariants(e0, e1, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out):
     """Outgoing invariant at the vessel ends e0 .. e1-1, traced back along their characteristics.
 
@@ -486,7 +487,7 @@ def _end_invariants(e, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_hal
         w_half[e] = _foot_value(wb, w1, w2, 0.5 * foot, dz) + wf * c0_e - 0.5 * dt * drift
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq):
     """(A, Q) at every probe: the blend (1-w) X[i0] + w X[i1] of two points, where a point
     index >= 0 is a cell and < 0 the boundary state of end -index-1."""
@@ -508,7 +509,7 @@ def _probe_states(A, Q, UbA, UbQ, pr_i, pr_w, aq):
         aq[p, 1] = q
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _write_sample(theta, aq_old, aq_new, pr_par, out, k):
     """Sample k of every probe, linear in time between the states before and after a step."""
     for p in range(aq_old.shape[0]):
@@ -520,7 +521,7 @@ def _write_sample(theta, aq_old, aq_new, pr_par, out, k):
         out[k, p, 3] = q / a
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _record_fields(field_cells, A, Q, fieldA, fieldQ, k):
     if fieldA.shape[0] > k:
         for m in range(field_cells.shape[0]):
@@ -539,7 +540,7 @@ def _solve_boundaries(t_new, w_out, UbA, UbQ, p_cap, net, wf, rho, work, info):
                         scr[SCR_DA], work.newton_res, info)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _solve_tasks(k0, k1, t_new, w_out, UbA, UbQ, p_cap, ep, ekind, task_ptr, task_end,
                  task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho,
                  dH_end, dA_end, res, info):
@@ -565,7 +566,7 @@ def _solve_tasks(k0, k1, t_new, w_out, UbA, UbQ, p_cap, ep, ekind, task_ptr, tas
 
 
 # ---------------------------------------------------------------- MUSCL-Hancock
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _cell_speed_max(A, Q, UbA, UbQ, cp, s, n, e0, rho):
     """max(|u| + c) over one vessel's cells and its two boundary states."""
     m = cp[C_M, s]  # one law per vessel
@@ -742,7 +743,7 @@ def _hancock_vessels(v0, v1, A, Q, UbA_old, UbQ_old, UbA_half, UbQ_half, UbA, Ub
                         vstart, vn, rho, dt, dev, slopeA, slopeQ, hA, hQ, FA, FQ, lam_v)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
     """min over vessels of dz / lam (the time step at Courant number 1), or 0 when a vessel
     reported an unhealthy state (info then names the cell)."""
@@ -766,7 +767,7 @@ def _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
 N_SCRATCH_ROWS = 9
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _boundaries_in_scratch(k0, k1, t_new, UbA, UbQ, w_out, p_cap, scr, ep, ekind, task_ptr,
                            task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v,
                            wf_par, rho, res, info):
@@ -807,7 +808,7 @@ def _first_group_failure(n_groups, work, info):
     return OK
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _hancock_boundaries(k0, k1, t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_half, UbQ_half,
                         scr, pstate, cp, vstart, vn, ep, ekind, task_ptr, task_end, task_node,
                         node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, res, info):
@@ -881,7 +882,7 @@ def _hancock_step(phase, t, dt, state, geom, net, wf, rho, work, info):
     return dt1
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _initial_courant_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
     """Courant-1 time step of the current cells and boundary states (the first Hancock step)."""
     for v in range(vstart.shape[0]):
@@ -956,7 +957,7 @@ def _ab2_step(phase, t, dt, state, geom, net, wf, rho, cfl, work, info):
 # they keep working unchanged.
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def has_viscous_wall(cp, vstart):
     """True when any vessel has a Kelvin-Voigt wall (otherwise the term is skipped)."""
     for v in range(vstart.shape[0]):
@@ -1125,7 +1126,7 @@ def _viscous_implicit(v0, v1, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw
             _viscous_solve(v, A, Q, UbA, UbQ, cp, fp, vstart, vn, rho, h, ew, cw)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _extrapolated_end_flows(UbQ, UbQ_prev, dt_prev, ahead, out):
     """Boundary flows ``ahead`` seconds after now, linear through the last two steps'
     (UbQ_prev: the flows one step, dt_prev, ago; the first step holds them), then
@@ -1140,14 +1141,17 @@ def _extrapolated_end_flows(UbQ, UbQ_prev, dt_prev, ahead, out):
 # ---------------------------------------------------------------- phases
 # The passes a step runs over its groups: a *phase* is the tasks g = 0 .. n_groups-1 of
 # one pass, independent of each other.  Each task function below runs task g of its
-# pass, with the phase's parameters p0, p1, p2 (named at each) and one signature for all
-# (``kind`` is unused: it is the helpers' dispatch argument, see _run_task).  A call
+# pass, with one signature for all: ``args`` = (par, state, geom, net, wf, rho, work), the
+# phase's parameters in par[0 .. 2] (named at each); ``kind`` is unused, it is the helpers'
+# dispatch argument (_run_task).  A call
 # site names the task function, so the serial loop and the team's leader call it
 # directly (and compile only the passes their loop uses); the helpers learn the phase's
 # kind, its index in PHASE_TASKS (phase_kind).
 @numba.njit(cache=True, inline="always")
-def _hancock_boundaries_task(kind, g, t, dt, p2, state, geom, net, wf, rho, work):
+def _hancock_boundaries_task(kind, g, args):
     """_hancock_boundaries of task group g (status in work.group_info[g, 3])."""
+    par, state, geom, net, wf, rho, work = args
+    t, dt = par[0], par[1]
     tg = geom.task_groups
     work.group_info[g, 3] = _hancock_boundaries(
         tg[g], tg[g + 1], t, dt, state.A, state.Q, state.UbA, state.UbQ, work.UbA_old,
@@ -1158,8 +1162,10 @@ def _hancock_boundaries_task(kind, g, t, dt, p2, state, geom, net, wf, rho, work
 
 
 @numba.njit(cache=True, inline="always")
-def _hancock_vessels_task(kind, g, dt, p1, p2, state, geom, net, wf, rho, work):
+def _hancock_vessels_task(kind, g, args):
     """_hancock_vessels of vessel group g."""
+    par, state, geom, net, wf, rho, work = args
+    dt = par[0]
     _hancock_vessels(geom.groups[g], geom.groups[g + 1], state.A, state.Q, work.UbA_old,
                      work.UbQ_old, work.UbA_half, work.UbQ_half, state.UbA, state.UbQ,
                      geom.cp, geom.fp, geom.vstart, geom.vn, rho, dt, work.dev, work.slopeA,
@@ -1167,9 +1173,11 @@ def _hancock_vessels_task(kind, g, dt, p1, p2, state, geom, net, wf, rho, work):
 
 
 @numba.njit(cache=True, inline="always")
-def _boundaries_task(kind, g, t_new, p1, p2, state, geom, net, wf, rho, work):
+def _boundaries_task(kind, g, args):
     """The boundary states at t_new of task group g, from the invariants in work.w_out
     (status in work.group_info[g, 3])."""
+    par, state, geom, net, wf, rho, work = args
+    t_new = par[0]
     tg = geom.task_groups
     work.group_info[g, 3] = _boundaries_in_scratch(
         tg[g], tg[g + 1], t_new, state.UbA, state.UbQ, work.w_out, state.pstate[_ports.S_PC],
@@ -1179,49 +1187,60 @@ def _boundaries_task(kind, g, t_new, p1, p2, state, geom, net, wf, rho, work):
 
 
 @numba.njit(cache=True, inline="always")
-def _flux_vessels_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work):
+def _flux_vessels_task(kind, g, args):
     """_flux_vessels of vessel group g."""
+    par, state, geom, net, wf, rho, work = args
     _flux_vessels(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA, state.UbQ,
                   geom.cp, geom.fp, rho, geom.vstart, geom.vn, work.dev, work.slopeA,
                   work.slopeQ, work.FA, work.FQ, work.LAM, work.SUB, work.lam_v)
 
 
 @numba.njit(cache=True, inline="always")
-def _ab2_vessels_task(kind, g, dt, c1, c2, state, geom, net, wf, rho, work):
+def _ab2_vessels_task(kind, g, args):
     """_ab2_vessels of vessel group g (c1, c2: AB2's weights)."""
+    par, state, geom, net, wf, rho, work = args
+    dt, c1, c2 = par[0], par[1], par[2]
     _ab2_vessels(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA, state.UbQ,
                  geom.cp, net.ep, geom.vstart, geom.vn, rho, work.FA, work.FQ,
                  state.PhiA_prev, state.PhiQ_prev, dt, c1, c2, work.w_out)
 
 
 @numba.njit(cache=True, inline="always")
-def _viscous_opening_task(kind, g, tau, p1, p2, state, geom, net, wf, rho, work):
+def _viscous_opening_task(kind, g, args):
     """Strang's first viscous half step (tau = dt/2) of vessel group g: the ends' flows
     at t, then extrapolated to t + dt/2 (work.qb_mid)."""
+    par, state, geom, net, wf, rho, work = args
+    tau = par[0]
     _viscous_half_steps(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA,
                         state.UbQ, work.qb_mid, geom.cp, geom.fp, geom.vstart, geom.vn, rho,
                         tau, work.visc_rhs, work.visc_c)
 
 
 @numba.njit(cache=True, inline="always")
-def _viscous_closing_task(kind, g, tau, p1, p2, state, geom, net, wf, rho, work):
+def _viscous_closing_task(kind, g, args):
     """Strang's second viscous half step (tau = dt/2) of vessel group g: the ends' flows
     at t + dt/2 (work.UbQ_half), then t + dt."""
+    par, state, geom, net, wf, rho, work = args
+    tau = par[0]
     _viscous_half_steps(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA,
                         work.UbQ_half, state.UbQ, geom.cp, geom.fp, geom.vstart, geom.vn, rho,
                         tau, work.visc_rhs, work.visc_c)
 
 
 @numba.njit(cache=True, inline="always")
-def _viscous_explicit_task(kind, g, h, p1, p2, state, geom, net, wf, rho, work):
+def _viscous_explicit_task(kind, g, args):
     """CNAB's explicit viscous half (h = dt/2) of vessel group g."""
+    par, state, geom, net, wf, rho, work = args
+    h = par[0]
     _viscous_explicit(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA,
                       state.UbQ, geom.cp, geom.fp, geom.vstart, geom.vn, rho, h, work.visc_rhs)
 
 
 @numba.njit(cache=True, inline="always")
-def _viscous_implicit_task(kind, g, h, p1, p2, state, geom, net, wf, rho, work):
+def _viscous_implicit_task(kind, g, args):
     """CNAB's implicit viscous half (h = dt/2) of vessel group g."""
+    par, state, geom, net, wf, rho, work = args
+    h = par[0]
     _viscous_implicit(geom.groups[g], geom.groups[g + 1], state.A, state.Q, state.UbA,
                       state.UbQ, geom.cp, geom.fp, geom.vstart, geom.vn, rho, h,
                       work.visc_rhs, work.visc_c)
@@ -1246,45 +1265,45 @@ def _phase_kind_constant(task):
 
 
 @numba.njit(cache=True, inline="always")
-def _run_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work):
+def _run_task(kind, g, args):
     """Task g of a phase of a kind known only at run time (the helpers')."""
     if kind == phase_kind(_hancock_boundaries_task):
-        _hancock_boundaries_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+        _hancock_boundaries_task(kind, g, args)
     elif kind == phase_kind(_hancock_vessels_task):
-        _hancock_vessels_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+        _hancock_vessels_task(kind, g, args)
     elif kind == phase_kind(_boundaries_task):
-        _boundaries_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+        _boundaries_task(kind, g, args)
     elif kind == phase_kind(_flux_vessels_task):
-        _flux_vessels_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+        _flux_vessels_task(kind, g, args)
     elif kind == phase_kind(_ab2_vessels_task):
-        _ab2_vessels_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+        _ab2_vessels_task(kind, g, args)
     elif kind == phase_kind(_viscous_opening_task):
-        _viscous_opening_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+        _viscous_opening_task(kind, g, args)
     elif kind == phase_kind(_viscous_closing_task):
-        _viscous_closing_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+        _viscous_closing_task(kind, g, args)
     elif kind == phase_kind(_viscous_explicit_task):
-        _viscous_explicit_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+        _viscous_explicit_task(kind, g, args)
     elif kind == phase_kind(_viscous_implicit_task):
-        _viscous_implicit_task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+        _viscous_implicit_task(kind, g, args)
 
 
 @numba.njit(cache=True, inline="always")
-def _take_tasks(team, seq, kind, n_tasks, task, p0, p1, p2, state, geom, net, wf, rho, work):
-    """Run phase seq's tasks (``task(kind, g, ...)``) until none is left to claim."""
-    while True:
-        g = _team.claim(team, seq, n_tasks)
-        if g < 0:
-            return
-        task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
-        _team.done(team)
+def _phase_parameters(work, p0, p1, p2):
+    """The phase's parameters where its tasks read them (work.team_par, the team's)."""
+    par = work.team_par
+    par[0] = p0
+    par[1] = p1
+    par[2] = p2
+    return par
 
 
 @numba.njit(cache=True, inline="always")
 def _phase_alone(task, n_tasks, p0, p1, p2, state, geom, net, wf, rho, work):
     """The phase of ``task`` (one of PHASE_TASKS) in the serial loop: its tasks in order."""
     kind = phase_kind(task)
+    args = (_phase_parameters(work, p0, p1, p2), state, geom, net, wf, rho, work)
     for g in range(n_tasks):
-        task(kind, g, p0, p1, p2, state, geom, net, wf, rho, work)
+        task(kind, g, args)
 
 
 @numba.njit(cache=True, inline="always")
@@ -1292,29 +1311,16 @@ def _phase_with_team(task, n_tasks, p0, p1, p2, state, geom, net, wf, rho, work)
     """The phase of ``task`` (one of PHASE_TASKS) in a threaded loop: published to the
     team, its tasks taken with it, and waited for (every task done before the loop goes
     on)."""
-    team, par = work.team, work.team_par
-    par[0] = p0
-    par[1] = p1
-    par[2] = p2
-    kind = phase_kind(task)
-    seq = _team.publish(team, kind, n_tasks)
-    _take_tasks(team, seq, kind, n_tasks, task, p0, p1, p2, state, geom, net, wf, rho, work)
-    _team.wait_all_done(team, n_tasks)
+    args = (_phase_parameters(work, p0, p1, p2), state, geom, net, wf, rho, work)
+    _team.lead_phase(work.team, phase_kind(task), n_tasks, task, args)
 
 
 @numba.njit(cache=True, fastmath=_FAST, error_model="numpy", _nrt=False)
 def _help(state, geom, net, wf, rho, work):
-    """A helper of the team: take the tasks of each phase the leader publishes, until it
-    ends the run (team.py says why this cannot wait forever)."""
-    team, par = work.team, work.team_par
-    seq = 0
-    while True:
-        seq = _team.next_phase(team, seq)
-        if seq == 0:
-            return
-        kind, n_tasks = _team.phase_kind(team)
-        _take_tasks(team, seq, kind, n_tasks, _run_task, par[0], par[1], par[2], state, geom,
-                    net, wf, rho, work)
+    """A helper of the team: the tasks of each phase the leader publishes, by kind, until
+    it ends the run (team.py says why this cannot wait forever)."""
+    _team.help_until_ended(work.team, _run_task,
+                           (work.team_par, state, geom, net, wf, rho, work))
 
 
 # ---------------------------------------------------------------- the time loop
@@ -1461,9 +1467,13 @@ def _member(integrator, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, 
             state, geom, net, wf, probes, work, info):
     """A member of a threaded time loop's team: the first to arrive leads."""
     if _team.take_lead(work.team):
-        status = _advance_body(integrator, _phase_with_team, t_end, sample_t0, sample_dt,
-                               n_samples, max_steps, cfl, rho, state, geom, net, wf, probes,
-                               work, info)
+        status = ERR_RAISED  # compiled code that raised (team.py: the helpers must not wait)
+        try:
+            status = _advance_body(integrator, _phase_with_team, t_end, sample_t0, sample_dt,
+                                   n_samples, max_steps, cfl, rho, state, geom, net, wf,
+                                   probes, work, info)
+        except Exception:  # noqa: BLE001 (compiled code: no exception object to keep)
+            pass
         _team.end(work.team, status)
     else:
         _help(state, geom, net, wf, rho, work)
@@ -1552,7 +1562,7 @@ def entry_point(loop, args):
     return found
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info):
     """The first step: Heun (second order, one-step), so AB2 starts from a true Phi^{n-1}.
 

@@ -47,7 +47,7 @@ NEWTON_MAX_IT = 50
 
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def waveform_value(w, t, wf_kind, wf_ptr, wf_t, wf_v, wf_par):
     """Value of waveform ``w`` at time t: periodic table (linear), half-sine pulse or constant."""
     kind = wf_kind[w]
@@ -79,7 +79,7 @@ def waveform_value(w, t, wf_kind, wf_ptr, wf_t, wf_v, wf_par):
     return scale * wf_par[w, WP_AMPLITUDE]
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _port_value(e, t, ep, wf_kind, wf_ptr, wf_t, wf_v, wf_par):
     w = int(ep[E_WF, e])
     if w < 0:
@@ -91,7 +91,7 @@ def _port_value(e, t, ep, wf_kind, wf_ptr, wf_t, wf_v, wf_par):
 # outside the loop), so that each iteration costs square roots and no division by m
 # (measured with the junctions' end terms, which do the same: the circle of Willis's
 # boundary solve 3.7 -> 3.4 us).  The results are the same to the bit (1/2 is exact).
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def area_for_outward_flow(q_out, w, k, a_guess, m=0.5):
     """Solve A (w - (2/m) k A^(m/2)) = q_out on the subsonic branch; -1 if impossible."""
     if m == 0.5:
@@ -119,7 +119,7 @@ def _outward_flow_newton(q_out, w, k, a_guess, m):
     return -1.0
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def area_for_thevenin(p_src, R, w, k, beta, sqrt_a0, p0, a_guess, m=0.5):
     """Solve P(A) - R A (w - (2/m) c(A)) = p_src; f is increasing when subsonic. -1 on failure.
 

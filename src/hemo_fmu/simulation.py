@@ -340,6 +340,12 @@ class Simulation:
                 f"t = {t:.6g} s: residual {self._work.newton_res[0]:.3g} after {int(info[2])} Newton "
                 "iterations. Fix: check the vessels' areas and stiffness at this node, or lower "
                 "run.cfl.", t)
+        if status == K.ERR_RAISED:
+            return SimulationError(
+                f"the compiled solver raised an exception on one of its {self.threads_used} "
+                f"threads at t = {t:.6g} s; the state is not usable. This is a bug in hemo-fmu: "
+                "please report it. Fix for now: run with run.threads = 1, where the exception "
+                "reaches you as it is.", t)
         return SimulationError(f"the run exceeded {MAX_STEPS_PER_CALL} steps in one call at t = {t:.6g} s")
 
     def _is_stenosis(self, nd) -> bool:

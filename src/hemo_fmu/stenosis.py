@@ -54,7 +54,7 @@ def _end_state(a, w, ep, e, rho):
     return end_state(a, w, ep[E_BETA, e], ep[E_SQRTA0, e], ep[E_P0, e], ep[E_M, e], rho)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def solve_stenosis(e1, e2, w_out, UbA, UbQ, ep, rho, res):
     """Boundary states of the two ends of one stenosis; returns the Newton iterations
     used (MAX_IT + 1 if it did not converge, with res[0] = the last residual)."""

@@ -20,8 +20,14 @@ Why it cannot hang its host, whatever the thread layer does:
   waits only for tasks already claimed, and a claimed task is being run by a member
   that waits for nothing until it is done.  Helpers wait only for the leader, which
   waits only on claimed tasks.  No member waits on one that has not arrived.
-* Nothing in a task raises (the kernel reports failures as status codes), so no member
-  leaves the loop early.
+* The kernel reports failures as status codes and is compiled not to raise (numpy's
+  error model).  Should compiled code raise all the same, a member must not leave with a
+  task claimed and not done, nor the leader leave without ending the run: take_tasks
+  counts a task that raised as done and marks the team (RAISED), lead_phase then raises in
+  the leader, and the leader's time loop catches whatever it raised and ends the run
+  with an error status of its own (kernel._member: ERR_RAISED).  Measured before that
+  catch: a helper's task that raised ZeroDivisionError left the leader waiting for ever
+  (tests/test_team.py).
 
 A claim names its phase (the phase's sequence number in the high bits of the claim
 counter), so a helper that is late for a phase cannot take a task of the next one.
@@ -42,11 +48,11 @@ from numba.extending import intrinsic
 
 # The team's control words, each on a cache line of its own (8 int64 = 64 bytes): which
 # member leads, the published phase's sequence number, kind and task count, the claim
-# counter (sequence << CLAIM_BITS | next task), the tasks done, the end flag and the
-# leader's status
+# counter (sequence << CLAIM_BITS | next task), the tasks done, the end flag, the leader's
+# status and whether a task raised
 _LINE = 8
-(LEADER, SEQ, KIND, N_TASKS, CLAIM, DONE, ENDED, STATUS) = (_LINE * k for k in range(8))
-TEAM_WORDS = 8 * _LINE
+(LEADER, SEQ, KIND, N_TASKS, CLAIM, DONE, ENDED, STATUS, RAISED) = (_LINE * k for k in range(9))
+TEAM_WORDS = 9 * _LINE
 CLAIM_BITS = 24  # tasks per phase < 2**24; sequence numbers < 2**39
 _TASK_MASK = (1 << CLAIM_BITS) - 1
 # The phase's floating-point parameters (t, dt, ...): team_par[0 .. N_PHASE_PAR-1]
@@ -145,20 +151,20 @@ def _wait_a_little(spins):
 
 
 # ------------------------------------------------------------------ the team
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def reset(team):
     """Before the fork: no leader, no phase, not ended."""
     for k in range(team.shape[0]):
         team[k] = 0
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def take_lead(team):
     """True for the first member to arrive (it runs the time loop)."""
     return _compare_exchange(team, LEADER, 0, 1)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def publish(team, kind, n_tasks):
     """The leader opens a phase of n_tasks tasks of ``kind`` (its parameters already in
     team_par); returns its sequence number."""
@@ -171,7 +177,7 @@ def publish(team, kind, n_tasks):
     return seq
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def claim(team, seq, n_tasks):
     """A task of phase ``seq`` nobody has taken (then run it and call ``done``), or -1
     when all are taken or the phase is over."""
@@ -184,13 +190,13 @@ def claim(team, seq, n_tasks):
             return task
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def done(team):
     """A claimed task is finished (its writes are visible to whoever sees the count)."""
     _fetch_add(team, DONE, 1)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def wait_all_done(team, n_tasks):
     """The leader waits for the phase's claimed tasks (it has claimed the rest itself)."""
     spins = 0
@@ -198,7 +204,7 @@ def wait_all_done(team, n_tasks):
         spins = _wait_a_little(spins)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def next_phase(team, last_seq):
     """A helper waits for a phase after ``last_seq``: its sequence number, or 0 when the
     leader has ended the run."""
@@ -212,15 +218,64 @@ def next_phase(team, last_seq):
         spins = _wait_a_little(spins)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def phase_kind(team):
     """The published phase's kind and task count (read after next_phase; if the leader has
     moved on since, claim refuses the stale phase's tasks)."""
     return _load_acquire(team, KIND), _load_acquire(team, N_TASKS)
 
 
-@numba.njit(cache=True, _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def end(team, status):
     """The leader's time loop returned ``status``: the helpers may leave."""
     team[STATUS] = status
     _store_release(team, ENDED, 1)
+
+
+# ------------------------------------------------------------------ the protocol
+# A task is ``task(kind, g, args)``, ``args`` one tuple (numba does not inline a call
+# with star arguments); the leader runs lead_phase per phase, the helpers
+# help_until_ended with a task function that dispatches on ``kind``.
+@numba.njit(cache=True, inline="always")
+def take_tasks(team, seq, kind, n_tasks, task, args):
+    """Run phase seq's tasks until none is left to claim; a task that raised still counts
+    as done (and marks the team), so that nobody waits for it."""
+    while True:
+        g = claim(team, seq, n_tasks)
+        if g < 0:
+            return
+        try:
+            task(kind, g, args)
+        except Exception:  # noqa: BLE001 (compiled code: no exception object to keep)
+            _store_release(team, RAISED, 1)
+        done(team)
+
+
+@numba.njit(cache=True, inline="always")
+def lead_phase(team, kind, n_tasks, task, args):
+    """The leader's phase: publish it, take its tasks with the helpers, wait for all of
+    them; raise if one raised (the leader's time loop catches it and ends the run)."""
+    seq = publish(team, kind, n_tasks)
+    take_tasks(team, seq, kind, n_tasks, task, args)
+    wait_all_done(team, n_tasks)
+    _raise_if_a_task_raised(team)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _raise_if_a_task_raised(team):
+    """(A function of its own: numba's try blocks catch what a called function raises, not
+    a raise statement inlined into them.)"""
+    if _load_acquire(team, RAISED) != 0:
+        raise RuntimeError("a task of the thread team raised")
+
+
+@numba.njit(cache=True, inline="always")
+def help_until_ended(team, task, args):
+    """A helper: take the tasks of each phase the leader publishes until it ends the run."""
+    seq = 0
+    while True:
+        seq = next_phase(team, seq)
+        if seq == 0:
+            return
+        kind, n_tasks = phase_kind(team)
+        take_tasks(team, seq, kind, n_tasks, task, args)
