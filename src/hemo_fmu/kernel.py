@@ -1143,10 +1143,10 @@ def _extrapolated_end_flows(UbQ, UbQ_prev, dt_prev, ahead, out):
 # one pass, independent of each other.  Each task function below runs task g of its
 # pass, with one signature for all: ``args`` = (par, state, geom, net, wf, rho, work), the
 # phase's parameters in par[0 .. 2] (named at each); ``kind`` is unused, it is the helpers'
-# dispatch argument (_run_task).  A call
-# site names the task function, so the serial loop and the team's leader call it
-# directly (and compile only the passes their loop uses); the helpers learn the phase's
-# kind, its index in PHASE_TASKS (phase_kind).
+# dispatch argument (_run_task).  A call site names the task function, so the serial loop
+# and the team's leader call it directly (and compile only the passes their loop uses; a
+# switch on the kind inlined at every site cost 26 s of cold compile); the helpers learn
+# the phase's kind, its index in PHASE_TASKS (phase_kind).
 @numba.njit(cache=True, inline="always")
 def _hancock_boundaries_task(kind, g, args):
     """_hancock_boundaries of task group g (status in work.group_info[g, 3])."""
