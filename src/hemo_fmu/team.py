@@ -55,15 +55,15 @@ _LINE = 8
 TEAM_WORDS = 9 * _LINE
 CLAIM_BITS = 24  # tasks per phase < 2**24; sequence numbers < 2**39
 _TASK_MASK = (1 << CLAIM_BITS) - 1
-# The phase's floating-point parameters (t, dt, ...): team_par[0 .. N_PHASE_PAR-1]
-N_PHASE_PAR = 4
+# The phase's floating-point parameters (the kernel's t, dt, ...): team_par[0 .. 2]
+N_PHASE_PAR = 3
 # Spins (each a pause) before a waiting member starts to yield its core
 _SPINS_BEFORE_YIELD = 4000
 
 
 def allocate_team():
-    """The control words and the phase parameters of one team (one per Simulation: two
-    simulations can run their loops at once on different host threads)."""
+    """The control words and the phase parameters of one team (one per Simulation, so
+    that no two time loops share control words)."""
     return np.zeros(TEAM_WORDS, dtype=np.int64), np.zeros(N_PHASE_PAR)
 
 
@@ -166,8 +166,9 @@ def take_lead(team):
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def publish(team, kind, n_tasks):
-    """The leader opens a phase of n_tasks tasks of ``kind`` (its parameters already in
-    team_par); returns its sequence number."""
+    """The leader opens a phase of n_tasks tasks of ``kind`` (whatever its tasks read is
+    written before: the helpers see it once they see the phase); returns its sequence
+    number."""
     seq = team[SEQ] + 1
     _store_release(team, KIND, kind)
     _store_release(team, N_TASKS, n_tasks)
@@ -219,7 +220,7 @@ def next_phase(team, last_seq):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def phase_kind(team):
+def published_phase(team):
     """The published phase's kind and task count (read after next_phase; if the leader has
     moved on since, claim refuses the stale phase's tasks)."""
     return _load_acquire(team, KIND), _load_acquire(team, N_TASKS)
@@ -277,5 +278,5 @@ def help_until_ended(team, task, args):
         seq = next_phase(team, seq)
         if seq == 0:
             return
-        kind, n_tasks = phase_kind(team)
+        kind, n_tasks = published_phase(team)
         take_tasks(team, seq, kind, n_tasks, task, args)
