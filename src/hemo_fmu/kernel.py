@@ -76,6 +76,7 @@ Work = namedtuple("Work", [
     "lam_v",  # vessels: the largest characteristic speed
     "group_res", "group_info", "group_scratch",  # per thread group (group_work)
     "team", "team_par",  # the threads' control words and phase parameters (team.py)
+    "cap_line",  # ends: the Windkessel capacitors' lines over an AB2 step (ports.capacitor_line)
 ])
 _WORK_SIZES = ("cell",) * 11 + ("face",) * 4 + ("end",) * 7 + ("probe",) * 2 + ("vessel",)
 
@@ -530,18 +531,19 @@ def _record_fields(field_cells, A, Q, fieldA, fieldQ, k):
 
 
 @numba.njit(cache=True, inline="always")
-def _solve_boundaries(t_new, w_out, UbA, UbQ, p_cap, net, wf, rho, work, info):
+def _solve_boundaries(t_new, w_out, UbA, UbQ, p_cap, r_cap, net, wf, rho, work, info):
     """New boundary state at every end from its outgoing invariant: every port and junction
-    (``p_cap``: the Windkessel capacitor pressures at t_new), on one thread, in place."""
+    (``p_cap``, ``r_cap``: the Windkessel capacitors at t_new, ports.capacitor_line), on
+    one thread, in place."""
     scr = work.group_scratch[0]
-    return _solve_tasks(0, net.task_node.shape[0], t_new, w_out, UbA, UbQ, p_cap, net.ep,
+    return _solve_tasks(0, net.task_node.shape[0], t_new, w_out, UbA, UbQ, p_cap, r_cap, net.ep,
                         net.ekind, net.task_ptr, net.task_end, net.task_node, net.node_ptr,
                         net.node_end, wf.kind, wf.ptr, wf.t, wf.v, wf.par, rho, scr[SCR_DH],
                         scr[SCR_DA], work.newton_res, info)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _solve_tasks(k0, k1, t_new, w_out, UbA, UbQ, p_cap, ep, ekind, task_ptr, task_end,
+def _solve_tasks(k0, k1, t_new, w_out, UbA, UbQ, p_cap, r_cap, ep, ekind, task_ptr, task_end,
                  task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho,
                  dH_end, dA_end, res, info):
     """Solve the boundary tasks k0 .. k1-1 at t_new: a task is one port end (task_node -1)
@@ -556,7 +558,7 @@ def _solve_tasks(k0, k1, t_new, w_out, UbA, UbQ, p_cap, ep, ekind, task_ptr, tas
         nd = task_node[k]
         if nd < 0:
             status = _ports.solve_port(task_end[task_ptr[k]], t_new, w_out, UbA, UbQ, ep, ekind,
-                                       p_cap, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, info)
+                                       p_cap, r_cap, wf_kind, wf_ptr, wf_t, wf_v, wf_par, rho, info)
         else:
             status = _junctions.solve_node(nd, w_out, UbA, UbQ, ep, node_ptr, node_end, rho,
                                            dH_end, dA_end, res, info)
@@ -760,15 +762,15 @@ def _courant_time_step(A, Q, UbA, UbQ, cp, vstart, vn, rho, lam_v, info):
 
 
 # The rows of a thread group's private boundary scratch (Work.group_scratch[g]): the
-# invariants over dt and dt/2, the capacitor pressures, the states at t + dt/2 and t + dt
-# while Newton iterates on them, and the junctions' Newton terms
-(SCR_W, SCR_W_HALF, SCR_P_CAP, SCR_A_HALF, SCR_Q_HALF, SCR_A, SCR_Q, SCR_DH,
- SCR_DA) = range(9)
-N_SCRATCH_ROWS = 9
+# invariants over dt and dt/2, the capacitors' lines (ports.capacitor_line), the states at
+# t + dt/2 and t + dt while Newton iterates on them, and the junctions' Newton terms
+(SCR_W, SCR_W_HALF, SCR_P_CAP, SCR_R_CAP, SCR_A_HALF, SCR_Q_HALF, SCR_A, SCR_Q, SCR_DH,
+ SCR_DA) = range(10)
+N_SCRATCH_ROWS = 10
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _boundaries_in_scratch(k0, k1, t_new, UbA, UbQ, w_out, p_cap, scr, ep, ekind, task_ptr,
+def _boundaries_in_scratch(k0, k1, t_new, UbA, UbQ, w_out, p_cap, r_cap, scr, ep, ekind, task_ptr,
                            task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v,
                            wf_par, rho, res, info):
     """_solve_tasks k0 .. k1-1, Newton iterating in a thread group's own scratch ``scr``
@@ -781,7 +783,7 @@ def _boundaries_in_scratch(k0, k1, t_new, UbA, UbQ, w_out, p_cap, scr, ep, ekind
         e = task_end[m]
         a_new[e] = UbA[e]
         q_new[e] = UbQ[e]
-    status = _solve_tasks(k0, k1, t_new, w_out, a_new, q_new, p_cap, ep, ekind, task_ptr,
+    status = _solve_tasks(k0, k1, t_new, w_out, a_new, q_new, p_cap, r_cap, ep, ekind, task_ptr,
                           task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr, wf_t, wf_v,
                           wf_par, rho, scr[SCR_DH], scr[SCR_DA], res, info)
     if status != OK:
@@ -820,22 +822,23 @@ def _hancock_boundaries(k0, k1, t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_hal
     It touches only these tasks' ends and reads only the cells, so task ranges can go to
     different threads while no vessel is updated; Newton iterates in ``scr``, the group's
     own scratch (see _boundaries_in_scratch)."""
-    w_out, w_half, p_cap = scr[SCR_W], scr[SCR_W_HALF], scr[SCR_P_CAP]
+    w_out, w_half = scr[SCR_W], scr[SCR_W_HALF]
+    p_cap, r_cap = scr[SCR_P_CAP], scr[SCR_R_CAP]
     a_half, q_half = scr[SCR_A_HALF], scr[SCR_Q_HALF]
     for m in range(task_ptr[k0], task_ptr[k1]):
         e = task_end[m]
         _end_invariants(e, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, w_out, w_half, True)
         a_half[e] = UbA[e]
         q_half[e] = UbQ[e]
-        p_cap[e] = _ports.predicted_capacitor_pressure(e, 0.5 * dt, UbQ, ep, ekind, pstate)
-    status = _solve_tasks(k0, k1, t + 0.5 * dt, w_half, a_half, q_half, p_cap, ep, ekind,
+        _ports.capacitor_line(e, 0.5 * dt, ep, ekind, pstate, p_cap, r_cap)
+    status = _solve_tasks(k0, k1, t + 0.5 * dt, w_half, a_half, q_half, p_cap, r_cap, ep, ekind,
                           task_ptr, task_end, task_node, node_ptr, node_end, wf_kind, wf_ptr,
                           wf_t, wf_v, wf_par, rho, scr[SCR_DH], scr[SCR_DA], res, info)
     if status != OK:
         return status
     for m in range(task_ptr[k0], task_ptr[k1]):
         e = task_end[m]
-        p_cap[e] = _ports.predicted_capacitor_pressure(e, dt, UbQ, ep, ekind, pstate)
+        _ports.capacitor_line(e, dt, ep, ekind, pstate, p_cap, r_cap)
         UbA_old[e] = UbA[e]
         UbQ_old[e] = UbQ[e]
         UbA_half[e] = a_half[e]
@@ -843,7 +846,7 @@ def _hancock_boundaries(k0, k1, t, dt, A, Q, UbA, UbQ, UbA_old, UbQ_old, UbA_hal
         guess = 2.0 * a_half[e] - UbA[e]  # Newton starts from t and t + dt/2, extrapolated
         if guess > 0.0:
             UbA[e] = guess
-    return _boundaries_in_scratch(k0, k1, t + dt, UbA, UbQ, w_out, p_cap, scr, ep, ekind,
+    return _boundaries_in_scratch(k0, k1, t + dt, UbA, UbQ, w_out, p_cap, r_cap, scr, ep, ekind,
                                   task_ptr, task_end, task_node, node_ptr, node_end, wf_kind,
                                   wf_ptr, wf_t, wf_v, wf_par, rho, res, info)
 
@@ -904,8 +907,12 @@ def _ab2_step(phase, t, dt, state, geom, net, wf, rho, cfl, work, info):
     NE = UbA.shape[0]
     n_groups = geom.groups.shape[0] - 1
     UbQ_old = work.UbQ_old
+    p_cap, r_cap = work.cap_line[0], work.cap_line[1]
     for e in range(NE):
         UbQ_old[e] = UbQ[e]
+        # the capacitors over this step, from their state at t: the boundary states at
+        # t + dt take them through these lines (Heun's predictor too)
+        _ports.capacitor_line(e, dt, ep, ekind, pstate, p_cap, r_cap)
     if clock[CLK_STARTED] == 0.0:
         _outgoing_invariants(0, NE, A, Q, UbA, UbQ, cp, ep, vstart, vn, rho, dt, work.w_out)
         status = _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info)
@@ -1180,9 +1187,9 @@ def _boundaries_task(kind, g, args):
     t_new = par[0]
     tg = geom.task_groups
     work.group_info[g, 3] = _boundaries_in_scratch(
-        tg[g], tg[g + 1], t_new, state.UbA, state.UbQ, work.w_out, state.pstate[_ports.S_PC],
-        work.group_scratch[g], net.ep, net.ekind, net.task_ptr, net.task_end, net.task_node,
-        net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t, wf.v, wf.par, rho,
+        tg[g], tg[g + 1], t_new, state.UbA, state.UbQ, work.w_out, work.cap_line[0],
+        work.cap_line[1], work.group_scratch[g], net.ep, net.ekind, net.task_ptr, net.task_end,
+        net.task_node, net.node_ptr, net.node_end, wf.kind, wf.ptr, wf.t, wf.v, wf.par, rho,
         work.group_res[g:g + 1], work.group_info[g])
 
 
@@ -1583,8 +1590,8 @@ def _heun_bootstrap(t, dt, state, geom, net, wf, rho, cfl, work, info):
         A[i] = A_old[i] + dt * PhiA_prev[i]
         Q[i] = Q_old[i] + dt * PhiQ_prev[i]
     # predictor boundary states at t + dt (port states are still those of t)
-    status = _solve_boundaries(t + dt, work.w_out, UbA, UbQ, pstate[_ports.S_PC], net, wf, rho,
-                               work, info)
+    status = _solve_boundaries(t + dt, work.w_out, UbA, UbQ, work.cap_line[0], work.cap_line[1],
+                               net, wf, rho, work, info)
     if status != OK:
         return status
     _flux_vessels(0, vstart.shape[0], A, Q, UbA, UbQ, cp, fp, rho, vstart, vn, work.dev,
@@ -1612,7 +1619,8 @@ def allocate_work(n_cells, n_faces, n_ends, n_probes, n_vessels, n_groups=1):
     n = {"cell": n_cells, "face": n_faces, "end": n_ends, "probe": 2 * max(1, n_probes),
          "vessel": n_vessels}
     shared = [np.zeros(n[kind]) for kind in _WORK_SIZES]
-    return (Work(*shared, *group_work(n_groups, n_ends), *_team.allocate_team()),
+    return (Work(*shared, *group_work(n_groups, n_ends), *_team.allocate_team(),
+                 np.zeros((2, n_ends))),
             np.zeros(4, dtype=np.int64))
 
 

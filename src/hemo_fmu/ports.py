@@ -147,12 +147,13 @@ def _thevenin_newton(p_src, R, w, k, beta, sqrt_a0, p0, a_guess, m):
 
 
 @numba.njit(cache=True, inline="always")
-def solve_port(e, t, w_out, UbA, UbQ, ep, ekind, p_cap, wf_kind, wf_ptr, wf_t, wf_v, wf_par,
-               rho, info):
+def solve_port(e, t, w_out, UbA, UbQ, ep, ekind, p_cap, r_cap, wf_kind, wf_ptr, wf_t, wf_v,
+               wf_par, rho, info):
     """Boundary state of port end e (not a junction end) at time t.
 
-    ``p_cap[e]`` is the capacitor pressure a Windkessel end sees at t (its state, or a
-    prediction of it when the integrator needs the boundary before the state is advanced).
+    A Windkessel end sees its capacitor at t as the line P_C = p_cap[e] + r_cap[e] q in the
+    flow q into the port (capacitor_line): the capacitor is implicit in the boundary solve,
+    a Thevenin source p_cap[e] behind R1 + r_cap[e].
     It reads and writes end e only (and info on failure), so ports can be solved on any
     thread in any order.
     """
@@ -187,14 +188,16 @@ def solve_port(e, t, w_out, UbA, UbQ, ep, ekind, p_cap, wf_kind, wf_ptr, wf_t, w
         UbA[e] = a
         UbQ[e] = sgn * a * 0.5 * (w + v)
     else:
+        R = ep[E_R, e]
         if kind == K_WINDKESSEL:
             p_src = p_cap[e]
+            R += r_cap[e]
         else:
             p_src = ep[E_PS, e]
         closed = ep[E_OPEN, e] == 0.0
         a = UbA[e]
         if not closed:
-            a = area_for_thevenin(p_src, ep[E_R, e], w, k, beta, ep[E_SQRTA0, e],
+            a = area_for_thevenin(p_src, R, w, k, beta, ep[E_SQRTA0, e],
                                   ep[E_P0, e], UbA[e], m)
             if a <= 0.0:
                 info[0] = e
@@ -213,32 +216,50 @@ def solve_port(e, t, w_out, UbA, UbQ, ep, ekind, p_cap, wf_kind, wf_ptr, wf_t, w
 
 
 @numba.njit(cache=True, inline="always")
-def predicted_capacitor_pressure(e, dt, UbQ, ep, ekind, pstate):
-    """Explicit-Euler prediction of the Windkessel P_C of end e at t + dt from the state at t
-    (the state's P_C if the end has no Windkessel).
+def relaxed_capacitor_pressure(p_c, q_in, dt, R2, C, p_out):
+    """P_C after dt of C dP_C/dt = q_in - (P_C - P_out)/R2 with q_in held constant: the
+    exact solution, P_C relaxing towards P_out + R2 q_in with time constant R2 C.
 
-    A one-step integrator needs the boundary state at t + dt before the volume that passes
-    in the step is known; the prediction is O(dt^2) off, which keeps the step second order.
-    """
-    p_c = pstate[S_PC, e]
+    Exact for any dt, so a Windkessel whose R2 C is shorter than the time step neither
+    oscillates nor overshoots (explicit Euler did, once R2 C < dt/2: an openBF outlet with
+    Cc = 1e-13 failed at t = 1 ms at CFL 0.9).  expm1 keeps the small-dt limit accurate
+    (1 - exp(-x) would lose the digits of x)."""
+    p_eq = p_out + R2 * q_in
+    return p_c - (p_eq - p_c) * math.expm1(-dt / (R2 * C))
+
+
+@numba.njit(cache=True, inline="always")
+def capacitor_line(e, h, ep, ekind, pstate, p_cap, r_cap):
+    """The Windkessel capacitor of end e, h after now, as a line in the inflow q held over
+    h: P_C(t + h) = p_cap[e] + r_cap[e] q (relaxed_capacitor_pressure is linear in q).
+
+    The boundary solve takes the capacitor implicitly through it.  Fed a pressure computed
+    from the last step's inflow instead, a capacitor whose R2 C is shorter than the step
+    answers the port with R2 times a lagged flow: a two-step oscillation that grows when R2
+    exceeds R1 (measured: the CCA with R2 C = dt/10 lost its subsonic outlet in two steps).
+    Nothing for an end that is not a Windkessel."""
     if ekind[e] == K_WINDKESSEL:
-        sgn = 1.0 if e % 2 == 1 else -1.0
-        q_out = (pstate[S_PC, e] - ep[E_POUT, e]) / ep[E_R2, e]
-        p_c += dt * (sgn * UbQ[e] - q_out) / ep[E_C, e]
-    return p_c
+        R2 = ep[E_R2, e]
+        C = ep[E_C, e]
+        p_cap[e] = relaxed_capacitor_pressure(pstate[S_PC, e], 0.0, h, R2, C, ep[E_POUT, e])
+        r_cap[e] = -R2 * math.expm1(-h / (R2 * C))
 
 
 @numba.njit(cache=True, inline="always")
 def integrate_port_state(e, dv, dt, ekind, ep, pstate):
     """Advance a port's own state with the volume ``dv`` (vessel direction) that passed it in dt.
 
-    Windkessel: C dP_C/dt = q_in - (P_C - P_out)/R2, integrated with the exact
-    volume so that tree + Windkessel conserve volume to round-off.
+    Windkessel: C dP_C/dt = q_in - (P_C - P_out)/R2, solved exactly over dt with the
+    inflow q_in = dv/dt the step moved (relaxed_capacitor_pressure); the volume that left
+    through R2 is what the capacitor did not store, so tree + Windkessel conserve volume
+    to round-off.
     """
-    if ekind[e] == K_WINDKESSEL:
+    if ekind[e] == K_WINDKESSEL and dt > 0.0:
         sgn = 1.0 if e % 2 == 1 else -1.0
         v_in = sgn * dv
-        v_out = dt * (pstate[S_PC, e] - ep[E_POUT, e]) / ep[E_R2, e]
-        pstate[S_VOUT, e] += v_out
-        pstate[S_PC, e] += (v_in - v_out) / ep[E_C, e]
-
+        C = ep[E_C, e]
+        p_old = pstate[S_PC, e]
+        p_new = relaxed_capacitor_pressure(p_old, v_in / dt, dt, ep[E_R2, e], C,
+                                           ep[E_POUT, e])
+        pstate[S_VOUT, e] += v_in - C * (p_new - p_old)
+        pstate[S_PC, e] = p_new
