@@ -37,3 +37,13 @@ def test_every_function_the_method_map_names_exists():
         except (ModuleNotFoundError, AttributeError):
             missing.append(name)
     assert not missing, f"docs/method.md names what the package does not have: {missing}"
+
+
+def test_every_c_function_the_method_map_names_is_defined_in_the_core():
+    """The map's C column (c:`name`) names functions the core's sources define."""
+    core = DOC.parents[1] / "native" / "core"
+    source = "\n".join(f.read_text() for f in sorted(core.glob("*.[ch]")))
+    names = sorted(set(re.findall(r"c:`([A-Za-z_][A-Za-z0-9_]*)`", DOC.read_text())))
+    assert len(names) > 25
+    missing = [n for n in names if not re.search(rf"\b{n}\s*\([^;]*\)\s*{{", source)]
+    assert not missing, f"docs/method.md names C functions the core does not define: {missing}"

@@ -21,7 +21,7 @@ sys.modules["import_graph"] = import_graph
 _spec.loader.exec_module(import_graph)
 
 # physics -> ports/junctions/stenosis -> kernel (its threads: team) -> network -> simulation, with the plain model
-CORE = {"physics", "ports", "junctions", "stenosis", "kernel", "team", "network", "partition", "simulation", "steady",
+CORE = {"physics", "ports", "junctions", "stenosis", "kernel", "core", "team", "network", "partition", "simulation", "steady",
         "model", "profiles", "units", "rows", "integrators", "errors"}
 CLI = "hemo_fmu.cli"
 

@@ -50,6 +50,17 @@ def _lasting_arrays(args):
             yield x
 
 
+def solver_core() -> str:
+    """Which compiled core advances the state: "c" (native/core, through hemo_fmu.core) or
+    "numba" (kernel.py), from HEMO_FMU_CORE (default "numba" while the two are compared)."""
+    import os
+    name = os.environ.get("HEMO_FMU_CORE", "numba").strip().lower() or "numba"
+    if name not in ("c", "numba"):
+        raise SimulationError(f"HEMO_FMU_CORE = {name!r}: not a solver core. Fix: set it to "
+                              "c or numba, or unset it")
+    return name
+
+
 def _set_threads(n):
     """Ask numba for n threads (at most what it was started with: NUMBA_NUM_THREADS)."""
     import numba
@@ -98,6 +109,8 @@ class Simulation:
                                                  self._groups.shape[0] - 1)
         self._last_fields = (np.zeros((0, 0)), np.zeros((0, 0)))
         self._last_entry = None  # (time loop, its arrays, entry point): see _entry_point
+        self._core = None  # the C core's simulation of these arrays (_core_simulation)
+        self._newton_res = 0.0
         self.initial = initial_state_kind(model)
         self.reset()
 
@@ -267,6 +280,17 @@ class Simulation:
         ctl = self.model.run
         if (ctl.threads, ctl.integrator, ctl.cfl) != (self._threads, self._method.name, self._cfl):
             self.check_controls()  # changed since the last call (FMU parameters, studies)
+        if solver_core() == "c":
+            info = self._info
+            status = self._core_simulation().advance(
+                float(t_end), float(sample_t0), float(sample_dt), int(n_samples),
+                MAX_STEPS_PER_CALL, float(ctl.cfl), float(self.model.blood.rho),
+                self._method.code, samples, fieldA, fieldQ, info)
+            self._newton_res = self._core.newton_residual
+            if status != K.OK:
+                raise self._error(status)
+            self._last_fields = (fieldA, fieldQ)
+            return samples
         kernel = self.time_loop
         if self._groups.shape[0] > 2:
             _set_threads(self._groups.shape[0] - 1)
@@ -281,10 +305,35 @@ class Simulation:
                 MAX_STEPS_PER_CALL, float(ctl.cfl), float(self.model.blood.rho),
                 state, geom, net, wf, probes, self._work, self._info)
         status = self._entry_point(kernel, args)(*args)
+        self._newton_res = float(self._work.newton_res[0])
         if status != K.OK:
             raise self._error(status)
         self._last_fields = (fieldA, fieldQ)
         return samples
+
+    def _core_simulation(self):
+        """The C core's simulation of this Simulation's arrays, made anew when one of them is
+        another object than last time (a new thread partition, a new layout)."""
+        lay = self.layout
+        arrays = {k: getattr(self, k) for k in _STATE_ARRAYS}
+        arrays.update(cp=lay.cp, fp=lay.fp, vstart=lay.vstart, vn=lay.vn, groups=self._groups,
+                      task_groups=self._task_groups, ep=lay.ep, ekind=lay.ekind,
+                      node_ptr=lay.node_ptr, node_end=lay.node_end, task_ptr=lay.task_ptr,
+                      task_end=lay.task_end, task_node=lay.task_node, wf_kind=lay.wf_kind,
+                      wf_ptr=lay.wf_ptr, wf_t=lay.wf_t, wf_v=lay.wf_v, wf_par=lay.wf_par,
+                      probe_cells=self._pr_i, probe_weights=self._pr_w,
+                      probe_par=self._pr_par, field_cells=self._field_cells)
+        if self._core is None or not self._core.matches(arrays):
+            from .core import CoreSimulation
+            if self._core is not None:
+                self._core.close()
+            sizes = dict(n_cells=lay.n_cells, n_faces=lay.fp.shape[1], n_ends=lay.ep.shape[1],
+                         n_vessels=lay.vn.shape[0], n_nodes=lay.node_ptr.shape[0] - 1,
+                         n_tasks=lay.task_node.shape[0], n_waveforms=lay.wf_kind.shape[0],
+                         n_probes=self._pr_i.shape[0], n_field_cells=self._field_cells.shape[0],
+                         n_groups=self._groups.shape[0] - 1)
+            self._core = CoreSimulation(arrays, sizes)
+        return self._core
 
     def _entry_point(self, kernel, args):
         """kernel.entry_point of ``kernel`` for ``args``, looked up again only when one of
@@ -337,7 +386,7 @@ class Simulation:
             return SimulationError(
                 f"{'stenosis' if self._is_stenosis(nd) else 'junction'} {lay.node_names[nd]!r} "
                 f"(ends {vessels}) did not converge at "
-                f"t = {t:.6g} s: residual {self._work.newton_res[0]:.3g} after {int(info[2])} Newton "
+                f"t = {t:.6g} s: residual {self._newton_res:.3g} after {int(info[2])} Newton "
                 "iterations. Fix: check the vessels' areas and stiffness at this node, or lower "
                 "run.cfl.", t)
         if status == K.ERR_RAISED:

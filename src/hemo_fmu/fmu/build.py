@@ -278,10 +278,16 @@ def _portable_model_data(model) -> dict:
 
 
 def package_code_files() -> list[tuple[Path, str]]:
-    """The .py files of this package (no caches): [(file, path relative to the package)]."""
+    """The .py files of this package (no caches) and its compiled solver core: [(file, path
+    relative to the package)].  The core goes in its portable build (any processor of the
+    platform: the FMU runs on its host's), under the name hemo_fmu.core loads."""
+    from ..core import LIBRARY, PORTABLE_LIBRARY
     root = Path(__file__).resolve().parents[1]
-    return sorted(((f, f.relative_to(root).as_posix()) for f in root.rglob("*.py")
-                   if "__pycache__" not in f.parts), key=lambda item: item[1])
+    files = [(f, f.relative_to(root).as_posix()) for f in root.rglob("*.py")
+             if "__pycache__" not in f.parts]
+    if PORTABLE_LIBRARY.is_file():
+        files.append((PORTABLE_LIBRARY, LIBRARY.name))
+    return sorted(files, key=lambda item: item[1])
 
 
 def _copy_package_code(dest_parent: Path) -> str:

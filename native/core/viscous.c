@@ -1,0 +1,181 @@
+/* The Kelvin-Voigt wall (docs/method.md, "Viscoelastic wall").
+ *
+ * P = P_e(A) + (Gamma / (A0 sqrt(A))) dA/dt adds to the momentum equation the diffusion
+ *     dQ/dt = (A / rho) d/dx( nu(A) dQ/dx ) =: L(A) Q,   nu = Gamma / (A0 sqrt(A)),
+ * treated implicitly: Crank-Nicolson halves around the Hancock step (Strang), or the
+ * Crank-Nicolson/Adams-Bashforth pair with AB2.  Each implicit part is one tridiagonal
+ * solve along the vessel (Thomas), nu at the current areas; only Q changes, so mass stays
+ * exact.  At an end the neighbour is the boundary state half a cell away (Dirichlet). */
+#include "internal.h"
+
+int has_viscous_wall(const hemo_sim *s) {
+    const hemo_arrays *a = &s->a;
+    for (int64_t v = 0; v < a->n_vessels; v++)
+        if (ROW(a->cp, C_VISC, a->n_cells)[a->vstart[v]] != 0.0) return 1;
+    return 0;
+}
+
+/* nu = Gamma / (A0 sqrt(A)) at a face, from nu0 = Gamma / A0 there and the face area */
+static inline double face_viscosity(double nu0, double area) { return nu0 / sqrt(area); }
+
+static inline int viscous(const hemo_sim *s, int64_t v) {
+    return ROW(s->a.cp, C_VISC, s->a.n_cells)[s->a.vstart[v]] != 0.0;
+}
+
+/* the Thomas algorithm's back substitution Q[i] = d[i] - c[i] Q[i+1] over one vessel */
+static inline void back_substitute(double *Q, const double *c, const double *d, int64_t st,
+                                   int64_t n) {
+    double q_next = d[st + n - 1];
+    Q[st + n - 1] = q_next;
+    for (int64_t j = n - 2; j >= 0; j--) {
+        int64_t i = st + j;
+        q_next = d[i] - c[i] * q_next;
+        Q[i] = q_next;
+    }
+}
+
+/* out_i += h (L Q)_i in vessel v (the explicit half) */
+static void viscous_apply(hemo_sim *s, int64_t v, double h, double *out) {
+    const hemo_arrays *a = &s->a;
+    int64_t st = a->vstart[v], n = a->vn[v], f0 = st + v, e0 = 2 * v;
+    double dz = ROW(a->cp, C_DZ, a->n_cells)[st];
+    double k = h / (s->rho * dz * dz);
+    const double *nu0 = ROW(a->fp, F_VISC, a->n_faces);
+    const double *A = a->A, *Q = a->Q;
+    double nu_m = 2.0 * face_viscosity(nu0[f0], a->UbA[e0]);
+    double q_left = a->UbQ[e0];
+    for (int64_t j = 0; j < n; j++) {
+        int64_t i = st + j;
+        double nu_p, q_right;
+        if (j == n - 1) {
+            nu_p = 2.0 * face_viscosity(nu0[f0 + n], a->UbA[e0 + 1]);
+            q_right = a->UbQ[e0 + 1];
+        } else {
+            nu_p = face_viscosity(nu0[f0 + j + 1], 0.5 * (A[i] + A[i + 1]));
+            q_right = Q[i + 1];
+        }
+        double q = Q[i];
+        out[i] += k * A[i] * (nu_p * (q_right - q) - nu_m * (q - q_left));
+        nu_m = nu_p;
+        q_left = q;
+    }
+}
+
+/* Q <- (I - h L)^{-1} (Q + rhs_add) in vessel v, the ends' flows UbQ (Dirichlet); the
+ * forward sweep leaves c'_i in cw and d'_i in rhs_add (the matrix is strictly diagonally
+ * dominant: no pivoting). */
+static void viscous_solve(hemo_sim *s, int64_t v, double h, double *rhs_add, double *cw) {
+    const hemo_arrays *a = &s->a;
+    int64_t st = a->vstart[v], n = a->vn[v], f0 = st + v, e0 = 2 * v;
+    double dz = ROW(a->cp, C_DZ, a->n_cells)[st];
+    double k = h / (s->rho * dz * dz);
+    const double *nu0 = ROW(a->fp, F_VISC, a->n_faces);
+    const double *A = a->A;
+    double *Q = a->Q;
+    double nu_m = 2.0 * face_viscosity(nu0[f0], a->UbA[e0]);
+    double c_prev = 0.0, d_prev = 0.0;
+    for (int64_t j = 0; j < n; j++) {
+        int64_t i = st + j;
+        double r = k * A[i];
+        double rhs = Q[i] + rhs_add[i];
+        double nu_p, upper;
+        if (j == 0) rhs += r * nu_m * a->UbQ[e0];
+        if (j == n - 1) {
+            nu_p = 2.0 * face_viscosity(nu0[f0 + n], a->UbA[e0 + 1]);
+            rhs += r * nu_p * a->UbQ[e0 + 1];
+            upper = 0.0;
+        } else {
+            nu_p = face_viscosity(nu0[f0 + j + 1], 0.5 * (A[i] + A[i + 1]));
+            upper = -r * nu_p;
+        }
+        double lower = j == 0 ? 0.0 : -r * nu_m;
+        double inv = 1.0 / (1.0 + r * (nu_m + nu_p) - lower * c_prev);
+        c_prev = upper * inv;
+        d_prev = (rhs - lower * d_prev) * inv;
+        cw[i] = c_prev;
+        rhs_add[i] = d_prev;
+        nu_m = nu_p;
+    }
+    back_substitute(Q, cw, rhs_add, st, n);
+}
+
+/* Q <- (I - h L)^{-1} (I + h L) Q in vessel v in one pass (each face's nu once), the ends'
+ * flows qb_exp in the explicit half and qb_imp in the implicit one */
+static void viscous_cn_vessel(hemo_sim *s, int64_t v, const double *qb_exp,
+                              const double *qb_imp, double h, double *cw, double *dw) {
+    const hemo_arrays *a = &s->a;
+    int64_t st = a->vstart[v], n = a->vn[v], f0 = st + v, e0 = 2 * v;
+    double dz = ROW(a->cp, C_DZ, a->n_cells)[st];
+    double k = h / (s->rho * dz * dz);
+    const double *nu0 = ROW(a->fp, F_VISC, a->n_faces);
+    const double *A = a->A;
+    double *Q = a->Q;
+    double nu_m = 2.0 * face_viscosity(nu0[f0], a->UbA[e0]);
+    double q_left = qb_exp[e0];
+    double c_prev = 0.0, d_prev = 0.0;
+    for (int64_t j = 0; j < n; j++) {
+        int64_t i = st + j;
+        double r = k * A[i];
+        double q = Q[i];
+        double nu_p, q_right, upper;
+        if (j == n - 1) {
+            nu_p = 2.0 * face_viscosity(nu0[f0 + n], a->UbA[e0 + 1]);
+            q_right = qb_exp[e0 + 1];
+            upper = 0.0;
+        } else {
+            nu_p = face_viscosity(nu0[f0 + j + 1], 0.5 * (A[i] + A[i + 1]));
+            q_right = Q[i + 1];
+            upper = -r * nu_p;
+        }
+        double rhs = q + r * (nu_p * (q_right - q) - nu_m * (q - q_left));
+        if (j == 0) rhs += r * nu_m * qb_imp[e0];
+        if (j == n - 1) rhs += r * nu_p * qb_imp[e0 + 1];
+        double lower = j == 0 ? 0.0 : -r * nu_m;
+        double inv = 1.0 / (1.0 + r * (nu_m + nu_p) - lower * c_prev);
+        c_prev = upper * inv;
+        d_prev = (rhs - lower * d_prev) * inv;
+        cw[i] = c_prev;
+        dw[i] = d_prev;
+        nu_m = nu_p;
+        q_left = q;
+    }
+    back_substitute(Q, cw, dw, st, n);
+}
+
+/* Crank-Nicolson over tau of dQ/dt = L Q in the viscoelastic vessels v0 .. v1-1 */
+void viscous_half_steps(hemo_sim *s, int64_t v0, int64_t v1, const double *UbQ_exp,
+                        const double *UbQ_imp, double tau) {
+    for (int64_t v = v0; v < v1; v++)
+        if (viscous(s, v)) viscous_cn_vessel(s, v, UbQ_exp, UbQ_imp, 0.5 * tau, s->visc_c,
+                                             s->visc_rhs);
+}
+
+/* visc_rhs = h L(A) Q in the viscoelastic vessels v0 .. v1-1 (CNAB's explicit half) */
+void viscous_explicit(hemo_sim *s, int64_t v0, int64_t v1, double h) {
+    for (int64_t v = v0; v < v1; v++) {
+        if (!viscous(s, v)) continue;
+        int64_t st = s->a.vstart[v];
+        for (int64_t i = st; i < st + s->a.vn[v]; i++) s->visc_rhs[i] = 0.0;
+        viscous_apply(s, v, h, s->visc_rhs);
+    }
+}
+
+/* Q <- (I - h L)^{-1} (Q + visc_rhs) in the viscoelastic vessels v0 .. v1-1 (CNAB's
+ * implicit half) */
+void viscous_implicit(hemo_sim *s, int64_t v0, int64_t v1, double h) {
+    for (int64_t v = v0; v < v1; v++)
+        if (viscous(s, v)) viscous_solve(s, v, h, s->visc_rhs, s->visc_c);
+}
+
+/* The boundary flows `ahead` seconds after now, linear through the last two steps' (the
+ * port state row S_QPREV: the flows one step, dt_prev, ago), then S_QPREV <- UbQ. */
+void extrapolated_end_flows(hemo_sim *s, double ahead, double *out) {
+    const hemo_arrays *a = &s->a;
+    double dt_prev = a->clock[CLK_DT_PREV];
+    double *prev = ROW(a->pstate, S_QPREV, a->n_ends);
+    double f = dt_prev > 0.0 ? ahead / dt_prev : 0.0;
+    for (int64_t e = 0; e < a->n_ends; e++) {
+        out[e] = a->UbQ[e] + f * (a->UbQ[e] - prev[e]);
+        prev[e] = a->UbQ[e];
+    }
+}

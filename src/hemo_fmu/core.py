@@ -1,0 +1,154 @@
+"""The compiled solver core (native/core, C) as the Python package calls it, through ctypes.
+
+ctypes, not a compiled Python extension: the library has no Python C-API in it, so the
+one binary serves this package, the pythonfmu FMUs and the native FMUs alike, on any
+CPython version without a rebuild, and ctypes comes with Python (cffi would be one more
+dependency for the same few calls).  The price, about 2 us of argument conversion per
+call, is paid once per ``advance`` call, not per step.
+
+``CoreSimulation`` keeps the C simulation of one set of arrays: the core holds pointers
+to the caller's numpy arrays (the layout and the state of ``Simulation``), so they must
+stay alive and in place (C order, float64 / int64) for as long as it does; it is made
+anew when any of them is another object (a changed thread partition, a new layout).
+"""
+from __future__ import annotations
+
+import ctypes
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import HemoError
+
+ABI = 1  # native/core/hemo_core.h: HEMO_CORE_ABI
+
+_SUFFIX = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
+_PREFIX = "" if sys.platform == "win32" else "lib"
+# setup.py builds both: this machine's (its vector units) and any processor's (for FMUs)
+LIBRARY = Path(__file__).resolve().parent / f"{_PREFIX}hemo_core{_SUFFIX}"
+PORTABLE_LIBRARY = LIBRARY.with_name(f"{_PREFIX}hemo_core_portable{_SUFFIX}")
+
+_I64, _F64 = ctypes.c_int64, ctypes.c_double
+_PD, _PI = ctypes.POINTER(_F64), ctypes.POINTER(_I64)
+
+# (field, kind): the members of hemo_arrays in native/core/hemo_core.h, in order
+_SIZES = ("n_cells", "n_faces", "n_ends", "n_vessels", "n_nodes", "n_tasks", "n_waveforms",
+          "n_probes", "n_field_cells", "n_groups")
+_POINTERS = (
+    ("A", _PD), ("Q", _PD), ("UbA", _PD), ("UbQ", _PD), ("PhiA_prev", _PD), ("PhiQ_prev", _PD),
+    ("clock", _PD), ("vol", _PD), ("pstate", _PD),
+    ("cp", _PD), ("fp", _PD), ("vstart", _PI), ("vn", _PI),
+    ("groups", _PI), ("task_groups", _PI),
+    ("ep", _PD), ("ekind", _PI), ("node_ptr", _PI), ("node_end", _PI), ("task_ptr", _PI),
+    ("task_end", _PI), ("task_node", _PI),
+    ("wf_kind", _PI), ("wf_ptr", _PI), ("wf_t", _PD), ("wf_v", _PD), ("wf_par", _PD),
+    ("probe_cells", _PI), ("probe_weights", _PD), ("probe_par", _PD), ("field_cells", _PI),
+)
+
+
+class HemoArrays(ctypes.Structure):
+    _fields_ = [(name, _I64) for name in _SIZES] + list(_POINTERS)
+
+
+class CoreUnavailable(HemoError):
+    """The compiled core is missing or does not match this package."""
+
+
+_lib = None
+
+
+def library():
+    """The loaded core (loaded once per process); CoreUnavailable says how to get it."""
+    global _lib
+    if _lib is not None:
+        return _lib
+    if not LIBRARY.is_file():
+        raise CoreUnavailable(
+            f"{LIBRARY}: hemo-fmu's compiled solver core is missing. Fix: reinstall hemo-fmu "
+            "from its source with a C compiler present (pip install .), which builds it")
+    try:
+        lib = ctypes.CDLL(str(LIBRARY))
+    except OSError as exc:
+        raise CoreUnavailable(f"{LIBRARY}: cannot be loaded ({exc}). Fix: reinstall hemo-fmu "
+                              "(pip install --force-reinstall .)") from None
+    lib.hemo_core_abi.restype = ctypes.c_int
+    if lib.hemo_core_abi() != ABI:
+        raise CoreUnavailable(f"{LIBRARY}: core ABI {lib.hemo_core_abi()}, this package needs "
+                              f"{ABI}. Fix: reinstall hemo-fmu (pip install --force-reinstall .)")
+    lib.hemo_create.restype = ctypes.c_void_p
+    lib.hemo_create.argtypes = [ctypes.POINTER(HemoArrays)]
+    lib.hemo_free.restype = None
+    lib.hemo_free.argtypes = [ctypes.c_void_p]
+    lib.hemo_threads.restype = ctypes.c_int
+    lib.hemo_threads.argtypes = [ctypes.c_void_p]
+    lib.hemo_advance.restype = ctypes.c_int
+    lib.hemo_advance.argtypes = [ctypes.c_void_p, _F64, _F64, _F64, _I64, _I64, _F64, _F64,
+                                 ctypes.c_int, _PD, _PD, _PD, _I64, _PI, _PD]
+    lib.hemo_relaxed_capacitor_pressure.restype = _F64
+    lib.hemo_relaxed_capacitor_pressure.argtypes = [_F64] * 6
+    _lib = lib
+    return lib
+
+
+def _pointer(array, ctype, name):
+    """A pointer to the data of ``array``, which the core reads or writes in place."""
+    dtype = np.float64 if ctype is _PD else np.int64
+    if not (isinstance(array, np.ndarray) and array.dtype == dtype and array.flags.c_contiguous):
+        raise TypeError(f"core array {name}: needs a C-ordered {np.dtype(dtype).name} array, "
+                        f"got {getattr(array, 'dtype', type(array))}")
+    return array.ctypes.data_as(ctype)
+
+
+class CoreSimulation:
+    """The core's simulation over a fixed set of numpy arrays (the names of HemoArrays)."""
+
+    def __init__(self, arrays: dict, sizes: dict):
+        self._lib = library()
+        self.arrays = arrays  # kept alive: the core points into them
+        fields = {name: sizes[name] for name in _SIZES}
+        for name, ctype in _POINTERS:
+            fields[name] = _pointer(arrays[name], ctype, name)
+        self._struct = HemoArrays(**fields)
+        self._handle = self._lib.hemo_create(ctypes.byref(self._struct))
+        if not self._handle:
+            raise MemoryError("the solver core could not allocate its scratch arrays")
+        self._residual = _F64(0.0)
+
+    def matches(self, arrays: dict) -> bool:
+        """Are these the very arrays this simulation points into?"""
+        return all(arrays[k] is v for k, v in self.arrays.items())
+
+    def advance(self, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho, integrator,
+                samples, field_A, field_Q, info) -> int:
+        """hemo_advance (native/core/hemo_core.h); the status code."""
+        return self._lib.hemo_advance(
+            self._handle, t_end, sample_t0, sample_dt, n_samples, max_steps, cfl, rho,
+            integrator, _pointer(samples, _PD, "samples"), _pointer(field_A, _PD, "field_A"),
+            _pointer(field_Q, _PD, "field_Q"), field_A.shape[0], _pointer(info, _PI, "info"),
+            ctypes.byref(self._residual))
+
+    @property
+    def newton_residual(self) -> float:
+        """The last failed Newton solve's residual."""
+        return self._residual.value
+
+    @property
+    def threads(self) -> int:
+        return self._lib.hemo_threads(self._handle)
+
+    def close(self):
+        if self._handle:
+            self._lib.hemo_free(self._handle)
+            self._handle = None
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 (interpreter shutdown: the library may be gone)
+            pass
+
+
+def relaxed_capacitor_pressure(p_c, q_in, h, R2, C, p_out) -> float:
+    """The core's exact Windkessel capacitor update (hemo_relaxed_capacitor_pressure)."""
+    return library().hemo_relaxed_capacitor_pressure(p_c, q_in, h, R2, C, p_out)
