@@ -7,6 +7,15 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+import pytest
+
+
+@pytest.fixture(autouse=True)
+def _numba_core(monkeypatch):
+    """These tests guard the numba kernel, the reference the C core replaced (subprocesses
+    inherit the setting)."""
+    monkeypatch.setenv("HEMO_FMU_CORE", "numba")
+
 
 NAME = "_hemo_fmu_cachetest01"
 

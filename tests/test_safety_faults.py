@@ -99,6 +99,9 @@ def test_a_failed_run_exits_1_and_bad_input_exits_2(tmp_path):
 
 
 def test_the_first_run_says_it_compiles(tmp_path, monkeypatch, capsys):
+    """The numba kernel (HEMO_FMU_CORE=numba) compiles on its first run and says so; the
+    C core, compiled at install, never does."""
+    monkeypatch.setenv("HEMO_FMU_CORE", "numba")
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty_cache"))
     announce_compile()
     assert "compiling the solver (first run only" in capsys.readouterr().err
@@ -111,6 +114,10 @@ def test_the_first_run_says_it_compiles(tmp_path, monkeypatch, capsys):
     # each integrator's time loop is compiled on its own first run, and says so
     announce_compile(loop="advance_ab2")
     assert "compiling the solver (first run only" in capsys.readouterr().err
+    monkeypatch.setenv("HEMO_FMU_CORE", "c")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty_cache"))
+    announce_compile(loop="advance_ab2")
+    assert capsys.readouterr().err == ""
 
 
 def test_plots_draw_a_readable_subset_with_distinct_styles():

@@ -20,6 +20,14 @@ import pytest
 
 from hemo_fmu import team as T
 
+
+@pytest.fixture(autouse=True)
+def _numba_core(monkeypatch):
+    """These tests guard the numba kernel, the reference the C core replaced (subprocesses
+    inherit the setting)."""
+    monkeypatch.setenv("HEMO_FMU_CORE", "numba")
+
+
 N_PHASES, N_TASKS = 3000, 4
 FINISHED, CAUGHT = 7, -2  # the harness leader's status: all phases run, or one raised
 

@@ -105,8 +105,9 @@ static int64_t next_phase(team *t, int64_t last_seq) {
         int64_t seq = atomic_load_explicit(&t->seq, memory_order_acquire);
         if (seq != last_seq) return seq;
         if (atomic_load_explicit(&t->stop, memory_order_acquire)) return 0;
-        if (spins < HELPER_SPINS && !atomic_load_explicit(&t->resting, memory_order_relaxed)) {
-            cpu_pause();
+        if (!atomic_load_explicit(&t->resting, memory_order_relaxed)) {
+            if (spins < HELPER_SPINS) cpu_pause();
+            else yield_core();
             continue;
         }
         mutex_lock(&t->lock);

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernel as K
+from . import rows as K  # the rows of the core's arrays
 from . import ports as P
 from .model import DISTAL, PROXIMAL, Model
 from .errors import SimulationError

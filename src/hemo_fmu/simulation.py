@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import kernel as K
 from . import ports as P
+from . import rows as K  # the rows and status codes of the core's arrays
 from .errors import SimulationError
 from .model import DISTAL, Model
 from .network import build_layout, probe_arrays
@@ -35,14 +35,18 @@ FIELD_CHUNK = 4_000_000
 # smaller than the tolerance settles by itself (measured on cca, ibif, aortic bifurcation)
 MIN_CAPACITOR_MOVE_TOLERANCES = 1.0
 
-_STATE_ARRAYS = K.State._fields
+# What evolves (get_state copies these and the port inputs, nothing else): the cells, the
+# boundary states, AB2's last rates, the clock (rows.CLK_*), the volume through each end,
+# the ports' own state (rows.S_*)
+_STATE_ARRAYS = ("A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock", "vol", "pstate")
 
 
 def _lasting_arrays(args):
     """The arrays in a time loop's arguments that live between calls: all but the probes'
     samples and fields, which Simulation.advance makes anew for every call."""
+    from . import kernel
     for x in args:
-        if isinstance(x, K.Probes):
+        if isinstance(x, kernel.Probes):
             yield from (x.cells, x.weights, x.par, x.field_cells)
         elif isinstance(x, tuple):
             yield from x
@@ -51,10 +55,10 @@ def _lasting_arrays(args):
 
 
 def solver_core() -> str:
-    """Which compiled core advances the state: "c" (native/core, through hemo_fmu.core) or
-    "numba" (kernel.py), from HEMO_FMU_CORE (default "numba" while the two are compared)."""
+    """Which compiled core advances the state: "c" (native/core, through hemo_fmu.core; the
+    default) or "numba" (kernel.py, the reference it replaced), from HEMO_FMU_CORE."""
     import os
-    name = os.environ.get("HEMO_FMU_CORE", "numba").strip().lower() or "numba"
+    name = os.environ.get("HEMO_FMU_CORE", "c").strip().lower() or "c"
     if name not in ("c", "numba"):
         raise SimulationError(f"HEMO_FMU_CORE = {name!r}: not a solver core. Fix: set it to "
                               "c or numba, or unset it")
@@ -103,10 +107,8 @@ class Simulation:
         self.record_vessel = record_vessel
         self._field_cells = (self.layout.cells_of(record_vessel) if record_vessel
                              else np.zeros(0, dtype=np.int64))
-        lay = self.layout
-        self._work, self._info = K.allocate_work(lay.n_cells, lay.fp.shape[1], lay.ep.shape[1],
-                                                 self._pr_i.shape[0], lay.vn.shape[0],
-                                                 self._groups.shape[0] - 1)
+        self._work = None  # the numba kernel's scratch (_numba_work), made on its first use
+        self._info = np.zeros(4, dtype=np.int64)  # [where, status, iterations] of a failure
         self._last_fields = (np.zeros((0, 0)), np.zeros((0, 0)))
         self._last_entry = None  # (time loop, its arrays, entry point): see _entry_point
         self._core = None  # the C core's simulation of these arrays (_core_simulation)
@@ -132,8 +134,9 @@ class Simulation:
         self._groups = vessel_groups(self.layout.vn, ctl.threads)
         self._task_groups = task_groups(self.layout.task_ptr, self.layout.task_end, self._groups)
         n_groups = self._groups.shape[0] - 1
-        if hasattr(self, "_work") and self._work.group_info.shape[0] != n_groups:
-            group_res, group_info, scratch = K.group_work(n_groups, self.layout.ep.shape[1])
+        if getattr(self, "_work", None) is not None and self._work.group_info.shape[0] != n_groups:
+            from . import kernel
+            group_res, group_info, scratch = kernel.group_work(n_groups, self.layout.ep.shape[1])
             self._work = self._work._replace(group_res=group_res, group_info=group_info,
                                              group_scratch=scratch)
 
@@ -266,8 +269,20 @@ class Simulation:
     # ------------------------------------------------------------------ stepping
     @property
     def time_loop(self):
-        """The compiled time loop that advance calls (its integrator, serial or threaded)."""
-        return K.time_loop(self._method.code, self._groups.shape[0] > 2)
+        """The numba kernel's compiled time loop for this run (its integrator, serial or
+        threaded): what advance calls with HEMO_FMU_CORE=numba."""
+        from . import kernel
+        return kernel.time_loop(self._method.code, self._groups.shape[0] > 2)
+
+    def _numba_work(self):
+        """The numba kernel's scratch arrays (kernel.Work), allocated on its first use."""
+        if self._work is None:
+            from . import kernel
+            lay = self.layout
+            self._work, _ = kernel.allocate_work(lay.n_cells, lay.fp.shape[1], lay.ep.shape[1],
+                                                 self._pr_i.shape[0], lay.vn.shape[0],
+                                                 self._groups.shape[0] - 1)
+        return self._work
 
     def advance(self, t_end, sample_t0=0.0, sample_dt=1.0, n_samples=0):
         """Advance to t_end; return probe samples (P, Q, A, u) at sample_t0 + k sample_dt."""
@@ -291,19 +306,21 @@ class Simulation:
                 raise self._error(status)
             self._last_fields = (fieldA, fieldQ)
             return samples
+        from . import kernel as numba_kernel
         kernel = self.time_loop
         if self._groups.shape[0] > 2:
             _set_threads(self._groups.shape[0] - 1)
-        state = K.State(*(getattr(self, k) for k in _STATE_ARRAYS))
-        geom = K.Geometry(lay.cp, lay.fp, lay.vstart, lay.vn, self._groups, self._task_groups)
-        net = K.Network(lay.ep, lay.ekind, lay.node_ptr, lay.node_end, lay.task_ptr,
-                        lay.task_end, lay.task_node)
-        wf = K.Waveforms(lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
-        probes = K.Probes(self._pr_i, self._pr_w, self._pr_par, samples, self._field_cells,
-                          fieldA, fieldQ)
+        state = numba_kernel.State(*(getattr(self, k) for k in _STATE_ARRAYS))
+        geom = numba_kernel.Geometry(lay.cp, lay.fp, lay.vstart, lay.vn, self._groups,
+                                     self._task_groups)
+        net = numba_kernel.Network(lay.ep, lay.ekind, lay.node_ptr, lay.node_end, lay.task_ptr,
+                                   lay.task_end, lay.task_node)
+        wf = numba_kernel.Waveforms(lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
+        probes = numba_kernel.Probes(self._pr_i, self._pr_w, self._pr_par, samples,
+                                     self._field_cells, fieldA, fieldQ)
         args = (float(t_end), float(sample_t0), float(sample_dt), int(n_samples),
                 MAX_STEPS_PER_CALL, float(ctl.cfl), float(self.model.blood.rho),
-                state, geom, net, wf, probes, self._work, self._info)
+                state, geom, net, wf, probes, self._numba_work(), self._info)
         status = self._entry_point(kernel, args)(*args)
         self._newton_res = float(self._work.newton_res[0])
         if status != K.OK:
@@ -347,7 +364,8 @@ class Simulation:
         last = self._last_entry
         if last is None or last[0] is not kernel or len(last[1]) != len(arrays) or any(
                 a is not b for a, b in zip(last[1], arrays)):
-            last = self._last_entry = (kernel, arrays, K.entry_point(kernel, args))
+            from . import kernel as numba_kernel
+            last = self._last_entry = (kernel, arrays, numba_kernel.entry_point(kernel, args))
         return last[2]
 
     def _speeds(self, i) -> str:

@@ -72,7 +72,7 @@ def cmd_run(args):
     from ..outputs import check_output_dir, clean_leftovers
     from ..paths import resolve_input
     from ..results import write_results
-    from ..simulation import Simulation
+    from ..simulation import Simulation, solver_core
     out = check_output_dir(args.out, "run")
     scenario = resolve_input(args.scenario, (".toml", ".yaml", ".yml"))
     model = model_of(scenario)
@@ -94,9 +94,11 @@ def cmd_run(args):
     # what a killed run left beside DIR (our marker only): cleaned now, said in one line
     clean_leftovers(out, report=lambda line: print(f"hemo-fmu: {line}", file=sys.stderr))
     if not args.quiet:
-        loop = sim.time_loop.__name__
-        compiling = not solver_is_cached(loop)
-        announce_compile(loop=loop)
+        compiling = False
+        if solver_core() == "numba":  # the C core is compiled when it is installed
+            loop = sim.time_loop.__name__
+            compiling = not solver_is_cached(loop)
+            announce_compile(loop=loop)
         if sim.threads_used < model.run.threads:
             print(f"{model.name}: {model.run.threads} threads asked, {sim.threads_used} used "
                   f"({sim.layout.n_cells} cells in {len(model.vessels)} vessels: more threads "

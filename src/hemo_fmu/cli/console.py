@@ -177,7 +177,8 @@ def solver_is_cached(loop: str = "advance_hancock") -> bool:
 def announce_compile(stream=None, loop: str = "advance_hancock"):
     """Say so before a time loop is compiled (its first run after installing: about half a
     minute)."""
+    from ..simulation import solver_core
     stream = stream or sys.stderr
-    if not solver_is_cached(loop):
+    if solver_core() == "numba" and not solver_is_cached(loop):
         print("hemo-fmu: compiling the solver (first run only, about half a minute)...", file=stream,
               flush=True)
