@@ -26,3 +26,13 @@ class StepTooLongError(SimulationError, ValueError):
     """A step that a shorter one could complete: a flow held over the step drained a
     compartment (the volume moved is flow x step, so a shorter step moves less).  A unit's
     state is left unchanged.  Over FMI this is fmi2Discard, every other failure fmi2Error."""
+
+
+class OutputError(HemoError):
+    """An output path hemo-fmu must not write to (it would destroy what it did not write),
+    or one it could not write (disk full, read-only)."""
+
+    def __init__(self, path, problem, fix, option="--out"):
+        self.path = str(path)
+        where = f"{option} {path}" if option else str(path)
+        super().__init__(f"{where}: {problem}. Fix: {fix}")

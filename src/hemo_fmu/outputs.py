@@ -1,51 +1,36 @@
 """Where hemo-fmu may write, and how it replaces a result without ever losing one.
 
-Rule: hemo-fmu writes only into a directory it created, an empty one, or one that holds a
-previous hemo-fmu result of the same kind (the marker file ``.hemo-fmu-output`` says which).
-Anything else that exists (a user's folder, ``.``, ``~``, a checkout, a file) is refused
-with a named error before any work starts; nothing is touched.
+Rule: hemo-fmu writes only into a directory it created, an empty one, or one whose content
+is exactly a previous hemo-fmu result of the same kind, as its manifest ``.hemo-fmu-output``
+lists it (every file, with its size and sha256, and nothing else: hemo_fmu.manifest).
+Anything else (a user's file or folder in it, a changed result file, ``.``, ``~``, a
+checkout, a file) is refused with a named error before any work starts; nothing is touched.
+A single output file (.ssd, .ssp, .fmu) is replaced only while it is what the record
+``.X.hemo-fmu`` beside it says hemo-fmu wrote.
 
 A run result is replaced by an atomic swap: the new result is written beside DIR
 (``.DIR.partial-*``), the old DIR is renamed aside (``.DIR.old-*``), the new one renamed
-in, then the old one deleted.  A run killed at any instant leaves either the old result or
-the new one at DIR, and leftovers that the next run into the same place recognises by their
-marker and cleans (restoring the old result if the kill fell between the two renames).
+in, then the files the old one's manifest lists are deleted.  A run killed at any instant
+leaves either the old result or the new one at DIR, and leftovers that the next run into
+the same place cleans when their manifest says they are its kind and their owner is dead
+(restoring the old result if the kill fell between the two renames).  One process writes
+an output at a time (hemo_fmu.lock).
 """
 from __future__ import annotations
 
-import json
 import os
-import shutil
 import tempfile
-import time
-import zipfile
 from pathlib import Path
 
-from . import __version__
-from .errors import HemoError
+from . import manifest as mf
+from .errors import OutputError
+from .lock import holding as output_lock  # noqa: F401  (the callers' one name for it)
 
-MARKER = ".hemo-fmu-output"
-
-# files a result of each kind consists of: a folder holding only these (and no marker) is a
-# result written by a hemo-fmu version before the marker existed
-KNOWN_FILES = {
-    "run": {"probes.csv", "summary.json", "probes.png", "space_time.png"},
-    "cosim": {"results.csv", "summary.json", "results.png", "fmu_logs", ".summary.json.tmp"},
-    "study": {"study.json", "samples", "samples.csv", "waveforms.npz", "sobol.csv", ".lock"},
-    "fmus": set(),
-    "ssp": set(),
-}
+MARKER = mf.MANIFEST
 KIND_WORDS = {"run": "`hemo-fmu run` result", "cosim": "`hemo-fmu cosim` result",
-              "study": "`hemo-fmu study` result", "fmus": "folder of FMUs built by hemo-fmu",
-              "ssp": "folder of .ssd files written by hemo-fmu"}
-
-
-class OutputError(HemoError):
-    """An output path hemo-fmu must not write to (it would destroy what it did not write)."""
-
-    def __init__(self, path, problem, fix, option="--out"):
-        self.path = str(path)
-        super().__init__(f"{option} {path}: {problem}. Fix: {fix}")
+              "study": "`hemo-fmu study` result"}
+KEEP_FIX = ("move your files out of it, or give a new directory (hemo-fmu replaces a result "
+            "only while it holds exactly the files it wrote)")
 
 
 def umask_mode(mode=0o777) -> int:
@@ -53,29 +38,6 @@ def umask_mode(mode=0o777) -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mode & ~mask
-
-
-def _earlier_result(kind, entries) -> bool:
-    """Do these file names make a ``kind`` result of a hemo-fmu from before the marker file?"""
-    known = KNOWN_FILES[kind]
-    if not known:
-        return False
-    if kind == "study":  # its --plot PNGs are named after the features
-        return {"study.json", "samples"} <= entries and all(e in known or e.endswith(".png") for e in entries)
-    return "summary.json" in entries and entries <= known
-
-
-def _marker_kind(folder: Path):
-    try:
-        return json.loads((folder / MARKER).read_text()).get("kind")
-    except (OSError, ValueError, AttributeError):
-        return None
-
-
-def write_marker(folder: Path, kind: str):
-    (Path(folder) / MARKER).write_text(json.dumps(
-        {"kind": kind, "written_by": f"hemo-fmu {__version__}",
-         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}) + "\n")
 
 
 def _forbidden_place(p: Path):
@@ -94,44 +56,60 @@ def _forbidden_place(p: Path):
     return None
 
 
-def check_output_dir(path, kind: str, option="--out") -> Path:
-    """Refuse ``path`` as the output directory of a ``kind`` result unless hemo-fmu may
-    write there (see the module docstring); returns it as a Path.  Touches nothing."""
-    p = Path(path).expanduser()
+def _check_place(p: Path, path, option):
     if str(path).strip() == "":
         raise OutputError(path, "is empty", "give a directory name", option)
     why = _forbidden_place(p)
     if why:
         raise OutputError(path, f"{why}; hemo-fmu would mix its files with yours",
                           f"give a new directory, e.g. {option} results/<name>", option)
-    if p.exists() and not p.is_dir():
-        raise OutputError(path, "is a file, not a directory", "give a directory path "
+    if p.is_symlink() or (p.exists() and not p.is_dir()):
+        raise OutputError(path, "is a file or a link, not a directory", "give a directory path "
                           "(it is created), not an existing file", option)
     for parent in p.absolute().parents:
         if parent.exists():
             if not parent.is_dir():
                 raise OutputError(path, f"{parent} is a file, not a directory",
                                   "give a path whose parent folders are folders", option)
-            if not os.access(parent, os.W_OK | os.X_OK) and not p.exists():
-                raise OutputError(path, f"cannot create it: {parent} is not writable",
-                                  "give a directory you can write to", option)
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise OutputError(path, f"{parent} is not writable (hemo-fmu writes the new result "
+                                  "beside it, then swaps it in)", "give a directory you can write to", option)
             break
+
+
+def _foreign(p: Path, path, kind, option):
+    """The error for a non-empty folder that is not exactly a ``kind`` result of ours."""
+    data, why = mf.ours(p)
+    if data is None:
+        entries = sorted(e.name for e in p.iterdir())
+        if MARKER in entries:
+            return OutputError(path, f"holds a {MARKER} that lists no files (written by a hemo-fmu "
+                               "before version 2, or not by hemo-fmu): its files cannot be told from "
+                               "yours", "delete the folder yourself if it is an old result, or give a "
+                               "new directory", option)
+        shown = ", ".join(entries[:3]) + (", ..." if len(entries) > 3 else "")
+        return OutputError(path, f"exists and holds files hemo-fmu did not write ({shown})",
+                           "give a new or empty directory (hemo-fmu never deletes what it did "
+                           "not write)", option)
+    if data.get("kind") != kind:
+        found = data.get("kind")
+        return OutputError(path, f"holds a {KIND_WORDS.get(found, found)}, not a {KIND_WORDS[kind]}",
+                           "give another directory for this result", option)
+    return OutputError(path, why, KEEP_FIX, option) if why else None
+
+
+def check_output_dir(path, kind: str, option="--out") -> Path:
+    """Refuse ``path`` as the output directory of a ``kind`` result unless hemo-fmu may
+    write there (see the module docstring); returns it as a Path.  Touches nothing."""
+    p = Path(path).expanduser()
+    _check_place(p, path, option)
     if p.is_dir():
         if not os.access(p, os.W_OK | os.X_OK):
             raise OutputError(path, "is not writable", "give a directory you can write to", option)
-        found = _marker_kind(p)
-        if found == kind:
-            return p
-        if found is not None:
-            raise OutputError(path, f"holds a {KIND_WORDS.get(found, found)}, not a {KIND_WORDS[kind]}",
-                              "give another directory for this result", option)
-        entries = {e.name for e in p.iterdir()}
-        if entries and not _earlier_result(kind, entries):
-            foreign = sorted(e for e in entries if e not in KNOWN_FILES[kind]) or sorted(entries)
-            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
-            raise OutputError(path, f"exists and holds files hemo-fmu did not write ({shown})",
-                              "give a new or empty directory (hemo-fmu never deletes what it did "
-                              "not write)", option)
+        if any(p.iterdir()):
+            err = _foreign(p, path, kind, option)
+            if err is not None:
+                raise err
     return p
 
 
@@ -149,13 +127,16 @@ def check_collection_dir(path, option="-o") -> Path:
     return p
 
 
-def make_dir(p: Path, kind: str) -> Path:
-    """Create (or adopt, after check_output_dir) ``p`` as a ``kind`` output directory."""
+def open_manifest(p: Path, kind: str, journal=False) -> mf.Manifest:
+    """Create (or adopt, after check_output_dir) ``p`` as a ``kind`` output directory that
+    this process writes into in place (``study``); its manifest keeps the files listed."""
     p = Path(p)
     p.mkdir(parents=True, exist_ok=True)
-    if _marker_kind(p) != kind:
-        write_marker(p, kind)
-    return p
+    data = mf.load(p)
+    m = mf.Manifest(p, kind, files=(data or {}).get("files"), journal=journal)
+    m.dirs = set((data or {}).get("dirs") or [])
+    m.save()
+    return m
 
 
 # ---------------------------------------------------------------------- atomic replacement
@@ -163,115 +144,103 @@ def _siblings(out: Path, tag: str):
     parent = out.absolute().parent
     if not parent.is_dir():
         return []
-    return sorted((q for q in parent.glob(f".{out.name}.{tag}-*") if q.is_dir() and _marker_kind(q)),
-                  key=lambda q: q.stat().st_mtime)
+    found = [q for q in parent.glob(f".{out.name}.{tag}-*") if q.is_dir() and not q.is_symlink()]
+    return sorted(found, key=lambda q: q.stat().st_mtime)
 
 
 def remove_ours(folder: Path, kind=None) -> bool:
-    """Delete ``folder`` only if hemo-fmu wrote it: it carries the marker, or holds nothing
-    but an earlier ``kind`` result (from before the marker), or nothing at all.  Every
-    deletion of a result folder goes through here; returns whether it was removed."""
+    """Delete ``folder`` only if it is exactly a hemo-fmu output (of ``kind``) whose writer
+    is done or dead, or empty; only the files its manifest lists go.  Every deletion of a
+    result folder goes through here; returns whether it was removed."""
     folder = Path(folder)
-    if not folder.is_dir():
+    if not folder.is_dir() or folder.is_symlink():
         return False
-    entries = {e.name for e in folder.iterdir()}
-    if _marker_kind(folder) or not entries or (kind and _earlier_result(kind, entries)):
-        shutil.rmtree(folder, ignore_errors=True)
+    if not any(folder.iterdir()):
+        folder.rmdir()
         return True
-    return False
+    data, why = mf.ours(folder, kind)
+    if data is None or why:
+        return False
+    return mf.remove(folder, data)
 
 
-def clean_leftovers(out, report=None) -> list:
-    """Remove what a killed run left beside ``out`` (only folders carrying our marker).
-
-    If a kill fell between renaming the old result aside and the new one in, ``out`` is
-    missing: the newest old result is put back first.  Returns one line per action."""
+def clean_leftovers(out, kind=None, report=None) -> list:
+    """Remove what a killed run left beside ``out``: staging and set-aside folders whose
+    manifest says they are ``kind`` results and whose owner is dead (a user's folder of the
+    same name stays).  If a kill fell between renaming the old result aside and the new one
+    in, ``out`` is missing: the newest complete old result is put back first.  Returns one
+    line per action."""
     out = Path(out)
     lines = []
-    olds = _siblings(out, "old")
+    olds = [q for q in _siblings(out, "old") if mf.ours(q, kind)[1] is None]
     if olds and not out.exists():
         os.replace(olds[-1], out)
         lines.append(f"restored the previous result in {out} (a run was killed while replacing it)")
         olds = olds[:-1]
     for q in _siblings(out, "partial") + olds:
-        remove_ours(q)
-        lines.append(f"removed {q.name}, left beside {out} by a run that was stopped")
+        if remove_ours(q, kind):
+            lines.append(f"removed {q.name}, left beside {out} by a run that was stopped")
     for line in lines:
         if report:
             report(line)
     return lines
 
 
-def new_partial(out: Path, kind: str) -> Path:
-    """An empty folder beside ``out`` to write a new result into, marked, with umask permissions."""
+def new_partial(out: Path, kind: str) -> mf.Manifest:
+    """An empty folder beside ``out`` to write a new result into, with its manifest (owner:
+    this process) and umask permissions; returns the manifest (``.folder`` is the folder)."""
     out = Path(out)
     out.absolute().parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.absolute().parent))
     os.chmod(tmp, umask_mode())  # mkdtemp makes 0700; a result is the user's normal folder
-    write_marker(tmp, kind)
-    return tmp
+    m = mf.Manifest(tmp, kind)
+    m.save()
+    return m
 
 
-def swap_in(tmp: Path, out: Path):
-    """Make the complete result ``tmp`` the result at ``out``, never losing both."""
+def swap_in(new: mf.Manifest, out: Path):
+    """Make the complete result ``new`` the result at ``out``, never losing both, and never
+    deleting a file at ``out`` that its manifest does not list unchanged."""
     out = Path(out)
-    old = None
+    old, data = None, None
     if out.exists():
+        err = _foreign(out, out, new.kind, "--out") if any(out.iterdir()) else None
+        if err is not None:  # changed while this run ran: nothing is swapped
+            raise err
+        data = mf.load(out)
         old = out.with_name(f".{out.name}.old-{os.getpid()}")
         os.replace(out, old)
-    os.replace(tmp, out)
+    os.replace(new.folder, out)
+    new.folder = out
     if old is not None:
-        remove_ours(old, _marker_kind(out))
+        if data is None:
+            old.rmdir()  # it was empty
+        else:
+            mf.remove(old, data)
 
 
 # ---------------------------------------------------------------------- single output files
-def is_hemo_fmu_fmu(path: Path) -> bool:
-    """An FMU hemo-fmu built (it carries resources/hemo_fmu/unit.json)."""
-    try:
-        with zipfile.ZipFile(path) as z:
-            return "resources/hemo_fmu/unit.json" in z.namelist()
-    except (OSError, zipfile.BadZipFile):
-        return False
-
-
-SSD_SIGNATURE = "Written by hemo_fmu"
-
-
-def is_hemo_fmu_ssd(path: Path) -> bool:
-    try:
-        with open(path, encoding="utf-8", errors="replace") as fh:
-            return SSD_SIGNATURE in fh.read(4096)
-    except OSError:
-        return False
-
-
-def check_output_file(path, suffix: str, ours, option="-o") -> Path:
-    """Refuse ``path`` as an output file unless it is new or a file hemo-fmu wrote (``ours``)."""
+def check_output_file(path, suffix: str, option="-o") -> Path:
+    """Refuse ``path`` as an output file unless it is new or still exactly the file hemo-fmu
+    recorded writing there (hemo_fmu.manifest.file_is_ours).  Touches nothing."""
     p = Path(path).expanduser()
     if p.suffix.lower() != suffix:
         raise OutputError(path, f"does not end in {suffix}", f"give a file name ending in {suffix}", option)
     if p.is_dir():
         raise OutputError(path, "is a directory", f"give a file name ending in {suffix}", option)
-    if p.exists() and not ours(p):
-        raise OutputError(path, "exists and was not written by hemo-fmu",
-                          "give a new file name (hemo-fmu never overwrites what it did not write)", option)
+    why = mf.file_is_ours(p)
+    if why:
+        raise OutputError(path, why, "give a new file name, or move that file away (hemo-fmu "
+                          "never overwrites what it did not write)", option)
     for parent in p.absolute().parents:
         if parent.exists():
             if not parent.is_dir():
                 raise OutputError(path, f"{parent} is a file, not a directory",
                                   "give a path whose parent folders are folders", option)
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise OutputError(path, f"{parent} is not writable", "give a place you can write to", option)
             break
     return p
 
 
-def atomic_move(src: Path, dest: Path):
-    """Move a finished file into place (same file system: a rename; else copy then rename)."""
-    dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        os.replace(src, dest)
-    except OSError:
-        tmp = dest.with_name(f".{dest.name}.partial-{os.getpid()}")
-        shutil.copyfile(src, tmp)
-        os.replace(tmp, dest)
-        Path(src).unlink(missing_ok=True)
+write_output_file = mf.write_file
