@@ -7,13 +7,13 @@ result survives until the new one is in place.
 """
 from __future__ import annotations
 
+import io
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
 
-from .outputs import check_output_dir, clean_leftovers, new_partial, swap_in
+from .outputs import check_output_dir, clean_leftovers, new_partial, output_lock, remove_ours, swap_in
 from .units import MMHG
 from .simulation import RunResult
 
@@ -67,23 +67,33 @@ def summary(result: RunResult, model, scenario_path) -> dict:
 
 def write_results(result: RunResult, model, scenario_path, out_dir, plot=False, title=None) -> Path:
     """Write the result into ``out_dir`` (refused, touching nothing, unless hemo-fmu may write
-    there: outputs.check_output_dir; the CLI checks before the run, this checks again)."""
+    there: outputs.check_output_dir; the CLI checks before the run, this checks again).
+    Holds the output's lock while it writes (the CLI holds it for the whole command)."""
     out_dir = check_output_dir(out_dir, "run")
-    clean_leftovers(out_dir)
-    tmp = new_partial(out_dir, "run")
-    try:
-        header, table = probe_table(result, model.write_results or QUANTITIES)
-        with open(tmp / "probes.csv", "w") as fh:
-            np.savetxt(fh, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
-        with open(tmp / "summary.json", "w") as fh:
-            json.dump(summary(result, model, scenario_path), fh, indent=2)
-        if plot:
-            from .plots import plot_probes, plot_space_time
-            plot_probes(result, tmp / "probes.png", title=title, chosen=model.plot_probes)
-            if result.fields:
-                plot_space_time(result.fields, tmp / "space_time.png", title=title)
-        swap_in(tmp, out_dir)
-    except BaseException:  # a failed or interrupted write leaves no half-written folder
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    with output_lock(out_dir, "hemo-fmu run"):
+        clean_leftovers(out_dir, "run")
+        new = new_partial(out_dir, "run")
+        try:
+            _write_files(new, result, model, scenario_path, plot, title)
+            new.finish()
+            swap_in(new, out_dir)
+        except BaseException:  # a failed or interrupted write leaves no half-written folder
+            if new.folder != out_dir:  # (not swapped in yet)
+                remove_ours(new.folder, "run")
+            raise
     return out_dir
+
+
+def _write_files(new, result, model, scenario_path, plot, title):
+    header, table = probe_table(result, model.write_results or QUANTITIES)
+    text = io.StringIO()
+    np.savetxt(text, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+    new.write("probes.csv", text.getvalue().encode())
+    new.write("summary.json", json.dumps(summary(result, model, scenario_path), indent=2).encode())
+    if plot:
+        from .plots import plot_probes, plot_space_time
+        pngs = ["probes.png"] + (["space_time.png"] if result.fields else [])
+        new.expect(*pngs)  # declared before matplotlib writes them
+        plot_probes(result, new.folder / "probes.png", title=title, chosen=model.plot_probes)
+        if result.fields:
+            plot_space_time(result.fields, new.folder / "space_time.png", title=title)

@@ -68,6 +68,15 @@ def one_blas_thread():
 
 def cmd_run(args):
     one_blas_thread()  # before the imports below load numpy
+    from ..outputs import check_output_dir, output_lock
+    check_output_dir(args.out, "run")
+    # one writer per output, from the first check to the last file: a second run into the
+    # same --out refuses at once instead of racing this one
+    with output_lock(args.out, "hemo-fmu run"):
+        return _run(args)
+
+
+def _run(args):
     from ..cost import check_run_cost
     from ..outputs import check_output_dir, clean_leftovers
     from ..paths import resolve_input
@@ -91,8 +100,9 @@ def cmd_run(args):
     except SimulationError as exc:
         exc.bad_input = True  # a setting the scenario gives (e.g. run.cfl), found before the run
         raise
-    # what a killed run left beside DIR (our marker only): cleaned now, said in one line
-    clean_leftovers(out, report=lambda line: print(f"hemo-fmu: {line}", file=sys.stderr))
+    # what a killed run left beside DIR (its manifest says so, its owner is dead): cleaned
+    # now, said in one line
+    clean_leftovers(out, "run", report=lambda line: print(f"hemo-fmu: {line}", file=sys.stderr))
     if not args.quiet:
         loop = sim.time_loop.__name__
         compiling = not solver_is_cached(loop)
@@ -134,7 +144,7 @@ def cmd_run(args):
 
 def cmd_build(args):
     from ..fmu.build import build_all, build_fmu
-    from ..outputs import check_output_file, is_hemo_fmu_fmu
+    from ..outputs import check_output_file
     from ..paths import resolve_input
     if args.all:
         if args.scenario:
@@ -153,7 +163,7 @@ def cmd_build(args):
     # the wrong kind of file, or a network too big to allocate, is named before anything is built
     check_model_size(model_of(scenario, "build"), scenario)
     out = args.output or str(Path("fmus") / (Path(scenario).stem + ".fmu"))
-    check_output_file(out, ".fmu", is_hemo_fmu_fmu)
+    check_output_file(out, ".fmu")
     print(build_fmu(scenario, out, portable=args.portable))
     return EXIT_DONE
 

@@ -13,16 +13,23 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from .console import EXIT_DONE, EXIT_INTERRUPTED, ProgressBar, run_command
 
 
 def cmd_cosim(args):
+    from ..outputs import check_output_dir, output_lock
+    check_output_dir(args.out, "cosim")
+    # one writer per output for the whole command: a second cosim into --out refuses at once
+    with output_lock(args.out, "hemo-fmu cosim"):
+        return _cosim(args)
+
+
+def _cosim(args):
     from ..cosim.run import CosimInterrupted, check_experiment, print_report, run_cosim
     from ..cosim.validate import load_system
     from ..filetypes import require_kind
-    from ..outputs import check_output_dir
-    check_output_dir(args.out, "cosim")
     require_kind(args.system, "hemo-fmu cosim", ("ssp",), "an SSP system (.ssd)")
     system = load_system(args.system)  # every named SSPError before anything runs
     bar = None
@@ -41,7 +48,7 @@ def cmd_cosim(args):
 
 def cmd_ssp(args):
     from ..errors import ScenarioError
-    from ..systems.bundled import BUNDLED_SYSTEMS, write_ssp, write_ssp_archive
+    from ..systems.bundled import BUNDLED_SYSTEMS, default_fmu_dir, write_ssp, write_ssp_archive
 
     master = {}
     if args.step is not None:
@@ -52,17 +59,20 @@ def cmd_ssp(args):
         master["iterate"] = True
     if args.extrapolate:
         master["extrapolation"] = "linear"
-    from ..outputs import OutputError, check_collection_dir, check_output_file, is_hemo_fmu_ssd
+    from ..outputs import OutputError, check_collection_dir, check_output_file
     from ..paths import systems_dir
 
-    def target(path):  # an existing .ssd is replaced only if hemo-fmu wrote it
-        return check_output_file(path, ".ssd", is_hemo_fmu_ssd, option="-o")
+    def target(path):  # an existing .ssd (and .ssp beside the FMUs) is replaced only while it is
+        # still what hemo-fmu recorded writing: checked for every file before any is written
+        archive = Path(args.fmu_dir or default_fmu_dir()) / f"{Path(path).stem}.ssp"
+        check_output_file(archive, ".ssp", option="--fmu-dir")
+        return check_output_file(path, ".ssd", option="-o")
 
     if args.all:
         out_dir = check_collection_dir(args.output) if args.output else systems_dir()
         if out_dir.exists() and not out_dir.is_dir():
             raise OutputError(out_dir, "is a file, not a directory", "give a directory for --all", "-o")
-        outs = [target(out_dir / f"{name}.ssd") for name in BUNDLED_SYSTEMS]
+        outs = [target(out_dir / f"{name}.ssd") for name in BUNDLED_SYSTEMS]  # (ssd stem = name)
         for name, out in zip(BUNDLED_SYSTEMS, outs):
             print(write_ssp(name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles, **master))
             print(write_ssp_archive(name, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
@@ -73,7 +83,9 @@ def cmd_ssp(args):
     if args.name not in BUNDLED_SYSTEMS:
         raise ScenarioError("hemo-fmu ssp", "NAME", f"{args.name!r} is not a bundled system",
                             f"use one of: {', '.join(BUNDLED_SYSTEMS)}")
-    out = target(args.output if args.output else systems_dir() / f"{args.name}.ssd")
+    out = args.output if args.output else systems_dir() / f"{args.name}.ssd"
+    check_output_file(Path(args.fmu_dir or default_fmu_dir()) / f"{args.name}.ssp", ".ssp", option="--fmu-dir")
+    out = check_output_file(out, ".ssd", option="-o")
     print(write_ssp(args.name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles,
                     **master))
     print(write_ssp_archive(args.name, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))

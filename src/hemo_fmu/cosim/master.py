@@ -354,6 +354,35 @@ class RunStats:
     per_component: dict = field(default_factory=dict)
 
 
+EXTRACTION_PREFIX = "hemo-cosim-"
+EXTRACTION_OWNER = "owner.json"  # who extracted here: a dead owner's folder is removed
+
+
+def extraction_dir() -> str:
+    """A new folder in $TMPDIR for the FMUs' extraction, recording its owner, after removing
+    the folders that killed runs left (their recorded owner dead; a folder without the
+    record is not known to be ours and stays).  Master.free removes it on every exit Python
+    sees."""
+    import json
+    from .. import owner as owners
+    root = tempfile.gettempdir()
+    for name in os.listdir(root):
+        path = os.path.join(root, name)
+        if not name.startswith(EXTRACTION_PREFIX) or os.path.islink(path) or not os.path.isdir(path):
+            continue
+        try:
+            with open(os.path.join(path, EXTRACTION_OWNER)) as fh:
+                held = json.load(fh)
+        except (OSError, ValueError):
+            continue
+        if isinstance(held, dict) and not owners.alive(held):
+            shutil.rmtree(path, ignore_errors=True)
+    tmp = tempfile.mkdtemp(prefix=EXTRACTION_PREFIX)
+    with open(os.path.join(tmp, EXTRACTION_OWNER), "w") as fh:
+        json.dump(owners.me(), fh)
+    return tmp
+
+
 class Master:
     """Runs a ValidatedSystem.  ``recorder(k, t, row)`` receives every output row."""
 
@@ -436,7 +465,7 @@ class Master:
         import fmpy
         w0 = _time.perf_counter()
         vs, system = self.vsys, self.system
-        self._tmp = tempfile.mkdtemp(prefix="hemo-cosim-")
+        self._tmp = extraction_dir()
         unzipped = {}
         cb = _callbacks()
         t0, t1 = system.start_time, system.stop_time

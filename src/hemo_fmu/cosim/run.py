@@ -1,8 +1,12 @@
 """``run_cosim``: validate a system, run it, write results.csv and summary.json (and a PNG).
 
-Output directory (new, empty or an earlier ``cosim`` result; nothing is touched when
-validation fails).  An earlier result is renamed aside while the new run streams into a
-fresh folder and deleted once the new one is written:
+Output directory (new, empty or exactly an earlier ``cosim`` result, as its manifest lists
+it; nothing is touched when validation fails; one ``cosim`` at a time holds its lock).  An
+earlier result is renamed aside while the new run streams into a fresh folder; once the new
+one is written the old one's files are deleted, except after a failed run: then the earlier
+result is put back and the failed one kept in ``DIR.failed`` (when that is free or an
+earlier failed result).  The manifest ``.hemo-fmu-output`` records every file written, with
+its size and sha256 (results.csv's prefix at each heartbeat while running):
 
 * ``results.csv``: ``t`` [s] and every connected output (plus the master's
   ``Record`` extras), one column each named ``<component>.<variable>``, in
@@ -24,6 +28,7 @@ fresh folder and deleted once the new one is written:
 """
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -81,7 +86,7 @@ class _Writer:
     copy is full, every second kept row is dropped and from then on only every second
     incoming row is kept (results.csv always has every row)."""
 
-    def __init__(self, out_dir, columns, n_rows, n_real, n_int, flush_every=1.0, flush_rows=1000,
+    def __init__(self, manifest, columns, n_rows, n_real, n_int, flush_every=1.0, flush_rows=1000,
                  memory_budget=MEMORY_BUDGET, heartbeat=None):
         self.columns = columns
         self.n_real, self.n_int = n_real, n_int
@@ -99,8 +104,8 @@ class _Writer:
         self.heartbeat = heartbeat
         self._last = _time.perf_counter()
         self.t_write = 0.0  # wall time spent formatting and writing rows
-        if out_dir is not None:
-            self.fh = open(out_dir / "results.csv", "w")
+        if manifest is not None:  # results.csv's size and hash are known as it grows
+            self.fh = manifest.appender("results.csv")
             self.fh.write(",".join(columns) + "\n")
             self.fh.flush()
 
@@ -146,7 +151,9 @@ class _Writer:
             return
         w0 = _time.perf_counter()
         if self.pending:
-            np.savetxt(self.fh, np.vstack(self.pending), delimiter=",", fmt="%.17g")
+            text = io.StringIO()
+            np.savetxt(text, np.vstack(self.pending), delimiter=",", fmt="%.17g")
+            self.fh.write(text.getvalue())
             self.pending = []
         self.fh.flush()
         if self.heartbeat is not None:
@@ -158,7 +165,6 @@ class _Writer:
         self.flush()
         if self.fh is not None:
             self.fh.close()
-            self.fh = None
 
 
 class _InterruptFlag:
@@ -210,7 +216,16 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=None,
     ``hemo_fmu.progress.Progress``, called as ``progress(done, total, None)`` after every
     macro step (the command line passes its progress bar); this function prints nothing.
     """
-    from ..outputs import check_output_dir, make_dir
+    if out_dir is None:
+        return _run_cosim(ssd_path, None, plot, progress, system)
+    from ..outputs import check_output_dir, output_lock
+    check_output_dir(out_dir, "cosim")
+    with output_lock(out_dir, "hemo-fmu cosim"):  # one writer per output, for the whole run
+        return _run_cosim(ssd_path, out_dir, plot, progress, system)
+
+
+def _run_cosim(ssd_path, out_dir, plot, progress, system):
+    from ..outputs import check_output_dir
     out = check_output_dir(out_dir, "cosim") if out_dir is not None else None
     vsys = system if system is not None else load_system(ssd_path)
     s = vsys.system
@@ -226,11 +241,27 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=None,
     n_steps = int(round((s.stop_time - s.start_time) / s.master.step_size))
     every = 1 if s.master.output_interval is None else int(round(s.master.output_interval / s.master.step_size))
     n_rows = n_steps // every + 2
-    previous = None
+    previous, man = None, None
     if out is not None:
-        make_dir(out, "cosim")  # marks an earlier result too, so that its leftovers are known
         previous = _set_aside_previous(out)
-        make_dir(out, "cosim")
+        man = _fresh_manifest(out)
+    try:
+        result, status, error = _stream(vsys, ssd_path, master, columns, sig_r, sig_i, n_rows, out, man,
+                                        bar, plot)
+    except BaseException:  # an error of our own (a full disk, a bug): the earlier result comes back
+        if previous is not None:
+            _settle_previous(out, previous, "failed", None, None)
+        raise
+    if previous is not None:
+        _settle_previous(out, previous, status, result, error)
+    if error is not None:
+        raise error
+    return result
+
+
+def _stream(vsys, ssd_path, master, columns, sig_r, sig_i, n_rows, out, man, bar, plot):
+    """Run the master, streaming the rows into ``man``'s folder; (result, status, error)."""
+    s = vsys.system
     summary = _summary_head(vsys, ssd_path, master, columns)
     beat = {"last": _time.perf_counter()}
 
@@ -240,10 +271,10 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=None,
             beat["last"] = now
             summary["heartbeat"] = _time.strftime("%Y-%m-%dT%H:%M:%S%z")
             summary["end_time_s"] = master.t
-            _write_summary(out, summary)
+            _write_summary(man, summary)
 
-    writer = _Writer(out, columns, n_rows, len(sig_r), len(sig_i), heartbeat=heartbeat)
-    _write_summary(out, summary)
+    writer = _Writer(man, columns, n_rows, len(sig_r), len(sig_i), heartbeat=heartbeat)
+    _write_summary(man, summary)
     error = None
     status = "failed"
     try:
@@ -272,18 +303,47 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=None,
     summary["rows_written"] = writer.seen
     summary["in_memory_every_nth_row"] = writer.keep_every
     result = CosimResult(columns=columns, data=data, summary=summary, out_dir=out, logs=logs)
-    if out is not None:
-        _write_logs(out, logs)
-        _write_summary(out, summary)
+    if man is not None:
+        _write_logs(man, logs)
+        _write_summary(man, summary)
         if plot and data.shape[0] > 1:
             from .plots import plot_results
+            man.expect("results.png")  # declared before matplotlib writes it
             plot_results(result, out / "results.png")
-    if previous is not None:  # the new result is written: the old one goes
-        from ..outputs import remove_ours
+        man.finish()
+    return result, status, error
+
+
+def _settle_previous(out, previous, status, result, error):
+    """The new result is written: the earlier one's files go, unless the new run failed;
+    then the earlier complete result comes back to ``out`` and the failed one is kept in
+    ``out.failed`` (if that is free or an earlier failed result; else it is removed)."""
+    from ..outputs import remove_ours
+    if status != "failed":
         remove_ours(previous, "cosim")
-    if error is not None:
-        raise error
-    return result
+        return
+    failed = out.with_name(out.name + ".failed")
+    kept = not failed.exists() or remove_ours(failed, "cosim")
+    if kept:
+        os.replace(out, failed)
+    else:
+        remove_ours(out, "cosim")
+    os.replace(previous, out)
+    if result is not None:
+        result.out_dir = failed if kept else None
+    note = (f"the earlier result in {out} is kept" + (f"; this run's partial results are in {failed}"
+                                                     if kept else f" ({failed} is not hemo-fmu's)"))
+    if error is not None and error.args:
+        error.args = (f"{error.args[0]} ({note})",) + error.args[1:]
+
+
+def _fresh_manifest(out: Path):
+    """``out`` as a new cosim folder with its manifest (owner: this process)."""
+    from ..manifest import Manifest
+    out.mkdir(parents=True, exist_ok=True)
+    man = Manifest(out, "cosim")
+    man.save()
+    return man
 
 
 def _set_aside_previous(out: Path):
@@ -291,10 +351,11 @@ def _set_aside_previous(out: Path):
     streams into a fresh folder; the old one is deleted once the new one is written, and a
     run killed before that leaves it beside ``out`` (cleaned by the next run, or put back
     if ``out`` is missing)."""
-    from ..outputs import MARKER, clean_leftovers
-    clean_leftovers(out)
-    if not any(e.name != MARKER for e in out.iterdir()):
+    from ..outputs import check_output_dir, clean_leftovers
+    clean_leftovers(out, "cosim")
+    if not out.exists() or not any(out.iterdir()):
         return None
+    check_output_dir(out, "cosim")  # again, under the lock: still exactly our result
     previous = out.with_name(f".{out.name}.old-{os.getpid()}")
     os.replace(out, previous)
     return previous
@@ -417,12 +478,11 @@ def _finish_summary(summary, vsys, master, data, columns, signals, status, error
         summary["statistics_window_s"] = [float(t[window][0]), float(t[window][-1])]
 
 
-def _write_summary(out, summary):
-    if out is None:
+def _write_summary(man, summary):
+    if man is None:
         return
-    tmp = out / ".summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2, default=_json_default))
-    tmp.replace(out / "summary.json")
+    # recorded in the manifest (with results.csv's prefix: a checkpoint), then atomically written
+    man.write("summary.json", json.dumps(summary, indent=2, default=_json_default).encode())
 
 
 def _json_default(obj):
@@ -433,14 +493,10 @@ def _json_default(obj):
     return str(obj)
 
 
-def _write_logs(out, logs):
-    nonempty = {k: v for k, v in logs.items() if v}
-    if not nonempty:
-        return
-    d = out / "fmu_logs"
-    d.mkdir(exist_ok=True)
-    for name, lines in nonempty.items():
-        (d / f"{name}.log").write_text("".join(f"[{a}] {b}\n" for a, b in lines))
+def _write_logs(man, logs):
+    for name, lines in logs.items():
+        if lines:
+            man.write(f"fmu_logs/{name}.log", "".join(f"[{a}] {b}\n" for a, b in lines).encode())
 
 
 def print_report(result: CosimResult, stream=None):

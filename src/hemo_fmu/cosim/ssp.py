@@ -536,7 +536,8 @@ def _write_tree(el, path, comment=None):
     if comment:
         head += "<!--\n" + "\n".join("  " + line if line else "" for line in
                                         comment.replace("--", "- -").splitlines()) + "\n-->\n"
-    path.write_text(head + data + "\n")
+    from ..manifest import atomic_write
+    atomic_write(path, (head + data + "\n").encode())  # a full disk never leaves half a file
 
 
 def system_to_element(system: System) -> ET.Element:

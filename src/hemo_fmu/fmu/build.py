@@ -232,20 +232,21 @@ def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None, portable=False) -> list[P
 
     ``scenarios`` defaults to ``bundled_tree_scenarios()`` (the bundled scenarios with
     external ports); each tree FMU is named after its file.  All of them or none: they are
-    built in a temporary folder beside out_dir and moved in only when every one is built;
-    an existing file of the same name is replaced only if hemo-fmu built it.
+    built in a temporary folder and moved in (each atomically, with its record) only when every
+    one is built; an existing file of the same name is replaced only while it is still the
+    FMU hemo-fmu recorded building there (every name is checked before anything is built).
     """
-    from ..outputs import OutputError, atomic_move, check_output_file, is_hemo_fmu_fmu
+    from ..outputs import OutputError, check_output_file, write_output_file
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(out_dir, "is a file, not a directory", "give a directory for the FMUs", "-o")
     trees = [Path(p) for p in (bundled_tree_scenarios() if scenarios is None else scenarios)]
     names = ["heart.fmu", "windkessel.fmu", "venous_return.fmu"] + [f"{p.stem}.fmu" for p in trees]
     for name in names:
-        check_output_file(out_dir / name, ".fmu", is_hemo_fmu_fmu)
-    out_dir.absolute().parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.absolute().parent))
-    try:
+        check_output_file(out_dir / name, ".fmu")
+    # the staging folder is in $TMPDIR, removed however this ends: nothing beside out_dir to clean
+    with tempfile.TemporaryDirectory(prefix="hemo_fmu_build_all_") as staging:
+        staging = Path(staging)
         build_heart(staging / "heart.fmu", portable=portable)
         build_windkessel(staging / "windkessel.fmu", portable=portable)
         build_venous_return(staging / "venous_return.fmu", n_inlets=2, portable=portable)
@@ -253,9 +254,7 @@ def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None, portable=False) -> list[P
             build_fmu(scenario, staging / f"{scenario.stem}.fmu", portable=portable)
         out_dir.mkdir(parents=True, exist_ok=True)
         for name in names:
-            atomic_move(staging / name, out_dir / name)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+            write_output_file(out_dir / name, "fmu", source=staging / name)
     return [out_dir / name for name in names]
 
 
@@ -307,8 +306,8 @@ def _build(identifier, adapter, what, config, out_path, model=None,
     package, relative to it) as an FMU that carries the package's code."""
     from pythonfmu import FmuBuilder
 
-    from ..outputs import atomic_move, check_output_file, is_hemo_fmu_fmu, umask_mode
-    out_path = check_output_file(out_path, ".fmu", is_hemo_fmu_fmu, option="FMU path").resolve()
+    from ..outputs import check_output_file, umask_mode, write_output_file
+    out_path = check_output_file(out_path, ".fmu", option="FMU path").resolve()
     out_path.parent.mkdir(parents=True, exist_ok=True)
     config = dict(config, hemo_fmu_version=__version__, host_requirements=list(HOST_REQUIREMENTS),
                   built=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
@@ -351,7 +350,8 @@ def _build(identifier, adapter, what, config, out_path, model=None,
                 sys.modules.pop(name, None)
             importlib.invalidate_caches()
         os.chmod(built, umask_mode(0o666))
-        atomic_move(Path(built), out_path)
+        # atomic, recorded (.NAME.fmu.hemo-fmu) and refused over an FMU the user changed
+        write_output_file(out_path, "fmu", source=Path(built))
     return out_path
 
 

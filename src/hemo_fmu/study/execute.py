@@ -290,20 +290,22 @@ def run_study(path, out, workers=None, scheduler=None, plot=False, progress=True
     if workers is not None and scheduler is not None:
         raise StudyRunError("give workers or scheduler, not both. Fix: --workers N starts a local "
                             "cluster, --scheduler ADDRESS uses a running one")
-    from ..outputs import check_output_dir, make_dir
+    from ..outputs import check_output_dir, output_lock
     check_output_dir(out, "study")
     study = load_study(path)
     runner = make_runner(study)
     design = make_design(study)
     columns = table_columns(study, runner, design)
-    make_dir(out, "study")
-    store = ResultStore(out)
-    store.lock(study.source)
-    try:
-        return _run(study, runner, design, columns, store, out, workers, scheduler, plot, progress,
-                    client, max_samples)
-    finally:
-        store.unlock()
+    # one writer per output (the lock all commands share), then the folder checked again
+    with output_lock(out, "hemo-fmu study"):
+        check_output_dir(out, "study")
+        store = ResultStore(out, kind="study")
+        store.lock(study.source)
+        try:
+            return _run(study, runner, design, columns, store, out, workers, scheduler, plot, progress,
+                        client, max_samples)
+        finally:
+            store.unlock()
 
 
 def _run(study, runner, design, columns, store, out, workers, scheduler, plot, progress, client,
@@ -363,6 +365,7 @@ def finish(store, study, design, runner, columns, plot=False) -> StudyTable:
                         name="sobol.csv")
     table = StudyTable(rows, columns, design.n_samples, store.out, sobol)
     if plot:
-        from .plots import plot_study
+        from .plots import plot_study, png_names
+        store.expect(png_names(table, runner.probe_names, study))
         plot_study(store.out, table, runner.probe_names, study)
     return table

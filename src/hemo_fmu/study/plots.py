@@ -98,6 +98,14 @@ def plot_sobol(out, sobol, probe_names, study):
     return paths
 
 
+def png_names(table, probe_names, study) -> list:
+    """The files plot_study writes (declared in the folder's manifest before they are)."""
+    names = [f"hist_{_safe(g[0])}.png" for g in _groups(probe_names, study)]
+    if table.sobol is not None:
+        names += [f"sobol_{_safe(g[0])}.png" for g in _groups(probe_names, study)]
+    return names
+
+
 def plot_study(out, table, probe_names, study):
     paths = plot_histograms(out, table, probe_names, study)
     if table.sobol is not None:

@@ -35,11 +35,6 @@ from pathlib import Path
 
 import numpy as np
 
-try:
-    import fcntl
-except ImportError:  # pragma: no cover
-    fcntl = None
-
 from .sampling import Design
 from .spec import StudyError
 
@@ -64,35 +59,42 @@ def _atomic_write(path: Path, write):
 
 
 class ResultStore:
-    """The output directory of one study."""
+    """The output directory of one study.  With ``kind`` (the CLI's and run_study's way) every
+    file goes through the folder's manifest (hemo_fmu.manifest, one journal line per sample)."""
 
-    def __init__(self, out):
+    def __init__(self, out, kind=None):
         self.out = Path(out)
         self.sample_dir = self.out / "samples"
         self.manifest_path = self.out / "study.json"
+        self.record = None
+        if kind is not None:
+            from ..outputs import open_manifest
+            self.record = open_manifest(self.out, kind, journal=True)
+            self.record.dirs.add("samples")
+
+    def _write(self, path: Path, data: bytes):
+        if self.record is None:
+            _atomic_write(path, lambda f: f.write(data))
+        else:
+            self.record.write(path.relative_to(self.out).as_posix(), data)
+
+    def expect(self, names):
+        if self.record is not None:
+            self.record.expect(*names)
 
     # ------------------------------------------------------------------ manifest
     def lock(self, source):
-        """Hold DIR/.lock for this process (released when it ends, however it ends)."""
+        """Take DIR/ for this run (the caller holds the output's lock: hemo_fmu.lock), and
+        remove the temporary files a run killed while writing left (the folder's check has
+        shown they are ours: named after that run's pid in its manifest)."""
         self.sample_dir.mkdir(parents=True, exist_ok=True)
-        if fcntl is None:  # pragma: no cover (not POSIX)
-            return
-        self._lock = open(self.out / ".lock", "w")
-        try:
-            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            self._lock.close()
-            self._lock = None
-            raise StudyError(source, "--out", f"another run of a study is using {self.out}",
-                             "wait for it to finish (or stop it), or give another --out") from None
-        for tmp in self.sample_dir.glob(".*.tmp-*"):  # left by a run killed while writing
+        for tmp in self.sample_dir.glob(".*.tmp-*"):
             tmp.unlink(missing_ok=True)
 
     def unlock(self):
-        lock = getattr(self, "_lock", None)
-        if lock is not None:
-            lock.close()
-            self._lock = None
+        """The folder's manifest records every file as it is now (state complete)."""
+        if self.record is not None:
+            self.record.finish()
 
     def open(self, study, design, runner, columns) -> Design:
         """Create or check DIR; returns the design to run (the stored one on a restart)."""
@@ -115,8 +117,7 @@ class ResultStore:
                     "fingerprint": fingerprint, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                     "runner": runner.describe(), "canonical": study.canonical(),
                     "columns": columns, "design": design.to_json()}
-        text = json.dumps(manifest, indent=1).encode()
-        _atomic_write(self.manifest_path, lambda f: f.write(text))
+        self._write(self.manifest_path, json.dumps(manifest, indent=1).encode())
         self.columns = columns
         return design
 
@@ -156,9 +157,9 @@ class ResultStore:
         np.savez_compressed(buf, **arrays)
         data = buf.getvalue()
         error = row.get("status") == "error"
-        _atomic_write(self.sample_path(sample_id, error), lambda f: f.write(data))
+        self._write(self.sample_path(sample_id, error), data)
         if not error:
-            self.sample_path(sample_id, error=True).unlink(missing_ok=True)
+            self._remove(self.sample_path(sample_id, error=True))
 
     def load(self, sample_id):
         """(row, waveforms or None) of one sample; None when its file is unreadable."""
@@ -175,8 +176,13 @@ class ResultStore:
 
     def discard(self, sample_id):
         """Remove an unreadable result so that the sample runs again."""
-        self.sample_path(sample_id).unlink(missing_ok=True)
-        self.sample_path(sample_id, error=True).unlink(missing_ok=True)
+        self._remove(self.sample_path(sample_id))
+        self._remove(self.sample_path(sample_id, error=True))
+
+    def _remove(self, path: Path):
+        if self.record is not None:
+            self.record.forget(path.relative_to(self.out).as_posix())
+        path.unlink(missing_ok=True)
 
     # ------------------------------------------------------------------ tables
     def collect(self, design):
@@ -199,8 +205,7 @@ class ResultStore:
         w.writerow(columns)
         for row in rows:
             w.writerow([_format(row.get(c)) for c in columns])
-        data = text.getvalue().encode()
-        _atomic_write(self.out / name, lambda f: f.write(data))
+        self._write(self.out / name, text.getvalue().encode())
 
     def write_waveforms(self, rows, waves, probe_names, name="waveforms.npz"):
         """All last cycles in one compressed npz: row k belongs to row k of samples.csv.
@@ -226,8 +231,7 @@ class ResultStore:
         np.savez_compressed(buf, id=np.array([r["id"] for r in rows], dtype=np.int64),
                             status=np.array([r["status"] for r in rows], dtype=str),
                             probes=np.array(probe_names, dtype=str), n_times=n_times, t=t, **arrays)
-        data = buf.getvalue()
-        _atomic_write(self.out / name, lambda f: f.write(data))
+        self._write(self.out / name, buf.getvalue())
 
 
 def _format(v):

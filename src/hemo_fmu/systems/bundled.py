@@ -291,7 +291,9 @@ def write_ssp(system_name, out_path=None, fmu_dir=None, build=False, force_build
                "osp:FixedStepAlgorithm annotation and runs the same FMUs as Jacobi.\n"
                f"Every component binds one parameter set named {PARAMETER_SET!r} (for Ecos: init it\n"
                "with that name); connected inputs start at their sources' initial values.")
-    return write_ssd(system, out_path, comment=comment)
+    from ..outputs import write_output_file
+    # atomic, recorded (.NAME.ssd.hemo-fmu), and refused over a file hemo-fmu did not write
+    return write_output_file(out_path, "ssd", produce=lambda tmp: write_ssd(system, tmp, comment=comment))
 
 
 def write_ssp_archive(system_name, out_path=None, fmu_dir=None, build=False, cycles=None,
@@ -316,16 +318,20 @@ def write_ssp_archive(system_name, out_path=None, fmu_dir=None, build=False, cyc
                         comment=f"{bs.name}: {bs.description}. Written by hemo-fmu ssp {bs.name}.")
         ssv = Path(tmp) / f"{bs.name}.ssv"
         write_ssv(ssv, PARAMETER_SET, flat)
-        out_path.parent.mkdir(parents=True, exist_ok=True)
-        partial = out_path.with_name(out_path.name + ".partial")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-            zf.write(ssd, "SystemStructure.ssd")
-            zf.write(ssv, f"resources/{bs.name}.ssv")
-            for c in system.components:
-                values = {p.name: p.value for p in c.parameter_values()}
-                own = with_start_values(paths[_role(c.name)], values, Path(tmp) / f"{c.name}.fmu")
-                zf.write(own, c.source)
-        partial.replace(out_path)
+        for c in system.components:
+            values = {p.name: p.value for p in c.parameter_values()}
+            with_start_values(paths[_role(c.name)], values, Path(tmp) / f"{c.name}.fmu")
+
+        def archive(partial):
+            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+                zf.write(ssd, "SystemStructure.ssd")
+                zf.write(ssv, f"resources/{bs.name}.ssv")
+                for c in system.components:
+                    zf.write(Path(tmp) / f"{c.name}.fmu", c.source)
+
+        from ..outputs import write_output_file
+        # atomic and recorded, as the .ssd: a full disk leaves the old archive, never half of one
+        write_output_file(out_path, "ssp", produce=archive)
     return out_path
 
 
