@@ -163,6 +163,10 @@ def test_a_killed_run_leaves_the_previous_result_untouched(tmp_path):
     proc.kill()  # SIGKILL: no handler runs
     proc.communicate(timeout=60)
     assert {p.name: p.read_bytes() for p in previous.iterdir()} == before
+    # a SIGKILL leaves the run's lock (its pid now dead), and nothing else; the next run
+    # into res takes the stale lock over
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".res")) == [".res.lock"]
+    assert main(["run", str(CCA), "--out", str(previous), "--quiet", "--cycles", "2"]) == 0
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".res")) == []
 
 

@@ -14,9 +14,11 @@ from pathlib import Path
 
 import pytest
 
+from hemo_fmu import manifest as mf
 from hemo_fmu import outputs
 from hemo_fmu.cli import main
-from hemo_fmu.outputs import MARKER, OutputError, check_output_dir, clean_leftovers, new_partial, swap_in
+from hemo_fmu.outputs import (MARKER, OutputError, check_output_dir, clean_leftovers, new_partial,
+                               open_manifest, swap_in)
 
 REPO = Path(__file__).resolve().parents[1]
 CCA = REPO / "scenarios" / "cca.toml"
@@ -95,17 +97,19 @@ def test_a_previous_result_is_replaced_with_umask_permissions(tmp_path, monkeypa
 
 def test_a_result_of_another_kind_is_refused(tmp_path):
     out = tmp_path / "r"
-    outputs.make_dir(out, "cosim")
+    open_manifest(out, "cosim").finish()
     with pytest.raises(OutputError, match="holds a `hemo-fmu cosim` result, not a `hemo-fmu run` result"):
         check_output_dir(out, "run")
 
 
 def test_a_kill_between_the_two_renames_keeps_the_old_result(tmp_path, monkeypatch):
     out = tmp_path / "res"
-    outputs.make_dir(out, "run")
-    (out / "summary.json").write_text("old")
+    old = open_manifest(out, "run")
+    old.write("summary.json", b"old")
+    old.finish()
     new = new_partial(out, "run")
-    (new / "summary.json").write_text("new")
+    new.write("summary.json", b"new")
+    new.finish()
     real_replace = os.replace
     calls = []
 
@@ -130,8 +134,8 @@ def test_leftovers_without_our_marker_are_never_removed(tmp_path):
     out = tmp_path / "res"
     foreign = tmp_path / ".res.partial-mine"
     mine = _user_file(foreign)
-    ours = new_partial(out, "run")
-    clean_leftovers(out)
+    ours = new_partial(out, "run").folder
+    clean_leftovers(out, "run")
     assert mine.read_text() == USER_TEXT and not ours.exists()
 
 
@@ -139,7 +143,7 @@ def test_build_refuses_to_overwrite_a_file_it_did_not_write(tmp_path, capsys):
     target = tmp_path / "heart.fmu"
     target.write_text(USER_TEXT)
     assert main(["build", str(CCA), "-o", str(target)]) == 2
-    assert "was not written by hemo-fmu" in capsys.readouterr().err
+    assert "hemo-fmu has no record of writing it" in capsys.readouterr().err
     assert target.read_text() == USER_TEXT
     folder = tmp_path / "fmus"
     _user_file(folder)
@@ -153,7 +157,7 @@ def test_ssp_refuses_to_overwrite_a_file_it_did_not_write(tmp_path, capsys):
     target = tmp_path / "system.ssd"
     target.write_text(USER_TEXT)
     assert main(["ssp", "heart_aortic_bifurcation", "-o", str(target)]) == 2
-    assert "was not written by hemo-fmu" in capsys.readouterr().err
+    assert "hemo-fmu has no record of writing it" in capsys.readouterr().err
     assert target.read_text() == USER_TEXT
 
 
@@ -204,30 +208,32 @@ def test_collections_of_files_are_not_written_into_the_working_directory(tmp_pat
     assert sorted(os.listdir(tmp_path)) == ["notes.txt"]
 
 
-def test_results_of_earlier_versions_without_a_marker_are_recognised(tmp_path):
+def test_folders_that_look_like_results_are_not_taken_for_one(tmp_path):
+    """No guessing from file names (the old KNOWN_FILES rule): without a manifest that lists
+    exactly its content, a folder holding summary.json and friends is the user's."""
     run = tmp_path / "run"
     run.mkdir()
     for name in ("probes.csv", "summary.json", "probes.png"):
         (run / name).write_text("x")
-    assert check_output_dir(run, "run") == run
+    with pytest.raises(OutputError, match="holds files hemo-fmu did not write"):
+        check_output_dir(run, "run")
     study = tmp_path / "study"
     (study / "samples").mkdir(parents=True)
     for name in ("study.json", "samples.csv", "hist_mid.png"):
         (study / name).write_text("x")
-    assert check_output_dir(study, "study") == study
-    (run / "thesis.tex").write_text("mine")
-    with pytest.raises(OutputError, match="thesis.tex"):
-        check_output_dir(run, "run")
+    with pytest.raises(OutputError, match="holds files hemo-fmu did not write"):
+        check_output_dir(study, "study")
 
 
 def test_build_all_writes_every_fmu_into_fmus_of_any_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(["build", "--all"]) == 0
     assert sorted(os.listdir(tmp_path)) == ["fmus"]  # no staging folder left beside it
-    assert sorted(os.listdir(tmp_path / "fmus")) == sorted(
-        ["heart.fmu", "windkessel.fmu", "venous_return.fmu", "fmu_aortic_bifurcation.fmu",
-         "fmu_circle_of_willis.fmu"])
-    assert all(outputs.is_hemo_fmu_fmu(p) for p in (tmp_path / "fmus").iterdir())
+    fmus = ["heart.fmu", "windkessel.fmu", "venous_return.fmu", "fmu_aortic_bifurcation.fmu",
+            "fmu_circle_of_willis.fmu"]
+    # each FMU and its record (.NAME.hemo-fmu: size and sha256), nothing else
+    assert sorted(os.listdir(tmp_path / "fmus")) == sorted(fmus + [f".{n}.hemo-fmu" for n in fmus])
+    assert all(mf.file_is_ours(tmp_path / "fmus" / n) is None for n in fmus)
 
 
 @pytest.mark.slow
@@ -250,19 +256,21 @@ def test_the_wheel_carries_the_bundled_scenarios(tmp_path):
 
 
 def test_remove_ours_deletes_only_what_hemo_fmu_wrote(tmp_path):
-    """The one function every result deletion goes through refuses a folder of the user's."""
-    from hemo_fmu.outputs import remove_ours, write_marker
+    """The one function every result deletion goes through refuses a folder of the user's,
+    one with a copied manifest, and one with a file beside ours."""
+    from hemo_fmu.outputs import remove_ours
 
     user = tmp_path / "user"
     user.mkdir()
     (user / "notes.txt").write_text("keep")
     assert remove_ours(user, "run") is False and (user / "notes.txt").read_text() == "keep"
     ours = tmp_path / "ours"
-    ours.mkdir()
-    write_marker(ours, "run")
-    (ours / "probes.csv").write_text("t\n")
-    assert remove_ours(ours) is True and not ours.exists()
-    old = tmp_path / "old"  # a result from before the marker, recognised by its files
-    old.mkdir()
-    (old / "summary.json").write_text("{}")
-    assert remove_ours(old, "run") is True and not old.exists()
+    m = open_manifest(ours, "run")
+    m.write("probes.csv", b"t\n")
+    m.finish()
+    (user / MARKER).write_bytes((ours / MARKER).read_bytes())  # a copied manifest
+    assert remove_ours(user, "run") is False and (user / "notes.txt").read_text() == "keep"
+    (ours / "mine.txt").write_text("keep")
+    assert remove_ours(ours, "run") is False and (ours / "probes.csv").exists()
+    (ours / "mine.txt").unlink()
+    assert remove_ours(ours, "run") is True and not ours.exists()
