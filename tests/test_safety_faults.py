@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from hemo_fmu import Simulation, load_scenario
+from hemo_fmu import manifest as mf
 from hemo_fmu import simulation as simulation_module
 from hemo_fmu.cli import announce_compile, main
 from hemo_fmu.cosim.run import _Writer
@@ -43,13 +44,15 @@ def test_an_interrupted_build_keeps_the_fmu_that_was_there(tmp_path, monkeypatch
     with pytest.raises(KeyboardInterrupt):
         build_windkessel(target, R1=1e8)
     assert target.read_bytes() == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["windkessel.fmu"]
+    # the FMU and its record (still matching it), no staging file
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".windkessel.fmu.hemo-fmu", "windkessel.fmu"]
+    assert mf.file_is_ours(target) is None
 
 
 def test_cosim_writer_streams_every_row_and_keeps_its_memory_budget(tmp_path):
     n_real, rows = 3, 1000
     budget = 100 * 8 * (1 + n_real) + 100 * 4  # room for 100 rows
-    w = _Writer(tmp_path, ["t", "a", "b", "c", "k"], rows + 2, n_real, 1, flush_rows=64,
+    w = _Writer(mf.Manifest(tmp_path, "cosim"), ["t", "a", "b", "c", "k"], rows + 2, n_real, 1, flush_rows=64,
                 memory_budget=budget)
     for k in range(rows):
         w.row(k * 0.5, np.array([k, 2.0 * k, -k], float), np.array([k % 2], np.int32))
@@ -64,7 +67,7 @@ def test_cosim_writer_streams_every_row_and_keeps_its_memory_budget(tmp_path):
 
 
 def test_the_header_is_on_disk_before_the_first_row(tmp_path):
-    w = _Writer(tmp_path, ["t", "x"], 10, 1, 0)
+    w = _Writer(mf.Manifest(tmp_path, "cosim"), ["t", "x"], 10, 1, 0)
     assert (tmp_path / "results.csv").read_text() == "t,x\n"
     w.close()
 
