@@ -3,7 +3,6 @@
  * step), started by one Heun step (time_loop.c) so that AB2 begins from a true Phi^{n-1}. */
 #include "internal.h"
 
-double taper_source(const hemo_arrays *a, double area, int64_t i, double inv_rho);
 
 static inline void ab2_loop(double *restrict A, double *restrict Q,
                             double *restrict PhiA_prev, double *restrict PhiQ_prev,
@@ -15,6 +14,26 @@ static inline void ab2_loop(double *restrict A, double *restrict Q,
         double ai = A[i], qi = Q[i];
         double phia = -(FA[f + 1] - FA[f]) * inv_dz;
         double phiq = -(FQ[f + 1] - FQ[f]) * inv_dz - kr[i] * qi / ai;
+        A[i] = ai + dt * (c1 * phia + c2 * PhiA_prev[i]);
+        Q[i] = qi + dt * (c1 * phiq + c2 * PhiQ_prev[i]);
+        PhiA_prev[i] = phia;
+        PhiQ_prev[i] = phiq;
+    }
+}
+
+/* ab2_loop of a tapered vessel: the source has the taper's terms too */
+static void tapered_ab2_loop(double *restrict A, double *restrict Q,
+                             double *restrict PhiA_prev, double *restrict PhiQ_prev,
+                             const double *restrict FA, const double *restrict FQ,
+                             const double *restrict kr, taper_rows tr, double inv_dz,
+                             double inv_rho, double dt, double c1, double c2, int64_t st,
+                             int64_t n, int64_t f0) {
+    for (int64_t j = 0; j < n; j++) {
+        int64_t i = st + j, f = f0 + j;
+        double ai = A[i], qi = Q[i];
+        double phia = -(FA[f + 1] - FA[f]) * inv_dz;
+        double phiq = -(FQ[f + 1] - FQ[f]) * inv_dz - kr[i] * qi / ai
+            + taper_source(&tr, ai, i, inv_rho);
         A[i] = ai + dt * (c1 * phia + c2 * PhiA_prev[i]);
         Q[i] = qi + dt * (c1 * phiq + c2 * PhiQ_prev[i]);
         PhiA_prev[i] = phia;
@@ -34,16 +53,6 @@ void ab2_update(hemo_sim *s, int64_t v, double dt, double c1, double c2) {
         ab2_loop(A, Q, PhiA_prev, PhiQ_prev, s->FA, s->FQ, kr, inv_dz, dt, c1, c2, st, n, f0);
         return;
     }
-    double inv_rho = 1.0 / s->rho;
-    for (int64_t j = 0; j < n; j++) {  /* tapered: the source has the taper's terms too */
-        int64_t i = st + j, f = f0 + j;
-        double ai = A[i], qi = Q[i];
-        double phia = -(s->FA[f + 1] - s->FA[f]) * inv_dz;
-        double phiq = -(s->FQ[f + 1] - s->FQ[f]) * inv_dz - kr[i] * qi / ai
-            + taper_source(a, ai, i, inv_rho);
-        A[i] = ai + dt * (c1 * phia + c2 * PhiA_prev[i]);
-        Q[i] = qi + dt * (c1 * phiq + c2 * PhiQ_prev[i]);
-        PhiA_prev[i] = phia;
-        PhiQ_prev[i] = phiq;
-    }
+    tapered_ab2_loop(A, Q, PhiA_prev, PhiQ_prev, s->FA, s->FQ, kr, taper_rows_of(a), inv_dz,
+                     1.0 / s->rho, dt, c1, c2, st, n, f0);
 }

@@ -127,7 +127,7 @@ static inline void interior_face_loop(const double *restrict Q, const double *re
 }
 
 /* the faces' health from LAM, SUB (see health_add) */
-static inline double faces_health(const double *restrict LAM, const double *restrict SUB,
+double faces_health(const double *restrict LAM, const double *restrict SUB,
                                   int64_t f0, int64_t n) {
     health h = {0, INF_BITS, 0};
     for (int64_t f = f0 + 1; f < f0 + n; f++) health_add(&h, bits_of(LAM[f]), bits_of(SUB[f]));
@@ -147,16 +147,6 @@ static inline double interior_fluxes(hemo_sim *s, int64_t st, int64_t n, int64_t
 double hancock_interior_fluxes(hemo_sim *s, int64_t st, int64_t n, int64_t f0, double m) {
     if (m == 0.5) return interior_fluxes(s, st, n, f0, s->hA, s->hQ, 0.5);
     return interior_fluxes(s, st, n, f0, s->hA, s->hQ, m);
-}
-
-/* The momentum source of A0(z), beta(z) plus the rest-state balance (well-balancing). */
-double taper_source(const hemo_arrays *a, double area, int64_t i, double inv_rho) {
-    int64_t nc = a->n_cells;
-    const double *cp = a->cp;
-    double sa = sqrt(area);
-    return ROW(cp, C_BAL, nc)[i]
-        - (ROW(cp, C_DBETA, nc)[i] * (2.0 / 3.0 * area * sa - area * ROW(cp, C_SQRTA0, nc)[i])
-           - ROW(cp, C_BETA, nc)[i] * area * ROW(cp, C_DSQRTA0, nc)[i]) * inv_rho;
 }
 
 /* Limited slopes, then the face fluxes of vessel v (boundary faces: the physical flux of
@@ -285,6 +275,7 @@ void cell_rates(const hemo_sim *s, int64_t v, double *PhiA, double *PhiQ) {
     }
     if (ROW(a->cp, C_TAPER, nc)[st] != 0.0) {
         double inv_rho = 1.0 / s->rho;
-        for (int64_t i = st; i < st + n; i++) PhiQ[i] += taper_source(a, a->A[i], i, inv_rho);
+        taper_rows tr = taper_rows_of(a);
+        for (int64_t i = st; i < st + n; i++) PhiQ[i] += taper_source(&tr, a->A[i], i, inv_rho);
     }
 }

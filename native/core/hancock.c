@@ -7,7 +7,6 @@
  * the Rusanov fluxes of the predicted edge states, the source at t + dt/2. */
 #include "internal.h"
 
-double taper_source(const hemo_arrays *a, double area, int64_t i, double inv_rho);
 double hancock_interior_fluxes(hemo_sim *s, int64_t st, int64_t n, int64_t f0, double m);
 void hancock_slopes(hemo_sim *s, int64_t v);
 
@@ -33,6 +32,30 @@ static inline void uniform_predictor(hemo_sim *s, const double *kr, double k2, d
                  n, m);
 }
 
+/* the predictor of a tapered (elastic) vessel: the exact flux difference, which cancels
+ * the taper source at rest */
+static void tapered_predictor(const double *restrict A, const double *restrict Q,
+                              const double *restrict dev, const double *restrict slopeA,
+                              const double *restrict slopeQ, double *restrict hA,
+                              double *restrict hQ, const double *restrict beta_f,
+                              const double *restrict a0_f, const double *restrict kr,
+                              taper_rows tr, double rho, double inv_dz, double half_dt,
+                              int64_t st, int64_t n, int64_t f0) {
+    double inv_rho = 1.0 / rho;
+    for (int64_t j = 0; j < n; j++) {
+        int64_t i = st + j, f = f0 + j;
+        double aM = a0_f[f] + dev[i] - 0.5 * slopeA[i];
+        double aP = a0_f[f + 1] + dev[i] + 0.5 * slopeA[i];
+        double qM = Q[i] - 0.5 * slopeQ[i];
+        double qP = Q[i] + 0.5 * slopeQ[i];
+        double area = A[i];
+        double src = -kr[i] * Q[i] / area + taper_source(&tr, area, i, inv_rho);
+        hA[i] = -half_dt * slopeQ[i] * inv_dz;
+        hQ[i] = half_dt * ((momentum_flux(aM, qM, beta_f[f], rho, 0.5)
+                            - momentum_flux(aP, qP, beta_f[f + 1], rho, 0.5)) * inv_dz + src);
+    }
+}
+
 /* the elastic law's predictor */
 static void elastic_predictor(hemo_sim *s, int64_t st, int64_t n, int64_t f0, double dt) {
     const hemo_arrays *a = &s->a;
@@ -47,19 +70,8 @@ static void elastic_predictor(hemo_sim *s, int64_t st, int64_t n, int64_t f0, do
         uniform_predictor(s, kr, k2, half_dt * inv_dz, half_dt, st, n, 0.5);
         return;
     }
-    double inv_rho = 1.0 / rho;
-    for (int64_t j = 0; j < n; j++) {
-        int64_t i = st + j, f = f0 + j;
-        double aM = a0_f[f] + s->dev[i] - 0.5 * s->slopeA[i];
-        double aP = a0_f[f + 1] + s->dev[i] + 0.5 * s->slopeA[i];
-        double qM = a->Q[i] - 0.5 * s->slopeQ[i];
-        double qP = a->Q[i] + 0.5 * s->slopeQ[i];
-        double area = a->A[i];
-        double src = -kr[i] * a->Q[i] / area + taper_source(a, area, i, inv_rho);
-        s->hA[i] = -half_dt * s->slopeQ[i] * inv_dz;
-        s->hQ[i] = half_dt * ((momentum_flux(aM, qM, beta_f[f], rho, 0.5)
-                               - momentum_flux(aP, qP, beta_f[f + 1], rho, 0.5)) * inv_dz + src);
-    }
+    tapered_predictor(a->A, a->Q, s->dev, s->slopeA, s->slopeQ, s->hA, s->hQ, beta_f, a0_f, kr,
+                      taper_rows_of(a), rho, inv_dz, half_dt, st, n, f0);
 }
 
 /* U^{n+1} = U^n - dt/dz (F_{i+1/2} - F_{i-1/2}) + dt S(U^{n+1/2}) */
@@ -77,6 +89,23 @@ static inline void update_loop(double *restrict A, double *restrict Q, const dou
     }
 }
 
+/* update_loop of a tapered vessel: the source has the taper's terms too */
+static void tapered_update(double *restrict A, double *restrict Q, const double *restrict hA,
+                           const double *restrict hQ, const double *restrict FA,
+                           const double *restrict FQ, const double *restrict kr, taper_rows tr,
+                           double inv_rho, double dt_dz, double dt, int64_t st, int64_t n,
+                           int64_t f0) {
+    for (int64_t j = 0; j < n; j++) {
+        int64_t i = st + j, f = f0 + j;
+        double a_half = A[i] + hA[i];
+        double q_half = Q[i] + hQ[i];
+        double src = -kr[i] * q_half / a_half;
+        src += taper_source(&tr, a_half, i, inv_rho);
+        A[i] -= dt_dz * (FA[f + 1] - FA[f]);
+        Q[i] += -dt_dz * (FQ[f + 1] - FQ[f]) + dt * src;
+    }
+}
+
 static void hancock_update(hemo_sim *s, int64_t st, int64_t n, int64_t f0, double dt) {
     const hemo_arrays *a = &s->a;
     int64_t nc = a->n_cells;
@@ -86,17 +115,8 @@ static void hancock_update(hemo_sim *s, int64_t st, int64_t n, int64_t f0, doubl
         update_loop(a->A, a->Q, s->hA, s->hQ, s->FA, s->FQ, kr, dt_dz, dt, st, n, f0);
         return;
     }
-    double inv_rho = 1.0 / s->rho;
-    double *A = a->A, *Q = a->Q;
-    for (int64_t j = 0; j < n; j++) {  /* tapered: the source has the taper's terms too */
-        int64_t i = st + j, f = f0 + j;
-        double a_half = A[i] + s->hA[i];
-        double q_half = Q[i] + s->hQ[i];
-        double src = -kr[i] * q_half / a_half;
-        src += taper_source(a, a_half, i, inv_rho);
-        A[i] -= dt_dz * (s->FA[f + 1] - s->FA[f]);
-        Q[i] += -dt_dz * (s->FQ[f + 1] - s->FQ[f]) + dt * src;
-    }
+    tapered_update(a->A, a->Q, s->hA, s->hQ, s->FA, s->FQ, kr, taper_rows_of(a), 1.0 / s->rho,
+                   dt_dz, dt, st, n, f0);
 }
 
 /* One MUSCL-Hancock step of vessel v; lam_v[v] = its largest face speed (-1 if unhealthy).

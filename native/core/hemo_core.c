@@ -15,3 +15,4 @@
 #include "time_loop.c"
 #include "team.c"
 #include "api.c"
+#include "formulas.c"

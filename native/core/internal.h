@@ -47,6 +47,25 @@ struct hemo_sim {
 /* the row r of a parameter array with n entries per row */
 #define ROW(arr, r, n) ((arr) + (int64_t)(r) * (n))
 
+/* The taper source's rows of the cell parameters (fetched once per vessel). */
+typedef struct taper_rows {
+    const double *bal, *dbeta, *sqrta0, *beta, *dsqrta0;
+} taper_rows;
+
+static inline taper_rows taper_rows_of(const hemo_arrays *a) {
+    int64_t nc = a->n_cells;
+    taper_rows t = {ROW(a->cp, C_BAL, nc), ROW(a->cp, C_DBETA, nc), ROW(a->cp, C_SQRTA0, nc),
+                    ROW(a->cp, C_BETA, nc), ROW(a->cp, C_DSQRTA0, nc)};
+    return t;
+}
+
+/* The momentum source of A0(z), beta(z) plus the rest-state balance (well-balancing). */
+static inline double taper_source(const taper_rows *t, double area, int64_t i, double inv_rho) {
+    double sa = sqrt(area);
+    return t->bal[i] - (t->dbeta[i] * (2.0 / 3.0 * area * sa - area * t->sqrta0[i])
+                        - t->beta[i] * area * t->dsqrta0[i]) * inv_rho;
+}
+
 /* waveforms.c */
 double waveform_value(const hemo_arrays *a, int64_t w, double t);
 /* ports.c */

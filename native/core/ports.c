@@ -40,7 +40,7 @@ static inline double outward_flow_newton(double q_out, double w, double k, doubl
     return -1.0;
 }
 
-static double area_for_outward_flow(double q_out, double w, double k, double a_guess,
+double area_for_outward_flow(double q_out, double w, double k, double a_guess,
                                     double m) {
     if (m == 0.5) return outward_flow_newton(q_out, w, k, a_guess, 0.5);
     return outward_flow_newton(q_out, w, k, a_guess, m);
@@ -63,7 +63,7 @@ static inline double thevenin_newton(double p_src, double R, double w, double k,
     return -1.0;
 }
 
-static double area_for_thevenin(double p_src, double R, double w, double k, double G,
+double area_for_thevenin(double p_src, double R, double w, double k, double G,
                                 double A0m, double p0, double a_guess, double m) {
     if (m == 0.5) return thevenin_newton(p_src, R, w, k, G, A0m, p0, a_guess, 0.5);
     return thevenin_newton(p_src, R, w, k, G, A0m, p0, a_guess, m);

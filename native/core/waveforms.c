@@ -3,16 +3,17 @@
 
 /* Waveform w at time t: a periodic table (linear between its points), the review's
  * half-sine pulse Q_c sin(2 pi t / T_c) H(T_c/2 - t), or a constant; times the scale. */
-double waveform_value(const hemo_arrays *a, int64_t w, double t) {
-    int64_t kind = a->wf_kind[w];
-    const double *par = a->wf_par + w * N_WF_PAR;
+double waveform_at(const int64_t *wf_kind, const int64_t *wf_ptr, const double *wf_t,
+                   const double *wf_v, const double *wf_par, int64_t w, double t) {
+    int64_t kind = wf_kind[w];
+    const double *par = wf_par + w * N_WF_PAR;
     double period = par[WP_PERIOD];
     double scale = par[WP_SCALE];
     if (period > 0.0) t = t - period * floor(t / period);
     if (kind == WF_TABLE) {
-        const double *wt = a->wf_t, *wv = a->wf_v;
-        int64_t lo = a->wf_ptr[w];
-        int64_t hi = a->wf_ptr[w + 1] - 1;
+        const double *wt = wf_t, *wv = wf_v;
+        int64_t lo = wf_ptr[w];
+        int64_t hi = wf_ptr[w + 1] - 1;
         if (t <= wt[lo]) return scale * wv[lo];
         if (t >= wt[hi]) return scale * wv[hi];
         while (hi - lo > 1) {
@@ -30,4 +31,8 @@ double waveform_value(const hemo_arrays *a, int64_t w, double t) {
         return 0.0;
     }
     return scale * par[WP_AMPLITUDE];
+}
+
+double waveform_value(const hemo_arrays *a, int64_t w, double t) {
+    return waveform_at(a->wf_kind, a->wf_ptr, a->wf_t, a->wf_v, a->wf_par, w, t);
 }

@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import HemoError
 
-ABI = 1  # native/core/hemo_core.h: HEMO_CORE_ABI
+ABI = 2  # native/core/hemo_core.h: HEMO_CORE_ABI
 
 _SUFFIX = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
 _PREFIX = "" if sys.platform == "win32" else "lib"
@@ -87,6 +87,14 @@ def library():
                                  ctypes.c_int, _PD, _PD, _PD, _I64, _PI, _PD]
     lib.hemo_relaxed_capacitor_pressure.restype = _F64
     lib.hemo_relaxed_capacitor_pressure.argtypes = [_F64] * 6
+    for name, n_args in _FORMULAS.items():
+        fn = getattr(lib, f"hemo_{name}")
+        fn.restype = _F64
+        fn.argtypes = [_F64] * n_args
+    lib.hemo_waveform_value.restype = _F64
+    lib.hemo_waveform_value.argtypes = [_PI, _PI, _PD, _PD, _PD, _I64, _F64]
+    lib.hemo_faces_health.restype = _F64
+    lib.hemo_faces_health.argtypes = [_I64, _I64, _PD, _PD]
     _lib = lib
     return lib
 
@@ -152,3 +160,46 @@ class CoreSimulation:
 def relaxed_capacitor_pressure(p_c, q_in, h, R2, C, p_out) -> float:
     """The core's exact Windkessel capacitor update (hemo_relaxed_capacitor_pressure)."""
     return library().hemo_relaxed_capacitor_pressure(p_c, q_in, h, R2, C, p_out)
+
+
+# ---------------------------------------------------------------- the pointwise formulas
+# The core's own functions (native/core/formulas.c), so that Python callers and tests use
+# the one implementation the time loop runs.
+_FORMULAS = {
+    "pressure": 5, "area_from_pressure": 5, "wave_speed": 4, "area_from_invariants": 5,
+    "pressure_flux": 4, "outward_flow": 4, "area_for_outward_flow": 5,
+    "area_for_thevenin": 9,
+}
+
+
+def _formula(name):
+    def call(*args):
+        fn = getattr(library(), f"hemo_{name}")
+        return fn(*map(float, args))
+    call.__name__ = name
+    call.__doc__ = f"hemo_{name} of the core (native/core/hemo_core.h)."
+    return call
+
+
+pressure = _formula("pressure")
+area_from_pressure = _formula("area_from_pressure")
+wave_speed = _formula("wave_speed")
+area_from_invariants = _formula("area_from_invariants")
+pressure_flux = _formula("pressure_flux")
+outward_flow = _formula("outward_flow")
+area_for_outward_flow = _formula("area_for_outward_flow")
+area_for_thevenin = _formula("area_for_thevenin")
+
+
+def waveform_value(layout, w, t) -> float:
+    """Waveform w of a layout (network.build_layout) at time t, as the core reads it."""
+    arrays = [layout.wf_kind, layout.wf_ptr, layout.wf_t, layout.wf_v, layout.wf_par]
+    ptrs = [_pointer(a, _PI if a.dtype == np.int64 else _PD, "waveform") for a in arrays]
+    return library().hemo_waveform_value(*ptrs, int(w), float(t))
+
+
+def faces_health(f0, n, lam, sub) -> float:
+    """A vessel's face health (faces f0+1 .. f0+n-1 of lam, sub): its largest spectral radius,
+    or -1 when a face is NaN, collapsed or supersonic."""
+    return library().hemo_faces_health(int(f0), int(n), _pointer(lam, _PD, "lam"),
+                                       _pointer(sub, _PD, "sub"))
