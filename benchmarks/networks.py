@@ -8,7 +8,7 @@ network runs with each integrator on one thread, then with the default integrato
 two threads.  The 2-thread speed-up is printed twice: the ratio of those runs' median
 wall times per cycle, and the ratio of the best cycles of a one-thread and a two-thread
 run that take turns (paired_speedup: robust to the drift of a shared machine), beside
-what two threads give two independent vector loops just before and after
+what two threads give two independent single-vessel runs just before and after
 (two_core_ceiling: a shared virtual machine's two cores may be one physical core).
 
 For sherwin55 and circle_of_willis it prints the number of cells, time steps per cardiac
@@ -27,12 +27,10 @@ import sys
 import time
 from pathlib import Path
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "2")
 # numpy's OpenBLAS threads spin on the second core after each call (the periodic run's
-# checks between cycles) and slow the kernel's threads: one thread, as hemo-fmu run sets
+# checks between cycles) and slow the core's threads: one thread, as hemo-fmu run sets
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from hemo_fmu import Simulation, load_scenario  # noqa: E402
@@ -112,36 +110,32 @@ def paired_speedup(name, threads=2, rounds=5):
     return best[1] / best[threads], best
 
 
-@numba.njit(parallel=True, cache=True)
-def _independent_vector_loops(buffers, reps):
-    """Each thread streams over its own 32 kB buffer (in its core's L1 cache), ``reps``
-    times: vector arithmetic with nothing shared, the kind of work the kernel's vessel
-    passes do."""
-    for k in numba.prange(buffers.shape[0]):
-        a = buffers[k]
-        for _ in range(reps):
-            for i in range(a.shape[0]):
-                a[i] = a[i] * 0.999 + 0.001
-    return buffers[0, 0]
+def two_core_ceiling(rounds=3, span=0.05):
+    """What two threads can give here and now: two independent single-vessel simulations
+    advanced one after the other against side by side on two Python threads (the core
+    runs without the GIL), best of ``rounds`` each: the solver's own kind of work with
+    nothing shared.  On this project's virtual machine it is 1.9-2x when its two virtual
+    cores sit on two physical cores and 1.1-1.45x in the hours when they share one (their
+    vector units), which caps every threaded run alike."""
+    import threading
+    sims = [_started("single_vessel", DEFAULT_INTEGRATOR, 1, t=0.01) for _ in range(2)]
 
+    def advance(sim):
+        sim.advance(sim.t + span)
 
-def two_core_ceiling(rounds=3, reps=100_000):
-    """What two threads can give here and now: two independent vector loops on one thread
-    against two (best of ``rounds`` each).  On this project's virtual machine it is 1.9-2x
-    when its two virtual cores sit on two physical cores and 1.1-1.45x in the hours when
-    they share one (their vector units), which caps every threaded kernel alike."""
-    buffers = np.ones((2, 4096))
-    _independent_vector_loops(buffers, 1)
-    saved, best = numba.get_num_threads(), {}
-    try:
-        for _ in range(rounds):
-            for n in (1, 2):
-                numba.set_num_threads(n)
-                wall = time.perf_counter()
-                _independent_vector_loops(buffers, reps)
-                best[n] = min(best.get(n, float("inf")), time.perf_counter() - wall)
-    finally:
-        numba.set_num_threads(saved)
+    best = {}
+    for _ in range(rounds):
+        wall = time.perf_counter()
+        for sim in sims:
+            advance(sim)
+        best[1] = min(best.get(1, float("inf")), time.perf_counter() - wall)
+        workers = [threading.Thread(target=advance, args=(sim,)) for sim in sims]
+        wall = time.perf_counter()
+        for w in workers:
+            w.start()
+        for w in workers:
+            w.join()
+        best[2] = min(best.get(2, float("inf")), time.perf_counter() - wall)
     return best[1] / best[2]
 
 
@@ -170,8 +164,7 @@ def _report(m):
 
 def main(argv):
     names = argv[1:] or [*NETWORKS, "aortic_bifurcation"]
-    print(f"cores: {os.cpu_count()}, NUMBA_NUM_THREADS={os.environ['NUMBA_NUM_THREADS']}, "
-          f"cells of 1 mm (cell_size = 1e-3)")
+    print(f"cores: {os.cpu_count()}, cells of 1 mm (cell_size = 1e-3)")
     for name in names:
         if name == "aortic_bifurcation":
             m = measure(name)
@@ -192,7 +185,7 @@ def main(argv):
               f"{one[DEFAULT_INTEGRATOR]['wall_per_cycle'] / two['wall_per_cycle']:.2f}x "
               f"(median cycles of the runs above), {paired:.2f}x (alternating one-cycle runs, "
               f"best of 5 each: {1e6 * best[1]:.1f} against {1e6 * best[2]:.1f} us per step); "
-              f"the machine's ceiling just before and after, two independent vector loops: "
+              f"the machine's ceiling just before and after, two independent single-vessel runs: "
               f"{ceiling_before:.2f}x, {ceiling_after:.2f}x; {DEFAULT_INTEGRATOR} vs ab2 on one "
               f"thread {ab2_ratio:.2f}x",
               flush=True)

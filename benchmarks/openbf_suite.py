@@ -66,9 +66,8 @@ def main():
     parser.add_argument("--integrator", default=None, help="default: the solver's default")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    os.environ.setdefault("NUMBA_NUM_THREADS", str(max(1, args.threads)))
     # numpy's OpenBLAS threads spin on the second core after each call (the periodic run's
-    # checks between cycles) and slow the kernel's threads: one thread, as hemo-fmu run sets
+    # checks between cycles) and slow the core's threads: one thread, as hemo-fmu run sets
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     print(f"openBF benchmark models, {args.threads} thread(s), best of {args.repeats} whole runs")
     unknown = sorted(set(args.models) - set(MODELS))

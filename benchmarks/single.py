@@ -2,11 +2,10 @@
 
 Prints, per case and time integrator: cells, time steps per cardiac cycle, wall time per
 cycle and cell-stage updates per second (cells x steps / wall: both integrators evaluate
-the fluxes once per step).  Compilation is excluded (a warm-up
-advance runs first).  The single vessel is a transient run with no cardiac cycle:
+the fluxes once per step).  A warm-up advance runs first.  The single vessel is a transient run with no cardiac cycle:
 its "cycle" is one second of simulated time.
 
-    NUMBA_NUM_THREADS=1 python benchmarks/single.py
+    python benchmarks/single.py
 """
 from __future__ import annotations
 
@@ -14,9 +13,8 @@ import os
 import time
 from pathlib import Path
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 # numpy's OpenBLAS threads spin on the second core after each call (the periodic run's
-# checks between cycles) and slow the kernel's threads: one thread, as hemo-fmu run sets
+# checks between cycles) and slow the core's threads: one thread, as hemo-fmu run sets
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from hemo_fmu import Simulation, load_scenario  # noqa: E402

@@ -1,12 +1,12 @@
-"""Start-up time of `hemo-fmu run scenarios/cca.toml --out DIR` (no --plot), numba cache warm.
+"""Start-up time of `hemo-fmu run scenarios/cca.toml --out DIR` (no --plot).
 
-Prints, each the best of N fresh processes (the numba cache is warmed by one run first):
+Prints, each the best of N fresh processes (after one warm-up run, which writes Python's
+bytecode caches):
 * the whole command, from process start to exit (wall, and the CPU time of that process),
   beside the 1.0 s target;
 * its parts, each in a process of its own: the interpreter alone, the imports of the
-  `run` command, and those imports plus numba's first dispatch (numba loading the cached
-  solver: it initialises its compiler's tables, which imports scipy.linalg when scipy is
-  installed);
+  `run` command, and those imports plus the first call of the solver core (loading its
+  library, a steady start and a few steps);
 * `hemo-fmu --help` (a command that never runs the solver).
 
     python benchmarks/startup.py [N]         # N = 5
@@ -66,12 +66,12 @@ def main(n=5):
     with tempfile.TemporaryDirectory() as tmp:
         run = [py, "-m", "hemo_fmu", "run", str(CCA), "--out", str(Path(tmp) / "cca"), "--quiet"]
         t0 = time.perf_counter()
-        subprocess.run(run, cwd=tmp, check=True, stdout=subprocess.DEVNULL)  # warms the numba cache
+        subprocess.run(run, cwd=tmp, check=True, stdout=subprocess.DEVNULL)  # bytecode caches
         warm = time.perf_counter() - t0
-        print(f"warm-up run: {warm:.2f} s{' (the kernel was compiled)' if warm > 10 else ''}")
+        print(f"warm-up run: {warm:.2f} s")
         parts = [("interpreter alone (python -c pass)", [py, "-c", "pass"]),
                  ("imports of the run command", [py, "-c", as_command(IMPORTS)]),
-                 ("imports + numba's first dispatch", [py, "-c", as_command(FIRST_DISPATCH)]),
+                 ("imports + the core's first call", [py, "-c", as_command(FIRST_DISPATCH)]),
                  ("hemo-fmu --help", [py, "-m", "hemo_fmu", "--help"])]
         print(f"best of {n} processes, wall (CPU user+sys of that process):")
         for label, argv in parts:

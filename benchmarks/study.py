@@ -8,7 +8,7 @@ the peripheral resistance (R2 of every Windkessel), +-20 %, full resolution,
 run to the scenario's periodic-state tolerance.
 
 For each worker count a LocalCluster is started and warmed up (every worker
-loads the compiled kernel from numba's cache) before the clock starts, so the
+loads the solver core) before the clock starts, so the
 figures are the study's throughput, not the cluster's start-up (printed
 apart).  Prints samples per minute, the speed-up over one worker, how busy
 the workers were (sum of sample wall times / (workers x elapsed)) and the
@@ -65,7 +65,7 @@ distribution = {{ kind = "uniform", low = 0.8, high = 1.2 }}
 
 
 def _warm(runner):
-    """Load the compiled kernel in a worker (numba cache) with a tiny run, so that the
+    """Load the solver in a worker with a tiny run, so that the
     figures below measure the samples, not each worker's first load of the solver."""
     import copy
 
@@ -132,7 +132,7 @@ def main(argv=None):
     strip = lambda t: [{k: v for k, v in row.items() if k not in ("wall_time_s", "cpu_time_s")} for row in t]
     same = all(strip(r["table"]) == strip(results[0]["table"]) for r in results)
     print(f"  identical results for every worker count: {same}")
-    if not same:  # say how far apart (e.g. the kernel source changed between the runs)
+    if not same:  # say how far apart (e.g. the core's source changed between the runs)
         worst = 0.0
         for r in results[1:]:
             for a, b in zip(r["table"], results[0]["table"]):

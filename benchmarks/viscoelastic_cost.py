@@ -4,7 +4,7 @@ Runs the single vessel (2500 cells) elastic and viscoelastic (single_vessel_visc
 for the same simulated time with each integrator and reports the CPU time per
 cell-update of both and of their difference (the viscous term: Hancock two
 Crank-Nicolson half steps, AB2 one CNAB explicit/implicit pair).  Each run is done
-once after a warm-up that compiles the kernel; CPU time (time.process_time), not wall.
+once after a warm-up; CPU time (time.process_time), not wall.
 
     python benchmarks/viscoelastic_cost.py [--sim-time 0.5]
 """
@@ -16,7 +16,6 @@ from pathlib import Path
 
 import os
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 from hemo_fmu import Simulation, load_scenario  # noqa: E402
 

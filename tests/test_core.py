@@ -1,6 +1,7 @@
 """The C core (native/core) reproduces the numba kernel: every bundled scenario and openBF
 model, both integrators, viscoelastic walls, the stenosis, every tube law, one and two
-threads, against the numba outputs recorded before the switch (tests/core_cases.py).
+threads, against the numba outputs recorded before the switch (tests/support/core_cases.py;
+the numba kernel is gone since, its outputs stay as the drift guard).
 
 The issue's bound is 1e-12 relative; the core is written in the kernel's order of
 operations (and compiled without contraction or fast-math), so it is in fact
@@ -23,11 +24,6 @@ STATE = ("A", "Q", "UbA", "UbQ", "vol", "pstate", "clock")
 def reference():
     with np.load(REFERENCE) as data:
         return {k: data[k] for k in data.files}
-
-
-@pytest.fixture(autouse=True)
-def c_core(monkeypatch):
-    monkeypatch.setenv("HEMO_FMU_CORE", "c")
 
 
 def _relative_difference(a, b):

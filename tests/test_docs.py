@@ -29,7 +29,8 @@ def _resolve(dotted):
 
 def test_every_function_the_method_map_names_exists():
     names = _names()
-    assert len(names) > 40  # the map is the whole method, not a few lines
+    c_names = set(re.findall(r"c:`([A-Za-z_][A-Za-z0-9_]*)`", DOC.read_text()))
+    assert len(names) + len(c_names) > 60  # the map is the whole method, not a few lines
     missing = []
     for name in names:
         try:

@@ -95,7 +95,7 @@ def test_schema_valid_described_and_with_a_default_experiment(fmus, which):
     ex = md.defaultExperiment
     assert ex is not None and float(ex.stopTime) > float(ex.startTime) and float(ex.stepSize) > 0
     # the model description says what the host needs
-    assert "pip install numpy scipy numba" in md.description
+    assert "pip install numpy scipy" in md.description
 
 
 def test_parameters_are_listed_with_units(fmus):

@@ -4,10 +4,10 @@ third-party packages, and says in one line what a host lacks.
 * two FMUs built from different code (here: the same FMU with its code copy relabelled as
   version 9.9.9) run side by side in this process, which has the installed hemo_fmu imported:
   each runs its own copy;
-* a fresh virtual environment without hemo_fmu (numpy, scipy, pythonfmu, fmpy: no numba yet)
-  fails fmi2Instantiate with the line naming numba and the pip command, and
-  ``hemo-fmu doctor --python`` prints the same line; with numba and libcosimpy installed, every
-  bundled FMU runs there through fmpy and through libcosim, with the outputs of the same run in
+* a fresh virtual environment without hemo_fmu and without numba (numpy, pythonfmu, fmpy: no
+  scipy yet) fails fmi2Instantiate with the line naming scipy and the pip command, and
+  ``hemo-fmu doctor --python`` prints the same line; with scipy and libcosimpy installed, every
+  bundled FMU (the solver core's portable library inside) runs there through fmpy and through libcosim, with the outputs of the same run in
   this process (slow: the environment takes about a minute to install from pip's cache).
 """
 from __future__ import annotations
@@ -82,8 +82,8 @@ def test_fmus_of_two_code_versions_each_run_their_own_copy(fmus, tmp_path):
 
 
 # --------------------------------------------------------------------------- a host without hemo_fmu
-_BARE = ["numpy", "scipy", "pythonfmu", "fmpy"]
-_REST = ["numba", "libcosimpy"]
+_BARE = ["numpy", "pythonfmu", "fmpy"]
+_REST = ["scipy", "libcosimpy"]
 
 _PROBE = textwrap.dedent("""
     import json, sys
@@ -143,7 +143,8 @@ def bundled(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def host_venv(tmp_path_factory, bundled):
-    """A venv without hemo_fmu: (its python, the probe of the heart FMU before numba was installed)."""
+    """A venv without hemo_fmu (and never numba): (its python, the probe of the heart FMU
+    before scipy was installed)."""
     venv = tmp_path_factory.mktemp("host") / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     python = venv / "bin" / "python"
@@ -166,8 +167,8 @@ def test_missing_package_is_one_line_naming_it_and_the_pip_command(host_venv):
     result = json.loads(lines[-1])
     assert result["status"] != "ok"
     venv = str(python.parent.parent)
-    expected = (f"HemoHeart: the host's Python ({venv}) lacks numba, which this FMU needs. "
-                "Fix: pip install numba (with the pip of that Python)")
+    expected = (f"HemoHeart: the host's Python ({venv}) lacks scipy, which this FMU needs. "
+                "Fix: pip install scipy (with the pip of that Python)")
     assert any(expected in m for m in result["log"]), result["log"]
     assert doctor.returncode == 1 and doctor.stderr.strip() == expected
 

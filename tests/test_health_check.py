@@ -1,4 +1,5 @@
-"""The kernel's per-vessel health check (kernel._face_health) on the faces' bit patterns.
+"""The core's per-vessel health check (faces_health, native/core/fluxes.c) on the faces' bit
+patterns.
 
 It must say exactly what the plain floating-point rule says: -1 when any interior face has a
 spectral radius or a subsonic margin that is not > 0 (NaN of either sign, zero of either
@@ -12,14 +13,14 @@ import math
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from hemo_fmu.kernel import _face_health
+from hemo_fmu.core import faces_health as _face_health
 
 BAD = [math.nan, -math.nan, 0.0, -0.0, -1.0, -math.inf, -5e-324]
 POSITIVE = st.floats(min_value=5e-324, max_value=1e308, allow_nan=False)
 
 
 def _rule(f0, n, lam, sub):
-    """The health check in floating point (the kernel's rule before the bit version)."""
+    """The health check in floating point (the rule before the bit version)."""
     lam_max = 0.0
     for f in range(f0 + 1, f0 + n):
         if not (lam[f] > 0.0) or not (sub[f] > 0.0):
@@ -28,7 +29,7 @@ def _rule(f0, n, lam, sub):
     return lam_max
 
 
-@settings(deadline=None, max_examples=300)  # compiled on the first call
+@settings(deadline=None, max_examples=300)  # a test of numbers, not of time
 @given(values=st.lists(st.tuples(POSITIVE, POSITIVE), min_size=2, max_size=40),
        where=st.integers(0, 39), bad=st.sampled_from(BAD + [math.inf, None]),
        in_sub=st.booleans(), f0=st.integers(0, 3))

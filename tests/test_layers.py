@@ -20,8 +20,8 @@ import_graph = importlib.util.module_from_spec(_spec)
 sys.modules["import_graph"] = import_graph
 _spec.loader.exec_module(import_graph)
 
-# physics -> ports/junctions/stenosis -> kernel (its threads: team) -> network -> simulation, with the plain model
-CORE = {"physics", "ports", "junctions", "stenosis", "kernel", "core", "team", "network", "partition", "simulation", "steady",
+# physics, ports, stenosis -> core (the C solver through ctypes) -> network -> simulation, with the plain model
+CORE = {"physics", "ports", "stenosis", "core", "network", "partition", "simulation", "steady",
         "model", "profiles", "units", "rows", "integrators", "errors"}
 CLI = "hemo_fmu.cli"
 
@@ -64,7 +64,7 @@ def test_the_solver_core_imports_nothing_above_it():
 
 def test_cosim_knows_ssp_and_fmus_only():
     graph = _graph()
-    above = ("hemo_fmu.simulation", "hemo_fmu.kernel", "hemo_fmu.network", "hemo_fmu.scenario",
+    above = ("hemo_fmu.simulation", "hemo_fmu.core", "hemo_fmu.network", "hemo_fmu.scenario",
              "hemo_fmu.openbf", "hemo_fmu.load", "hemo_fmu.fmu", "hemo_fmu.systems", "hemo_fmu.study",
              "hemo_fmu.lumped")
     offenders = sorted(f"{_short(m)} -> {_short(t)}" for m, targets in graph.items()

@@ -243,8 +243,9 @@ def test_junction_newton_failure_names_node_vessels_time_and_residual(threads, m
     model = _loop_model()
     model.run.threads = threads
     sim = Simulation(model)
-    assert sim.time_loop.__name__.endswith("_threads") == (threads > 1)
+    assert sim.threads_used == threads
     sim.advance(0.05)
+    assert sim._core.threads == threads
     # a corrupted boundary state (as a runaway state would leave it) at one end of "merge":
     # its outgoing invariant turns NaN and the node's Newton cannot converge
     sim.UbQ[sim.layout.end_index("c", DISTAL)] = np.nan

@@ -1,10 +1,19 @@
-"""Unit facts of physics.py and the port laws: exact inverses and residuals of the solved laws."""
+"""Unit facts of the tube law and the port laws (the solver core's own functions, through
+hemo_fmu.core) and of physics.py: exact inverses and residuals of the solved laws."""
 import math
 
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from hemo_fmu import physics, ports
+from hemo_fmu import core, physics
+
+ELASTIC = 0.5
+
+
+def _invariants(A, Q, beta, rho):
+    """(W1, W2) = u +- 4c of the elastic law (c from the core)."""
+    c = core.wave_speed(A, beta, rho, ELASTIC)
+    return Q / A + 4.0 * c, Q / A - 4.0 * c
 
 RHO = 1060.0
 areas = st.floats(1e-7, 1e-3)
@@ -15,20 +24,21 @@ speeds = st.floats(-0.5, 0.5)  # fraction of c: subsonic states
 @settings(deadline=None)
 @given(areas, betas, speeds)
 def test_invariants_inverse_is_exact(A, beta, frac):
-    c = physics.wave_speed(A, beta, RHO)
+    c = core.wave_speed(A, beta, RHO, ELASTIC)
     Q = frac * c * A
-    W1, W2 = physics.invariants(A, Q, beta, RHO)
-    A2, Q2 = physics.state_from_invariants(W1, W2, beta, RHO)
+    W1, W2 = _invariants(A, Q, beta, RHO)
+    A2 = core.area_from_invariants(W1, W2, beta, RHO, ELASTIC)
+    Q2 = A2 * 0.5 * (W1 + W2)
     assert math.isclose(A2, A, rel_tol=1e-12)
     assert math.isclose(Q2, Q, rel_tol=1e-9, abs_tol=1e-12 * c * A)
 
 
-@settings(deadline=None)  # the first call compiles the kernel: a wall-clock deadline is flaky
+@settings(deadline=None)  # a test of numbers, not of time
 @given(areas, betas)
 def test_compiled_inverse_matches_errata_formula(A, beta):
     # A = (W1 - W2)^4 / 1024 (rho/beta)^2 (the review's printed /4 form is off by 4)
-    W1, W2 = physics.invariants(A, 0.0, beta, RHO)
-    assert math.isclose(physics.area_from_invariants(W1, W2, beta, RHO), A, rel_tol=1e-12)
+    W1, W2 = _invariants(A, 0.0, beta, RHO)
+    assert math.isclose(core.area_from_invariants(W1, W2, beta, RHO, ELASTIC), A, rel_tol=1e-12)
     assert not math.isclose(((W1 - W2) / 4) ** 4 * (RHO / beta) ** 2, A, rel_tol=0.5)
 
 
@@ -52,7 +62,7 @@ def test_thevenin_solution_satisfies_law_and_invariant(A0, beta, frac, R, dp_rel
     w = 4 * c0 + frac * c0  # outgoing invariant slightly off rest
     p0 = 0.0
     p_src = dp
-    a = ports.area_for_thevenin(p_src, R, w, k, beta, math.sqrt(A0), p0, A0)
+    a = core.area_for_thevenin(p_src, R, w, k, beta, math.sqrt(A0), p0, A0, ELASTIC)
     assert a > 0
     q_out = a * (w - 4 * k * a ** 0.25)
     P = p0 + beta * (math.sqrt(a) - math.sqrt(A0))
@@ -67,7 +77,7 @@ def test_flow_port_solution_carries_the_flow(A0, beta, frac):
     c0 = k * A0 ** 0.25
     w = 4 * c0
     q_target = frac * c0 * A0
-    a = ports.area_for_outward_flow(q_target, w, k, A0)
+    a = core.area_for_outward_flow(q_target, w, k, A0, ELASTIC)
     assert a > 0
     assert math.isclose(a * (w - 4 * k * a ** 0.25), q_target, rel_tol=1e-9, abs_tol=1e-15)
     # subsonic branch: |u| < c
@@ -81,4 +91,4 @@ def test_flow_port_refuses_a_flow_beyond_choking():
     # q = A (w - 4 k A^1/4) has its maximum at A^1/4 = w / (5k); ask for more
     a_max = (w / (5 * k)) ** 4
     q_max = a_max * (w - 4 * k * a_max ** 0.25)
-    assert ports.area_for_outward_flow(1.01 * q_max, w, k, A0) < 0
+    assert core.area_for_outward_flow(1.01 * q_max, w, k, A0, ELASTIC) < 0

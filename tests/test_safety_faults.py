@@ -20,7 +20,7 @@ import pytest
 from hemo_fmu import Simulation, load_scenario
 from hemo_fmu import manifest as mf
 from hemo_fmu import simulation as simulation_module
-from hemo_fmu.cli import announce_compile, main
+from hemo_fmu.cli import main
 from hemo_fmu.cosim.run import _Writer
 from hemo_fmu.plots import choose_probes, line_styles, run_title
 
@@ -101,26 +101,15 @@ def test_a_failed_run_exits_1_and_bad_input_exits_2(tmp_path):
     assert main(["run", str(failing), "--out", str(tmp_path / "o"), "--cycles", "0"]) == 2
 
 
-def test_the_first_run_says_it_compiles(tmp_path, monkeypatch, capsys):
-    """The numba kernel (HEMO_FMU_CORE=numba) compiles on its first run and says so; the
-    C core, compiled at install, never does."""
-    monkeypatch.setenv("HEMO_FMU_CORE", "numba")
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty_cache"))
-    announce_compile()
-    assert "compiling the solver (first run only" in capsys.readouterr().err
-    cached = tmp_path / "cache" / "some_dir"
-    cached.mkdir(parents=True)
-    (cached / "kernel.advance_hancock-1130.py311.nbi").write_bytes(b"")
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
-    announce_compile()
-    assert capsys.readouterr().err == ""
-    # each integrator's time loop is compiled on its own first run, and says so
-    announce_compile(loop="advance_ab2")
-    assert "compiling the solver (first run only" in capsys.readouterr().err
-    monkeypatch.setenv("HEMO_FMU_CORE", "c")
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty_cache"))
-    announce_compile(loop="advance_ab2")
-    assert capsys.readouterr().err == ""
+def test_a_run_compiles_nothing(tmp_path):
+    """The solver core is compiled when hemo-fmu is installed: a run's first lines are its
+    estimate, with no compile step (the numba kernel compiled for half a minute here)."""
+    proc = subprocess.run([sys.executable, "-m", "hemo_fmu", "run", "cca", "--out",
+                           str(tmp_path / "r"), "--cycles", "1"], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "compil" not in proc.stderr and "cca: 126 cells" in proc.stderr
+    assert "1 cycle: no cycle-to-cycle difference yet" in proc.stdout, proc.stdout
 
 
 def test_plots_draw_a_readable_subset_with_distinct_styles():

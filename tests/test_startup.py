@@ -43,7 +43,8 @@ def test_run_imports_nothing_for_plots_studies_fmus_or_openbf(tmp_path):
                                    "--quiet", cwd=tmp_path)
     assert code == 0, out
     assert (tmp_path / "r" / "probes.csv").is_file()
-    assert "hemo_fmu.simulation" in modules and "numba" in modules  # it did run the solver
+    assert "hemo_fmu.simulation" in modules and "hemo_fmu.core" in modules  # it ran the solver
+    assert _loaded(modules, "numba") == []  # the solver is the C core: numba is not needed
     assert {name: _loaded(modules, name) for name in NOT_FOR_RUN if _loaded(modules, name)} == {}
 
 
@@ -63,15 +64,15 @@ def _run_script(script, cwd):
                           text=True, timeout=300)
 
 
-def test_a_command_that_runs_no_solver_imports_neither_numba_nor_numpy(tmp_path):
+def test_a_command_that_runs_no_solver_imports_no_numpy(tmp_path):
     code, out, modules = _imported("scenarios", cwd=tmp_path)
     assert code == 0 and "cca" in out
-    assert _loaded(modules, "numba") == [] and _loaded(modules, "numpy") == []
+    assert _loaded(modules, "numpy") == []
 
 
 def test_the_package_loads_its_api_on_first_use(tmp_path):
     script = ("import json, sys, hemo_fmu\n"
-              "before = sorted(m for m in ('numba', 'numpy', 'hemo_fmu.simulation') if m in sys.modules)\n"
+              "before = sorted(m for m in ('numpy', 'hemo_fmu.simulation') if m in sys.modules)\n"
               "from hemo_fmu import Simulation, load_model\n"
               "import hemo_fmu.simulation, hemo_fmu.load\n"
               "print(json.dumps([before, Simulation is hemo_fmu.simulation.Simulation,\n"

@@ -21,7 +21,7 @@ from hemo_fmu import ScenarioError, Simulation, SimulationError, load_scenario
 from hemo_fmu.fmu.tree_unit import TreeUnit
 from hemo_fmu.model import DISTAL, Waveform
 from hemo_fmu.physics import MMHG
-from hemo_fmu.ports import waveform_value
+from hemo_fmu.core import waveform_value
 from hemo_fmu.network import build_layout
 from hemo_fmu.scenario import model_from_dict
 from hemo_fmu.steady import NoSteadyState, port_mean, steady_state, waveform_mean
@@ -168,8 +168,7 @@ def _dense_mean(wf, T, n=400_000):
     model.ports[0].waveform = wf
     lay = build_layout(model)
     times = (np.arange(n) + 0.5) * T / n
-    return float(np.mean([waveform_value(0, t, lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
-                          for t in times]))
+    return float(np.mean([waveform_value(lay, 0, t) for t in times]))
 
 
 @pytest.mark.parametrize("which", ["table", "half_sine"])
@@ -323,3 +322,19 @@ def test_the_steady_solve_keeps_openblas_to_one_thread(monkeypatch):
         after = {i["num_threads"] for i in threadpoolctl.threadpool_info() if i["user_api"] == "blas"}
     assert during and all(threads == {1} for threads in during), during
     assert after == {2}  # and gives the user's setting back
+
+
+def test_a_loop_without_friction_starts_from_rest_with_a_note():
+    """The circle of Willis with mu = 1e-9 has loop flows its mean inflow does not fix:
+    the steady iteration does not settle.  The default start falls back to rest and says
+    so; asking for the mean state explicitly keeps the error."""
+    from hemo_fmu.rows import C_A0
+    from hemo_fmu.steady import SteadyStateNotConverged
+    model = load_scenario(SCENARIOS / "circle_of_willis.toml")
+    model.blood.mu = 1e-9  # the friction coefficient follows mu when the layout is built
+    sim = Simulation(model)
+    assert sim.initial == "rest" and "did not converge" in sim.initial_note
+    assert np.array_equal(sim.A, sim.layout.cp[C_A0])  # at rest
+    model.run.initial = "mean"
+    with pytest.raises(SteadyStateNotConverged):
+        Simulation(model)

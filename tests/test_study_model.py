@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hemo_fmu import kernel as K
+from hemo_fmu import rows as K
 from hemo_fmu.network import build_layout
 from hemo_fmu.physics import MMHG
 from hemo_fmu.scenario import model_from_dict

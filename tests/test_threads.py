@@ -3,49 +3,39 @@
 Each vessel's cells and faces are touched by exactly one thread, and each port and
 junction node (a boundary task) is solved by exactly one thread, once per stage, so the
 floating-point operations do not depend on the thread count: the states must be equal
-bit for bit, not within a tolerance.  That holds also when numba has fewer threads than
-the team has members (they then run one after another: team.py), and a failure found
-on a helper's thread is reported as the serial run reports it.
+bit for bit, not within a tolerance, for any number of members of the core's thread
+team (native/core/team.c), and a failure found on a helper's thread is reported as the
+serial run reports it.
 """
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
-import numba
 import numpy as np
 import pytest
 
 from hemo_fmu import Simulation, SimulationError, load_scenario
-from hemo_fmu import partition, simulation
+from hemo_fmu import partition
 from hemo_fmu.partition import task_groups, vessel_groups
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
-def _state_after(name, threads, integrator, t_end, numba_threads=None):
-    """The simulation and its samples after t_end; with ``numba_threads``, numba runs that
-    many threads whatever the groups (Simulation asks for one per group)."""
+def _state_after(name, threads, integrator, t_end):
+    """The simulation and its samples after t_end."""
     model = load_scenario(SCENARIOS / f"{name}.toml")
     model.run.threads = threads
     model.run.integrator = integrator
     model.run.cfl = 0.9 if integrator == "hancock" else 0.25
     sim = Simulation(model)
-    saved = simulation._set_threads
-    if numba_threads is not None:
-        simulation._set_threads = lambda n: numba.set_num_threads(numba_threads)
-    try:
-        samples = sim.advance(t_end, 0.0, t_end / 50, 51)
-    finally:
-        simulation._set_threads = saved
+    samples = sim.advance(t_end, 0.0, t_end / 50, 51)
     return sim, samples
 
 
 def _compare_thread_counts(integrator):
-    """Raise AssertionError unless 2 and 3 threads reproduce 1 thread bit for bit (every
-    network split as asked, also the one too small for threads to pay)."""
+    """Raise AssertionError unless 2, 3 and 4 threads (more than this machine's cores)
+    reproduce 1 thread bit for bit (every network split as asked, also the one too small
+    for threads to pay)."""
     saved, partition.THREAD_OVERHEAD_CELLS = partition.THREAD_OVERHEAD_CELLS, 0
     try:
         _compare_split_runs(integrator)
@@ -54,30 +44,20 @@ def _compare_thread_counts(integrator):
 
 
 def _compare_split_runs(integrator):
-    # (groups, numba threads): one thread each; two members on one thread, three on two
     for name, t_end in (("aortic_bifurcation", 0.05), ("circle_of_willis", 0.01)):
         ref, ref_samples = _state_after(name, 1, integrator, t_end)
-        for threads, numba_threads in ((2, None), (3, None), (2, 1), (3, 2)):
-            sim, samples = _state_after(name, threads, integrator, t_end, numba_threads)
-            assert sim._groups.shape[0] - 1 == threads
+        for threads in (2, 3, 4):
+            sim, samples = _state_after(name, threads, integrator, t_end)
+            groups = min(threads, len(sim.model.vessels))  # at most a group per vessel
+            assert sim._groups.shape[0] - 1 == groups and sim._core.threads == groups
             for key in ("A", "Q", "UbA", "UbQ", "vol", "pstate", "clock"):
-                assert np.array_equal(getattr(sim, key), getattr(ref, key)), (
-                    name, threads, numba_threads, key)
+                assert np.array_equal(getattr(sim, key), getattr(ref, key)), (name, threads, key)
             assert np.array_equal(samples, ref_samples, equal_nan=True)
 
 
-@pytest.mark.slow  # on a 2-core machine it runs in a process started with 3 numba threads
 @pytest.mark.parametrize("integrator", ["hancock", "ab2"])
 def test_threads_give_bit_identical_results(integrator):
-    if numba.config.NUMBA_NUM_THREADS >= 3:
-        _compare_thread_counts(integrator)
-        return
-    # numba's thread count is fixed when it starts: check in a process started with three
-    code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
-            f"import test_threads; test_threads._compare_thread_counts({integrator!r}); print('same')")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          env=dict(os.environ, NUMBA_NUM_THREADS="3"), timeout=900)
-    assert done.returncode == 0 and "same" in done.stdout, done.stdout + done.stderr
+    _compare_thread_counts(integrator)
 
 
 def _failure(threads, integrator, spoil):
@@ -141,7 +121,7 @@ def test_threads_are_used_only_where_they_pay():
     small = load_scenario(SCENARIOS / "aortic_bifurcation.toml")  # 256 cells
     small.run.threads = 2
     sim = Simulation(small)
-    assert sim.threads_used == 1 and not sim.time_loop.__name__.endswith("_threads")
+    assert sim.threads_used == 1
     big = load_scenario(SCENARIOS / "sherwin55.toml")  # 7,340 cells
     big.run.threads = 2
     assert Simulation(big).threads_used == 2

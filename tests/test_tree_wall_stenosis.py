@@ -36,7 +36,7 @@ def test_area_ratio_and_gamma_are_tunable_parameters():
     _steps(unit, 20, 0.15)
     severe = _drop(unit)
     assert severe > 3.0 * ref > 0.0  # in systole the 90 % stenosis drops far more
-    assert unit.sim.layout.cp[hemo_fmu.kernel.C_VISC, 0] == 1.0
+    assert unit.sim.layout.cp[hemo_fmu.rows.C_VISC, 0] == 1.0
     # rolling back restores the parameters as they were when the state was taken
     unit.set_state(state)
     _steps(unit, 20, 0.15)
@@ -51,7 +51,7 @@ def test_tapered_gamma_is_scaled_to_the_value_set():
     assert unit.values["aorta.Gamma"] == pytest.approx(0.687)
     unit.set("aorta.Gamma", 1.374)
     unit.apply_pending()
-    nu0 = unit.sim.layout.fp[hemo_fmu.kernel.F_VISC]
+    nu0 = unit.sim.layout.fp[hemo_fmu.rows.F_VISC]
     A0 = np.pi * 0.86e-2 ** 2
     assert nu0[0] == pytest.approx(1.374 / A0)
 

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.integrate import quad
 
-from hemo_fmu import Simulation, SimulationError, physics, ports
+from hemo_fmu import Simulation, SimulationError, core, physics
 from hemo_fmu.errors import ScenarioError
 from hemo_fmu.profiles import Linear
 from hemo_fmu.scenario import model_from_dict
@@ -71,19 +71,19 @@ def test_family_matches_each_law_as_written(name):
     for ratio in (0.3, 0.7, 1.0, 1.4, 2.0):
         A = ratio * A0
         P = written(A)
-        assert physics.pressure(A, G, A0m, P0, m) == pytest.approx(P, rel=1e-12, abs=1e-9)
-        assert physics.area_from_pressure(P, G, A0m, P0, m) == pytest.approx(A, rel=1e-10)
-        c = physics.wave_speed(A, G, RHO, m)
+        assert core.pressure(A, G, A0m, P0, m) == pytest.approx(P, rel=1e-12, abs=1e-9)
+        assert core.area_from_pressure(P, G, A0m, P0, m) == pytest.approx(A, rel=1e-10)
+        c = core.wave_speed(A, G, RHO, m)
         assert c ** 2 == pytest.approx(A / RHO * _dP_dA(written, A), rel=1e-7)
         # the invariant's integral int_A0^A c/a da is (2/m)(c - c0), c from the written law
         integral = quad(lambda a: math.sqrt(a / RHO * _dP_dA(written, a)) / a, A0, A,
                         epsabs=0, epsrel=1e-11)[0]
-        assert physics.invariant_factor(m) * (c - c0) == pytest.approx(integral, rel=1e-7,
+        assert (2.0 / m) * (c - c0) == pytest.approx(integral, rel=1e-7,
                                                                        abs=1e-12)
         # the pressure flux (1/rho) int_0^A a dP/da da
         flux = quad(lambda a: a / RHO * _dP_dA(written, a), 1e-12 * A0, A, epsabs=0,
                     epsrel=1e-9, limit=200)[0]
-        assert physics.pressure_flux(A, G, RHO, m) == pytest.approx(flux, rel=1e-6)
+        assert core.pressure_flux(A, G, RHO, m) == pytest.approx(flux, rel=1e-6)
 
 
 def test_family_exponents_and_olufsen_defaults_in_si():
@@ -102,14 +102,14 @@ def test_power_law_runs_below_its_reference_area_down_to_collapse():
     m, G, A0m, c0 = _law("power")
     P_prev = P0
     for ratio in (0.8, 0.5, 0.2):  # below the reference area, the pressure falls towards collapse
-        P = physics.pressure(ratio * A0, G, A0m, P0, m)
+        P = core.pressure(ratio * A0, G, A0m, P0, m)
         assert P_COLLAPSE < P < P_prev
         P_prev = P
-    assert physics.pressure(1e-6 * A0, G, A0m, P0, m) == pytest.approx(P_COLLAPSE, abs=1e-6)
+    assert core.pressure(1e-6 * A0, G, A0m, P0, m) == pytest.approx(P_COLLAPSE, abs=1e-6)
     # a pressure between collapse and p0 has an area below A0; at collapse there is none
-    a = physics.area_from_pressure(0.5 * (P0 + P_COLLAPSE), G, A0m, P0, m)
+    a = core.area_from_pressure(0.5 * (P0 + P_COLLAPSE), G, A0m, P0, m)
     assert 0.0 < a < A0
-    assert physics.area_from_pressure(P_COLLAPSE, G, A0m, P0, m) <= 0.0
+    assert core.area_from_pressure(P_COLLAPSE, G, A0m, P0, m) <= 0.0
 
 
 laws = st.sampled_from(sorted(WRITTEN))
@@ -120,11 +120,11 @@ laws = st.sampled_from(sorted(WRITTEN))
 def test_invariants_and_inverse_round_trip(name, ratio, frac):
     m, G, _, _ = _law(name)
     A = ratio * A0
-    c = physics.wave_speed(A, G, RHO, m)
+    c = core.wave_speed(A, G, RHO, m)
     Q = frac * c * A
-    W1, W2 = physics.invariants(A, Q, G, RHO, m)
-    assert W1 - W2 == pytest.approx(2.0 * physics.invariant_factor(m) * c, rel=1e-13)
-    A2, Q2 = physics.state_from_invariants(W1, W2, G, RHO, m)
+    W1, W2 = Q / A + (2.0 / m) * c, Q / A - (2.0 / m) * c  # u +- (2/m) c
+    A2 = core.area_from_invariants(W1, W2, G, RHO, m)
+    Q2 = A2 * 0.5 * (W1 + W2)
     assert A2 == pytest.approx(A, rel=1e-12)
     assert Q2 == pytest.approx(Q, rel=1e-9, abs=1e-12 * c * A)
 
@@ -136,17 +136,17 @@ def test_port_newton_solves_every_law(name, ratio, frac, R):
     m, G, A0m, c0 = _law(name)
     k = math.sqrt(G / (2.0 * RHO))
     A = ratio * A0
-    c = physics.wave_speed(A, G, RHO, m)
-    w = frac * c + physics.invariant_factor(m) * c  # an outgoing invariant of a subsonic state
+    c = core.wave_speed(A, G, RHO, m)
+    w = frac * c + (2.0 / m) * c  # an outgoing invariant of a subsonic state
     q_target = 0.5 * frac * c * A
-    a = ports.area_for_outward_flow(q_target, w, k, A, m)  # guess: the state (as the kernel)
+    a = core.area_for_outward_flow(q_target, w, k, A, m)  # guess: the state (as the kernel)
     assert a > 0.0
-    assert physics.outward_flow(a, w, k, m) == pytest.approx(q_target, rel=1e-9, abs=1e-15)
-    p_src = physics.pressure(A, G, A0m, P0, m)
-    a = ports.area_for_thevenin(p_src, R, w, k, G, A0m, P0, A, m)
+    assert core.outward_flow(a, w, k, m) == pytest.approx(q_target, rel=1e-9, abs=1e-15)
+    p_src = core.pressure(A, G, A0m, P0, m)
+    a = core.area_for_thevenin(p_src, R, w, k, G, A0m, P0, A, m)
     assert a > 0.0
-    q_out = physics.outward_flow(a, w, k, m)
-    residual = physics.pressure(a, G, A0m, P0, m) - R * q_out - p_src
+    q_out = core.outward_flow(a, w, k, m)
+    residual = core.pressure(a, G, A0m, P0, m) - R * q_out - p_src
     assert abs(residual) <= 1e-9 * (RHO * c0 ** 2 + abs(p_src) + R * abs(q_out))
 
 

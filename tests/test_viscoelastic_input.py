@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hemo_fmu import Simulation, load_scenario
-from hemo_fmu import kernel as K
+from hemo_fmu import rows as K
 from hemo_fmu.errors import ScenarioError
 from hemo_fmu.openbf import load_openbf
 from hemo_fmu.scenario import model_from_dict

@@ -8,17 +8,11 @@ Python API (the CLI is a thin shell over it)::
     result.probe("mid", "P")                  # pressure [Pa] over the last cycle
 
 The names of the API are loaded on first use (``__getattr__`` below): importing the package
-does not import numba, so a command that never runs the solver (``hemo-fmu --help``,
+does not import numpy, so a command that never runs the solver (``hemo-fmu --help``,
 ``scenarios``, ``cosim``) does not pay for it, and the command line can set up the process
 (cli.console) before the solver's libraries are imported.
 """
-if __name__ != "hemo_fmu":
-    # an FMU's private copy of the package: cache its compiled kernels in a stable folder
-    # (before any numba function is defined; see hemo_fmu.numba_cache)
-    from .numba_cache import cache_privately
-
-    cache_privately(__name__, __path__[0])
-from .errors import HemoError, ScenarioError, SimulationError  # noqa: E402
+from .errors import HemoError, ScenarioError, SimulationError
 
 __version__ = "0.1.0"
 __all__ = ["HemoError", "ScenarioError", "SimulationError", "load_model", "load_scenario", "RunResult",

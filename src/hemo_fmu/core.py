@@ -63,18 +63,15 @@ def library():
     global _lib
     if _lib is not None:
         return _lib
-    if not LIBRARY.is_file():
-        raise CoreUnavailable(
-            f"{LIBRARY}: hemo-fmu's compiled solver core is missing. Fix: reinstall hemo-fmu "
-            "from its source with a C compiler present (pip install .), which builds it")
+    path = _find_library()
     try:
-        lib = ctypes.CDLL(str(LIBRARY))
+        lib = ctypes.CDLL(str(path))
     except OSError as exc:
-        raise CoreUnavailable(f"{LIBRARY}: cannot be loaded ({exc}). Fix: reinstall hemo-fmu "
+        raise CoreUnavailable(f"{path}: cannot be loaded ({exc}). Fix: reinstall hemo-fmu "
                               "(pip install --force-reinstall .)") from None
     lib.hemo_core_abi.restype = ctypes.c_int
     if lib.hemo_core_abi() != ABI:
-        raise CoreUnavailable(f"{LIBRARY}: core ABI {lib.hemo_core_abi()}, this package needs "
+        raise CoreUnavailable(f"{path}: core ABI {lib.hemo_core_abi()}, this package needs "
                               f"{ABI}. Fix: reinstall hemo-fmu (pip install --force-reinstall .)")
     lib.hemo_create.restype = ctypes.c_void_p
     lib.hemo_create.argtypes = [ctypes.POINTER(HemoArrays)]
@@ -97,6 +94,20 @@ def library():
     lib.hemo_faces_health.argtypes = [_I64, _I64, _PD, _PD]
     _lib = lib
     return lib
+
+
+def _find_library() -> Path:
+    """The library beside this module or, in an FMU's copy of the package imported from
+    another FMU's folder (which its host may have deleted since), in any folder the package
+    now spans (its ``__path__``: the FMU's own copy, see hemo_fmu.fmu.build)."""
+    package = sys.modules.get(__package__)
+    folders = [LIBRARY.parent] + [Path(p) for p in getattr(package, "__path__", [])]
+    for folder in folders:
+        if (folder / LIBRARY.name).is_file():
+            return folder / LIBRARY.name
+    raise CoreUnavailable(
+        f"{LIBRARY}: hemo-fmu's compiled solver core is missing. Fix: reinstall hemo-fmu "
+        "from its source with a C compiler present (pip install .), which builds it")
 
 
 def _pointer(array, ctype, name):

@@ -33,7 +33,7 @@ class Integrator:
     summary: str
 
 
-# The kernel's codes come from rows.py, which imports no numba (reading a scenario does not
+# The core's codes come from rows.py, which imports nothing (reading a scenario does not
 # compile anything).
 INTEGRATORS = {
     "hancock": Integrator("hancock", INT_HANCOCK, 0.9, 0.9, "MUSCL-Hancock predictor-corrector"),

@@ -35,7 +35,7 @@ def balanced_cuts(cost, n_groups) -> np.ndarray:
 # 2-core machine, one thread against two, the best of alternating runs: ibif (256 cells,
 # best split 1:2) 1.13x faster on two in one process, 0.94x in another; the aortic
 # bifurcation refined to 1,024 cells 1.31-1.33x, to 2,048 cells 1.20-1.38x; each gives
-# 76-146 (with numba's OpenMP loops per phase it was 280-350).  150 keeps networks the
+# 76-146 with numba's thread team (with its OpenMP loops per phase 280-350).  150 keeps networks the
 # size of ibif on one thread, where two gain little and lose in the machine's slow
 # two-thread mode.
 THREAD_OVERHEAD_CELLS = 150

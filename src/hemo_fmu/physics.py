@@ -1,8 +1,10 @@
 """The physics of 1D blood flow in (A, Q): tube laws, wave speed, Riemann invariants.
 
-Every equation of the method reference lives here exactly once, as a small
-numba-compiled function that the time-step kernel, the ports and the junctions
-all call (numba inlines them), and that plain Python code can call too.
+The solver core (native/core/tube_law.h) evaluates the tube law point by point inside
+the time loop; hemo_fmu.core calls those same functions from Python.  This module holds
+what the Python side computes itself: the laws' parameters from a vessel's description,
+the wall formulas, and the tube law on numpy arrays for the steady mean state, the
+layout's rows and the recorded fields.
 
 Units are SI throughout: A [m^2], Q [m^3/s], P [Pa], beta [Pa/m], rho [kg/m^3].
 
@@ -30,15 +32,14 @@ For the whole family, with the exponent written out once:
 * their inverse c = m (W1 - W2) / 4, A = (2 rho c^2 / G)^(1/m);
 * the pressure part of the momentum flux (1/rho) int_0^A a dP/da da = G A^(m+1) / (2 rho (m+1)).
 
-The elastic law's exponent m = 1/2 takes square roots instead of a power
-(``area_power``), so the elastic law costs what it did before the family; the
-arrays carry G where the elastic law has beta and A0^m where it has sqrt(A0).
+The elastic law's exponent m = 1/2 takes square roots instead of a power, so the
+elastic law costs what it did before the family; the arrays carry G where the
+elastic law has beta and A0^m where it has sqrt(A0).
 """
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from .units import MMHG  # noqa: F401  (the unit constants live in units.py)
@@ -55,118 +56,8 @@ OLUFSEN_K1, OLUFSEN_K2, OLUFSEN_K3 = 2.0e6, -2253.0, 8.65e4
 POWER_P_COLLAPSE = -10.0 * MMHG
 
 
-@numba.njit(cache=True, inline="always")
-def area_power(A, m):
-    """A^m, by a square root for the elastic exponent 1/2 (the other laws take a power:
-    one more special case here would grow every inlined copy, and the compile time)."""
-    if m == 0.5:
-        return math.sqrt(A)
-    return A ** m
-
-
-@numba.njit(cache=True, inline="always")
-def speed_power(A, m):
-    """A^(m/2), the area dependence of the wave speed: c = sqrt(G / (2 rho)) A^(m/2)."""
-    if m == 0.5:
-        return math.sqrt(math.sqrt(A))
-    return A ** (0.5 * m)
-
-
-@numba.njit(cache=True, inline="always")
-def pressure(A, G, A0m, p0, m=0.5):
-    """Transmural tube law P(A) = p0 + (G / (2m)) (A^m - A0^m) [Pa] (A0m = A0^m)."""
-    return p0 + G / (2.0 * m) * (area_power(A, m) - A0m)
-
-
-@numba.njit(cache=True, inline="always")
-def pressure_slope(A, G, m=0.5):
-    """dP/dA = G A^(m-1) / 2 = rho c^2 / A [Pa/m^2]."""
-    if m == 0.5:
-        return G / (2.0 * math.sqrt(A))
-    return G * area_power(A, m) / (2.0 * A)
-
-
-@numba.njit(cache=True, inline="always")
-def area_from_pressure(P, G, A0m, p0, m=0.5):
-    """Inverse tube law A(P) [m^2]; a non-positive value when the law has no area for P
-    (the elastic law collapses the vessel, the power law is at or below P_collapse, the
-    Olufsen law's pressure has its upper bound p0 + G / (2 |m| A0^|m|) there)."""
-    s = A0m + (2.0 * m) * (P - p0) / G  # = A^m
-    if s <= 0.0:
-        return -1.0
-    if m == 0.5:
-        return s * s
-    return s ** (1.0 / m)
-
-
-@numba.njit(cache=True, inline="always")
-def wave_speed(A, G, rho, m=0.5):
-    """Wave speed c = sqrt(G A^m / (2 rho)) [m/s] (Moens-Korteweg for the elastic law)."""
-    return math.sqrt(G * area_power(A, m) / (2.0 * rho))
-
-
-@numba.njit(cache=True, inline="always")
-def invariant_factor(m):
-    """2/m: the Riemann invariants are u +- (2/m) c (4 for the elastic law)."""
-    return 2.0 / m
-
-
-@numba.njit(cache=True, inline="always")
-def area_from_wave_speed(c, k, m):
-    """The area of wave speed c, from c = k A^(m/2) with k = sqrt(G / (2 rho))."""
-    if m == 0.5:
-        return (c / k) ** 4
-    return (c / k) ** (2.0 / m)
-
-
-@numba.njit(cache=True, inline="always")
-def area_from_invariants(w_out, w_in, G, rho, m=0.5):
-    """Exact inverse of the invariants for the area (the review prints the elastic form 4
-    times too large: its earlier form with 1024 is the right one).
-
-    With W1 = u + (2/m) c and W2 = u - (2/m) c, c = m (W1 - W2) / 4 and A = (c/k)^(2/m),
-    k = sqrt(G / (2 rho)); elastic: A = (W1 - W2)^4 / 1024 * (rho/beta)^2.
-    ``w_out - w_in`` plays the role of W1 - W2 (both in one orientation).
-    """
-    d = w_out - w_in
-    if m == 0.5:
-        r = rho / G
-        return d * d * d * d / 1024.0 * r * r
-    return area_from_wave_speed(0.25 * m * d, math.sqrt(G / (2.0 * rho)), m)
-
-
-@numba.njit(cache=True, inline="always")
-def pressure_flux(A, G, rho, m=0.5):
-    """(1/rho) int_0^A a dP/da da = G A^(m+1) / (2 rho (m+1)) [m^4/s^2]: the pressure part
-    of the momentum flux (beta A^(3/2) / (3 rho) for the elastic law).  Times a reciprocal:
-    in a loop the compiled kernel divides once, not per cell (it keeps IEEE arithmetic,
-    so it would not rewrite a division itself), the same operations as the Rusanov face's."""
-    return G * A * area_power(A, m) * (1.0 / (2.0 * (m + 1.0) * rho))
-
-
-@numba.njit(cache=True, inline="always")
-def outward_flow(a, w, k, m=0.5):
-    """q_out = a (w - (2/m) k a^(m/2)): the flow out of a vessel end at area a whose
-    outgoing invariant (outward orientation) is w, k = sqrt(G / (2 rho))."""
-    return a * (w - invariant_factor(m) * k * speed_power(a, m))
-
-
-@numba.njit(cache=True, inline="always")
-def end_state(a, w, G, A0m, p0, m, rho):
-    """(q, H, dq/dA, dH/dA) of a vessel end at area a whose outgoing invariant is w.
-
-    In the end's outward orientation u = w - (2/m) c(a), q = a u (the flow out of the
-    vessel) and H = P(a) + rho u^2 / 2 (its total pressure); for every law of the family
-    dq/dA = u - c and dH/dA = rho c (c - u) / a."""
-    k = math.sqrt(G / (2.0 * rho))
-    c = k * speed_power(a, m)
-    u = w - invariant_factor(m) * c
-    H = pressure(a, G, A0m, p0, m) + 0.5 * rho * u * u
-    return a * u, H, u - c, rho * c * (c - u) / a
-
-
-# ---- the same formulas on numpy arrays (per-cell rows, steady states, recorded fields); m
-# may differ between the entries (vessels of different laws)
+# ---- the tube law on numpy arrays (per-cell rows, steady states, recorded fields); m may
+# differ between the entries (vessels of different laws)
 def area_powers(A, m):
     """area_power on arrays: A^m, square roots where m = +-1/2."""
     A = np.asarray(A, dtype=float)
@@ -254,16 +145,3 @@ def gamma_from_wall_viscosity(phi, h):
 def friction_coefficient(gamma, mu, rho):
     """K_R = 2 pi (gamma + 2) mu / rho [m^2/s] for the profile gamma (8 pi mu / rho at gamma = 2)."""
     return 2.0 * math.pi * (gamma + 2.0) * mu / rho
-
-
-def invariants(A, Q, G, rho, m=ELASTIC_M):
-    """Riemann invariants (W1, W2) = (u + (2/m) c, u - (2/m) c) [m/s] of a state (A, Q)."""
-    u = Q / A
-    wc = invariant_factor(m) * wave_speed(A, G, rho, m)
-    return u + wc, u - wc
-
-
-def state_from_invariants(W1, W2, G, rho, m=ELASTIC_M):
-    """(A, Q) from (W1, W2): the exact inverse (see area_from_invariants)."""
-    A = area_from_invariants(W1, W2, G, rho, m)
-    return A, A * 0.5 * (W1 + W2)

@@ -4,8 +4,9 @@ Every array the kernel steps is a set of rows per cell, face or vessel end (buil
 network.py, read by kernel.py, ports.py, junctions.py, stenosis.py, steady.py and
 simulation.py); this module names the rows, the port kinds, the waveform columns, the
 clock's entries, the integrator codes and the status codes, so that each is declared
-once.  Plain ints: numba freezes them into the compiled kernel (after editing this file,
-touch kernel.py so that numba's cache, stamped with kernel.py's time, is rebuilt).
+once.  The solver core numbers them the same way in native/core/layout.h
+(tests/test_core.py holds the two equal): a change here is a change there, and a
+rebuild of the core (pip install .).
 """
 from __future__ import annotations
 

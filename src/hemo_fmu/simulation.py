@@ -1,7 +1,7 @@
 """The run loop: state, time stepping to a time, probes, and the periodic-state loop.
 
 ``Simulation`` owns the flat state of a network and advances it with the
-compiled kernel.  Everything else (the CLI, the FMU wrapper, studies) drives
+compiled solver core (native/core, through hemo_fmu.core).  Everything else (the CLI, the FMU wrapper, studies) drives
 this one class, so the monolithic and the co-simulated paths are one code.
 """
 from __future__ import annotations
@@ -18,14 +18,16 @@ from .model import DISTAL, Model
 from .network import build_layout, probe_arrays
 from .partition import task_groups, vessel_groups  # noqa: F401  (vessel_groups: the tests')
 from .integrators import cfl_fix, cfl_problem, integrator as _integrator
-from .physics import areas_shifted, pressure, pressures as _pressures, wave_speed
+from .core import CoreSimulation, pressure, wave_speed
+from .physics import areas_shifted, pressures as _pressures
 from .units import MMHG
 from .profiles import Linear, Profile
-from .steady import balanced_capacitors, initial_state_kind, steady_state
+from .steady import (SteadyStateNotConverged, balanced_capacitors, initial_state_kind,
+                     steady_state)
 
 MAX_STEPS_PER_CALL = 50_000_000
 # memory budget of a recorded space-time field (run --plot): at most FIELD_ROWS time rows are
-# kept, and one kernel call records at most FIELD_CHUNK values per quantity (2 x 8 B each),
+# kept, and one core call records at most FIELD_CHUNK values per quantity (2 x 8 B each),
 # so the field never holds more than 2 x 8 B x cells x FIELD_ROWS + 2 x 8 B x FIELD_CHUNK
 FIELD_ROWS = 2000
 FIELD_CHUNK = 4_000_000
@@ -39,36 +41,6 @@ MIN_CAPACITOR_MOVE_TOLERANCES = 1.0
 # boundary states, AB2's last rates, the clock (rows.CLK_*), the volume through each end,
 # the ports' own state (rows.S_*)
 _STATE_ARRAYS = ("A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock", "vol", "pstate")
-
-
-def _lasting_arrays(args):
-    """The arrays in a time loop's arguments that live between calls: all but the probes'
-    samples and fields, which Simulation.advance makes anew for every call."""
-    from . import kernel
-    for x in args:
-        if isinstance(x, kernel.Probes):
-            yield from (x.cells, x.weights, x.par, x.field_cells)
-        elif isinstance(x, tuple):
-            yield from x
-        elif isinstance(x, np.ndarray):
-            yield x
-
-
-def solver_core() -> str:
-    """Which compiled core advances the state: "c" (native/core, through hemo_fmu.core; the
-    default) or "numba" (kernel.py, the reference it replaced), from HEMO_FMU_CORE."""
-    import os
-    name = os.environ.get("HEMO_FMU_CORE", "c").strip().lower() or "c"
-    if name not in ("c", "numba"):
-        raise SimulationError(f"HEMO_FMU_CORE = {name!r}: not a solver core. Fix: set it to "
-                              "c or numba, or unset it")
-    return name
-
-
-def _set_threads(n):
-    """Ask numba for n threads (at most what it was started with: NUMBA_NUM_THREADS)."""
-    import numba
-    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
 
 
 @dataclass
@@ -95,7 +67,7 @@ class RunResult:
 
 
 class Simulation:
-    """A network's state and the means to advance it (see kernel.time_loop)."""
+    """A network's state and the means to advance it (the core's hemo_advance)."""
 
     def __init__(self, model: Model, record_vessel: str | None = None):
         self.model = model
@@ -107,17 +79,16 @@ class Simulation:
         self.record_vessel = record_vessel
         self._field_cells = (self.layout.cells_of(record_vessel) if record_vessel
                              else np.zeros(0, dtype=np.int64))
-        self._work = None  # the numba kernel's scratch (_numba_work), made on its first use
         self._info = np.zeros(4, dtype=np.int64)  # [where, status, iterations] of a failure
         self._last_fields = (np.zeros((0, 0)), np.zeros((0, 0)))
-        self._last_entry = None  # (time loop, its arrays, entry point): see _entry_point
-        self._core = None  # the C core's simulation of these arrays (_core_simulation)
+        self._core = None  # the core's simulation of these arrays (_core_simulation)
         self._newton_res = 0.0
         self.initial = initial_state_kind(model)
+        self.initial_note = None  # why the run starts from rest when the default was mean
         self.reset()
 
     def check_controls(self):
-        """Refuse an integrator, CFL number or thread count the kernel cannot honour."""
+        """Refuse an integrator, CFL number or thread count the core cannot honour."""
         ctl = self.model.run
         try:
             method = _integrator(ctl.integrator)
@@ -133,12 +104,6 @@ class Simulation:
         self._cfl = ctl.cfl
         self._groups = vessel_groups(self.layout.vn, ctl.threads)
         self._task_groups = task_groups(self.layout.task_ptr, self.layout.task_end, self._groups)
-        n_groups = self._groups.shape[0] - 1
-        if getattr(self, "_work", None) is not None and self._work.group_info.shape[0] != n_groups:
-            from . import kernel
-            group_res, group_info, scratch = kernel.group_work(n_groups, self.layout.ep.shape[1])
-            self._work = self._work._replace(group_res=group_res, group_info=group_info,
-                                             group_scratch=scratch)
 
     # ------------------------------------------------------------------ state
     def reset(self):
@@ -158,7 +123,17 @@ class Simulation:
             e = lay.port_end[port.name]
             self.pstate[P.S_PC, e] = port.initial_capacitor_pressure
         if self.initial == "mean":
-            self.steady = steady_state(self.model)
+            try:
+                self.steady = steady_state(self.model)
+            except SteadyStateNotConverged:
+                if self.model.run.initial == "mean":  # asked for: the error stands
+                    raise
+                # the default start: from rest instead, and say so (a loop of almost no
+                # friction has loop flows the mean inflow does not fix)
+                self.initial = "rest"
+                self.initial_note = ("the steady mean state did not converge (a loop with "
+                                     "almost no friction?): started from rest instead")
+                return
             self._start_from(self.steady)
 
     def _start_from(self, steady):
@@ -173,7 +148,7 @@ class Simulation:
             self.pstate[P.S_PC, lay.port_end[name]] = p_c
 
     def get_state(self) -> dict:
-        """A copy of everything that evolves (kernel.State) and of the port inputs set from
+        """A copy of everything that evolves (_STATE_ARRAYS) and of the port inputs set from
         outside (ports.PORT_INPUTS): restoring it makes a rerun bit-identical."""
         state = {k: getattr(self, k).copy() for k in _STATE_ARRAYS}
         state["port_inputs"] = self.layout.ep[P.PORT_INPUTS].copy()
@@ -194,7 +169,7 @@ class Simulation:
 
     @property
     def threads_used(self) -> int:
-        """The vessel groups the kernel runs in parallel: run.threads, or fewer where the
+        """The vessel groups the core runs in parallel: run.threads, or fewer where the
         network is too small for more to pay (partition.vessel_groups)."""
         return int(self._groups.shape[0] - 1)
 
@@ -267,23 +242,6 @@ class Simulation:
         return float(np.sum(self.A * self.layout.cp[K.C_DZ]))
 
     # ------------------------------------------------------------------ stepping
-    @property
-    def time_loop(self):
-        """The numba kernel's compiled time loop for this run (its integrator, serial or
-        threaded): what advance calls with HEMO_FMU_CORE=numba."""
-        from . import kernel
-        return kernel.time_loop(self._method.code, self._groups.shape[0] > 2)
-
-    def _numba_work(self):
-        """The numba kernel's scratch arrays (kernel.Work), allocated on its first use."""
-        if self._work is None:
-            from . import kernel
-            lay = self.layout
-            self._work, _ = kernel.allocate_work(lay.n_cells, lay.fp.shape[1], lay.ep.shape[1],
-                                                 self._pr_i.shape[0], lay.vn.shape[0],
-                                                 self._groups.shape[0] - 1)
-        return self._work
-
     def advance(self, t_end, sample_t0=0.0, sample_dt=1.0, n_samples=0):
         """Advance to t_end; return probe samples (P, Q, A, u) at sample_t0 + k sample_dt."""
         n_probe = self._pr_i.shape[0]
@@ -295,39 +253,15 @@ class Simulation:
         ctl = self.model.run
         if (ctl.threads, ctl.integrator, ctl.cfl) != (self._threads, self._method.name, self._cfl):
             self.check_controls()  # changed since the last call (FMU parameters, studies)
-        if solver_core() == "c":
-            info = self._info
-            status = self._core_simulation().advance(
-                float(t_end), float(sample_t0), float(sample_dt), int(n_samples),
-                MAX_STEPS_PER_CALL, float(ctl.cfl), float(self.model.blood.rho),
-                self._method.code, samples, fieldA, fieldQ, info)
-            self._newton_res = self._core.newton_residual
-            if status != K.OK:
-                raise self._error(status)
-            self._last_fields = (fieldA, fieldQ)
-            return samples
-        from . import kernel as numba_kernel
-        kernel = self.time_loop
-        if self._groups.shape[0] > 2:
-            _set_threads(self._groups.shape[0] - 1)
-        state = numba_kernel.State(*(getattr(self, k) for k in _STATE_ARRAYS))
-        geom = numba_kernel.Geometry(lay.cp, lay.fp, lay.vstart, lay.vn, self._groups,
-                                     self._task_groups)
-        net = numba_kernel.Network(lay.ep, lay.ekind, lay.node_ptr, lay.node_end, lay.task_ptr,
-                                   lay.task_end, lay.task_node)
-        wf = numba_kernel.Waveforms(lay.wf_kind, lay.wf_ptr, lay.wf_t, lay.wf_v, lay.wf_par)
-        probes = numba_kernel.Probes(self._pr_i, self._pr_w, self._pr_par, samples,
-                                     self._field_cells, fieldA, fieldQ)
-        args = (float(t_end), float(sample_t0), float(sample_dt), int(n_samples),
-                MAX_STEPS_PER_CALL, float(ctl.cfl), float(self.model.blood.rho),
-                state, geom, net, wf, probes, self._numba_work(), self._info)
-        status = self._entry_point(kernel, args)(*args)
-        self._newton_res = float(self._work.newton_res[0])
+        status = self._core_simulation().advance(
+            float(t_end), float(sample_t0), float(sample_dt), int(n_samples),
+            MAX_STEPS_PER_CALL, float(ctl.cfl), float(self.model.blood.rho), self._method.code,
+            samples, fieldA, fieldQ, self._info)
+        self._newton_res = self._core.newton_residual
         if status != K.OK:
             raise self._error(status)
         self._last_fields = (fieldA, fieldQ)
         return samples
-
     def _core_simulation(self):
         """The C core's simulation of this Simulation's arrays, made anew when one of them is
         another object than last time (a new thread partition, a new layout)."""
@@ -341,7 +275,6 @@ class Simulation:
                       probe_cells=self._pr_i, probe_weights=self._pr_w,
                       probe_par=self._pr_par, field_cells=self._field_cells)
         if self._core is None or not self._core.matches(arrays):
-            from .core import CoreSimulation
             if self._core is not None:
                 self._core.close()
             sizes = dict(n_cells=lay.n_cells, n_faces=lay.fp.shape[1], n_ends=lay.ep.shape[1],
@@ -351,22 +284,6 @@ class Simulation:
                          n_groups=self._groups.shape[0] - 1)
             self._core = CoreSimulation(arrays, sizes)
         return self._core
-
-    def _entry_point(self, kernel, args):
-        """kernel.entry_point of ``kernel`` for ``args``, looked up again only when one of
-        the arrays that live between calls is another object than at the last call (a new
-        object may have another type).  Comparing the objects is cheaper than the lookup's
-        fingerprints: 26-27 against 32-35 us per call in all (measured alternating), and
-        advance runs every FMU step.  The scalars are converted to float or int by
-        advance, and the arrays it makes anew on every call (the samples and fields)
-        always have one type: float64, C order, the same dimensions."""
-        arrays = list(_lasting_arrays(args))
-        last = self._last_entry
-        if last is None or last[0] is not kernel or len(last[1]) != len(arrays) or any(
-                a is not b for a, b in zip(last[1], arrays)):
-            from . import kernel as numba_kernel
-            last = self._last_entry = (kernel, arrays, numba_kernel.entry_point(kernel, args))
-        return last[2]
 
     def _speeds(self, i) -> str:
         """'u = .. m/s, c = .. m/s, rho = .. kg/m^3' in cell i: which of them made u >= c."""
@@ -407,12 +324,6 @@ class Simulation:
                 f"t = {t:.6g} s: residual {self._newton_res:.3g} after {int(info[2])} Newton "
                 "iterations. Fix: check the vessels' areas and stiffness at this node, or lower "
                 "run.cfl.", t)
-        if status == K.ERR_RAISED:
-            return SimulationError(
-                f"the compiled solver raised an exception on one of its {self.threads_used} "
-                f"threads at t = {t:.6g} s; the state is not usable. This is a bug in hemo-fmu: "
-                "please report it. Fix for now: run with run.threads = 1, where the exception "
-                "reaches you as it is.", t)
         return SimulationError(f"the run exceeded {MAX_STEPS_PER_CALL} steps in one call at t = {t:.6g} s")
 
     def _is_stenosis(self, nd) -> bool:

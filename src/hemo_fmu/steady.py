@@ -50,11 +50,16 @@ from .errors import SimulationError
 from .model import DISTAL, Model, Waveform
 from .network import vessel_law
 from .physics import (area_powers, areas_from_powers, areas_from_pressures,
-                      friction_coefficient, invariant_factor, wave_speeds_squared)
+                      friction_coefficient, wave_speeds_squared)
 
 MAX_ITERATIONS = 100
 PRESSURE_RTOL = 1e-10  # iteration stops when no pressure moves by more than this (relative;
 # the linear solves reach ~1e-11 round-off on the body networks)
+
+
+class SteadyStateNotConverged(SimulationError):
+    """The fixed-point iteration of the steady mean state did not settle (e.g. the loop
+    flows of a network with almost no friction, which the mean inflow does not fix)."""
 
 
 class NoSteadyState(SimulationError):
@@ -209,7 +214,7 @@ def _reflective_resistance(P, A, pts, i, port, rho):
     ratio = (1.0 + port.Rt) / (1.0 - port.Rt)
     c = math.sqrt(wave_speeds_squared(A, pts.beta[i], pts.m[i], rho))
     dp = P - pts.p0[i]
-    q_out = A * invariant_factor(pts.m[i]) * (c - c0) / ratio
+    q_out = A * (2.0 / pts.m[i]) * (c - c0) / ratio  # 2/m: the invariants' factor
     if abs(dp) < 1e-9 * pts.beta[i] * pts.sqrt_a0[i] or q_out == 0.0:  # 2 rho c0^2
         A0 = float(areas_from_powers(pts.sqrt_a0[i], pts.m[i]))
         return ratio * rho * c0 / A0  # the linear limit near rest
@@ -363,7 +368,7 @@ def _one_blas_thread():
     the circle of Willis on 2 threads ran 2x slower than on one for 0.1-0.2 s after every
     steady solve (the start and each capacitor re-balance).  threadpoolctl is the standard
     tool for limiting a native thread pool at run time; an FMU host's Python may lack it
-    (an FMU needs only numpy, scipy and numba there), and then the solve runs as before."""
+    (an FMU needs only numpy and scipy there), and then the solve runs as before."""
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:
@@ -417,8 +422,8 @@ def _iterate(model, pts, rho, ports_at, junction_of, capacitors):
         valves_changed = _update_valves(ports_at, P_end, Qv, valve_closed)
         if change <= PRESSURE_RTOL and not valves_changed:
             return P, Qv, iteration
-    raise SimulationError(f"the steady mean state did not converge in {MAX_ITERATIONS} "
-                          "iterations. Fix: set [run] initial = \"rest\"")
+    raise SteadyStateNotConverged(f"the steady mean state did not converge in {MAX_ITERATIONS} "
+                                  "iterations. Fix: set [run] initial = \"rest\"")
 
 
 def _profile(pts, P_end, Qv, r, b, nv):

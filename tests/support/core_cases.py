@@ -4,13 +4,13 @@ integrators, the viscoelastic wall, the stenosis, every tube law, one and two th
 Each case runs CASE_TIME seconds from its initial state with probes sampled every
 SAMPLE_DT; ``run_case`` gives the samples and the final state.  The numba kernel's
 outputs of these cases were recorded (tests/reference/numba_outputs.npz, written by
-``python tests/support/core_cases.py``) before the C core replaces it; tests/test_core.py compares.
+this file's ``record`` at commit 027e182, with the numba kernel as the only core) before the C
+core replaced it; tests/test_core.py compares.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
 REFERENCE = REPO / "tests" / "reference" / "numba_outputs.npz"
@@ -58,30 +58,9 @@ def load_case(model_file, integrator, threads, law):
 
 
 def run_case(model_file, integrator, threads, law):
-    """(samples [n, probes, 4], final state {name: array}, steps) of one case, with the
-    core HEMO_FMU_CORE selects."""
+    """(samples [n, probes, 4], final state {name: array}, steps) of one case."""
     from hemo_fmu import Simulation
     sim = Simulation(load_case(model_file, integrator, threads, law))
     n = int(round(CASE_TIME / SAMPLE_DT)) + 1
     samples = sim.advance(CASE_TIME, 0.0, SAMPLE_DT, n)
     return samples, sim.get_state(), sim.steps
-
-
-def record():
-    """Record the numba kernel's outputs of every case (HEMO_FMU_CORE=numba)."""
-    import os
-    os.environ["HEMO_FMU_CORE"] = "numba"
-    data = {}
-    for name, model_file, integ, threads, law in cases():
-        samples, state, steps = run_case(model_file, integ, threads, law)
-        data[f"{name}/samples"] = samples
-        for k in ("A", "Q", "UbA", "UbQ", "vol", "pstate", "clock"):
-            data[f"{name}/{k}"] = state[k]
-        print(f"{name}: {steps} steps")
-    REFERENCE.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(REFERENCE, **data)
-    print(f"wrote {REFERENCE} ({REFERENCE.stat().st_size / 1e6:.2f} MB)")
-
-
-if __name__ == "__main__":
-    record()

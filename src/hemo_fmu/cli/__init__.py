@@ -12,8 +12,7 @@ none of them imports it (tests/test_layers.py checks this on the import graph).
 """
 from .commands import build_parser, console_main, main
 from .console import (EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, ProgressBar,
-                      announce_compile, error_line, exit_code, solver_is_cached)
+                      error_line, exit_code)
 
-__all__ = ["main", "console_main", "build_parser", "ProgressBar", "announce_compile",
-           "solver_is_cached", "error_line", "exit_code", "EXIT_DONE", "EXIT_FAILED",
-           "EXIT_BAD_INPUT", "EXIT_INTERRUPTED"]
+__all__ = ["main", "console_main", "build_parser", "ProgressBar", "error_line", "exit_code",
+           "EXIT_DONE", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED"]

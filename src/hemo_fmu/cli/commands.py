@@ -17,8 +17,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ScenarioError, SimulationError
-from .console import (EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, ProgressBar, announce_compile,
-                      run_command, solver_is_cached)
+from .console import EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, ProgressBar, run_command
 from .console import console_main as _console_main
 
 EXAMPLES = {
@@ -58,7 +57,7 @@ def one_blas_thread():
     """Have numpy and scipy load OpenBLAS with one thread, when this process has not loaded
     numpy yet (it is the command line's own) and the user has not chosen a thread count.
 
-    ``run`` does no large linear algebra: the solver is the numba kernel (its own threads,
+    ``run`` does no large linear algebra: the solver is the C core (its own threads,
     --threads), the steady start solves systems of a few unknowns per vessel.  OpenBLAS's
     default pool of a thread per core costs a run's start-up about 0.1 s wall and 0.2 s CPU
     (benchmarks/startup.py) and is never used."""
@@ -81,7 +80,7 @@ def _run(args):
     from ..outputs import check_output_dir, clean_leftovers
     from ..paths import resolve_input
     from ..results import write_results
-    from ..simulation import Simulation, solver_core
+    from ..simulation import Simulation
     out = check_output_dir(args.out, "run")
     scenario = resolve_input(args.scenario, (".toml", ".yaml", ".yml"))
     model = model_of(scenario)
@@ -104,17 +103,13 @@ def _run(args):
     # now, said in one line
     clean_leftovers(out, "run", report=lambda line: print(f"hemo-fmu: {line}", file=sys.stderr))
     if not args.quiet:
-        compiling = False
-        if solver_core() == "numba":  # the C core is compiled when it is installed
-            loop = sim.time_loop.__name__
-            compiling = not solver_is_cached(loop)
-            announce_compile(loop=loop)
         if sim.threads_used < model.run.threads:
             print(f"{model.name}: {model.run.threads} threads asked, {sim.threads_used} used "
                   f"({sim.layout.n_cells} cells in {len(model.vessels)} vessels: more threads "
                   "would cost more than they save)", file=sys.stderr)
-        print(f"{model.name}: {estimate}{' (after the compile)' if compiling else ''}", file=sys.stderr,
-              flush=True)
+        print(f"{model.name}: {estimate}", file=sys.stderr, flush=True)
+        if sim.initial_note:
+            print(f"{model.name}: {sim.initial_note}", file=sys.stderr, flush=True)
     progress = None if args.quiet else ProgressBar(model.name, bound=model.run.end_time is None)
     try:
         result = sim.run(progress=progress)
@@ -132,8 +127,9 @@ def _run(args):
     if result.periodic:
         state = "converged" if result.converged else "NOT converged"
         diff = result.cycle_difference_mmHg
-        print(f"{model.name}: {result.cycles} cycles, {state} "
-              f"(cycle-to-cycle {diff if diff is not None else float('nan'):.3g} mmHg), "
+        change = (f"cycle-to-cycle {diff:.3g} mmHg" if diff is not None and diff == diff
+                  else "1 cycle: no cycle-to-cycle difference yet")
+        print(f"{model.name}: {result.cycles} cycles, {state} ({change}), "
               f"{result.wall_time:.2f} s wall; results in {out}")
         if not result.converged and args.require_converged:
             print(f"hemo-fmu: error: {scenario}: run.max_cycles: not periodic after {result.cycles} "

@@ -10,8 +10,7 @@ hemo_fmu.cosim``, ``python -m hemo_fmu.study``) runs through ``run_command`` and
 * signals: SIGTERM ends a command as Ctrl-C does (a KeyboardInterrupt), so that what is
   complete is written; the co-simulation master and the study driver narrow this further
   while FMUs or workers run (hemo_fmu.cosim.run, hemo_fmu.study.execute);
-* the progress bar (``ProgressBar``, a ``hemo_fmu.progress.Progress``) and the line
-  announcing the solver's first compile;
+* the progress bar (``ProgressBar``, a ``hemo_fmu.progress.Progress``);
 * how the process ends: always a normal interpreter exit with the exit code.  A process
   that hosted FMUs has freed them before (``Master.free`` in the co-simulation's
   ``finally``), so nothing is left for the interpreter's shutdown to trip over, and no
@@ -84,8 +83,8 @@ def run_command(func, args, interrupted="hemo-fmu: interrupted; nothing complete
             return EXIT_INTERRUPTED
 
 
-# A command first builds a large heap that lives until the process ends (numba's typing
-# tables and the loaded solver: most of the objects it ever makes).  At the default pace
+# A command first builds a large heap that lives until the process ends (the imported
+# libraries: most of the objects it ever makes).  At the default pace
 # (700, 10, 10) the collector walks that heap again and again while it is built, and once
 # more at exit; together about a third of a short `hemo-fmu run` (benchmarks/startup.py).
 # Young collections every 100k allocations instead still free a long run's cycles.
@@ -163,22 +162,3 @@ class ProgressBar:
             self.stream.flush()
             self._open = False
 
-
-def solver_is_cached(loop: str = "advance_hancock") -> bool:
-    """Does numba's on-disk cache hold the compiled time loop ``loop`` (kernel.time_loop:
-    one per integrator, serial or threaded; each is compiled on its first run)?"""
-    from .. import kernel
-    custom = os.environ.get("NUMBA_CACHE_DIR")
-    folder = Path(custom) if custom else Path(kernel.__file__).parent / "__pycache__"
-    pattern = f"**/kernel.{loop}-*.nbi" if custom else f"kernel.{loop}-*.nbi"
-    return folder.is_dir() and any(folder.glob(pattern))
-
-
-def announce_compile(stream=None, loop: str = "advance_hancock"):
-    """Say so before a time loop is compiled (its first run after installing: about half a
-    minute)."""
-    from ..simulation import solver_core
-    stream = stream or sys.stderr
-    if solver_core() == "numba" and not solver_is_cached(loop):
-        print("hemo-fmu: compiling the solver (first run only, about half a minute)...", file=stream,
-              flush=True)

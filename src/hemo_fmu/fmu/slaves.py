@@ -9,11 +9,9 @@ measured facts shaped this:
   methods from a base class defined in another module instantiated once and
   the second instance segfaulted the host (the FMUs now carry this project's
   binary, native/fmi2_python, which finds such classes safely);
-* a numba function with ``cache=True`` defined in the slave module itself
-  segfaults the host at instantiate, so the slave module holds no code: all
-  of it, the compiled kernels included, lives in the package, of which each
-  FMU carries and imports its own copy (see build.py; the copy's kernels are
-  cached as hemo_fmu.numba_cache says).
+* the slave module holds no code: all of it lives in the package, of which
+  each FMU carries and imports its own copy with the solver core's portable
+  library (see build.py).
 
 What every adapter does the same way (``UnitAdapter``):
 
@@ -76,7 +74,7 @@ _VARIABILITY = {"continuous": Fmi2Variability.continuous, "discrete": Fmi2Variab
 
 
 # what a host Python needs to run the FMUs (the FMU carries its own hemo_fmu code)
-HOST_REQUIREMENTS = ("numpy", "scipy", "numba")
+HOST_REQUIREMENTS = ("numpy", "scipy")
 HOST_NEEDS = ("runs in the host's Python (3.11 or newer, embedded by the FMU binary) and needs "
               f"{', '.join(HOST_REQUIREMENTS)} there: pip install {' '.join(HOST_REQUIREMENTS)}; "
               "the FMU carries its own hemo_fmu code")

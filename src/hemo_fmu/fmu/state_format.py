@@ -30,7 +30,7 @@ import numpy as np
 MAGIC = b"HEMOFMUS"
 FORMAT_VERSION = 1
 _DIGEST = 32
-# the only array element types a state holds (numba kernels' arrays)
+# the only array element types a state holds (the solver core's arrays)
 _DTYPES = {"<f8", "<f4", "<i8", "<i4", "<u8", "<u4", "|u1", "|i1", "|b1"}
 
 
