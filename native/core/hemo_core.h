@@ -15,26 +15,6 @@
 #define HEMO_API __declspec(dllexport)
 #else
 #define HEMO_API __attribute__((visibility("default")))
-/* The method's pointwise formulas (tube_law.h, ports.c, waveforms.c, fluxes.c), for callers
- * outside the time loop and for tests: the tube law P(A) and its inverse, the wave speed,
- * the inverse of the invariants, the momentum flux's pressure part, the flow out of an end,
- * the two Newton solves of the ports, a waveform's value, a vessel's face health. */
-HEMO_API double hemo_pressure(double A, double G, double A0m, double p0, double m);
-HEMO_API double hemo_area_from_pressure(double P, double G, double A0m, double p0, double m);
-HEMO_API double hemo_wave_speed(double A, double G, double rho, double m);
-HEMO_API double hemo_area_from_invariants(double w_out, double w_in, double G, double rho,
-                                          double m);
-HEMO_API double hemo_pressure_flux(double A, double G, double rho, double m);
-HEMO_API double hemo_outward_flow(double a, double w, double k, double m);
-HEMO_API double hemo_area_for_outward_flow(double q_out, double w, double k, double a_guess,
-                                           double m);
-HEMO_API double hemo_area_for_thevenin(double p_src, double R, double w, double k, double G,
-                                       double A0m, double p0, double a_guess, double m);
-HEMO_API double hemo_waveform_value(const int64_t *wf_kind, const int64_t *wf_ptr,
-                                    const double *wf_t, const double *wf_v, const double *wf_par,
-                                    int64_t w, double t);
-HEMO_API double hemo_faces_health(int64_t f0, int64_t n, const double *LAM, const double *SUB);
-
 #endif
 
 #define HEMO_CORE_ABI 2  /* raised whenever hemo_arrays or a signature changes */

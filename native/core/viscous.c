@@ -34,28 +34,65 @@ static inline void back_substitute(double *Q, const double *c, const double *d, 
     }
 }
 
+/* What a pass over vessel v needs: its cells, faces and ends, k = h / (rho dz^2) and the
+ * faces' Gamma / A0 */
+typedef struct visc_span {
+    int64_t st, n, f0, e0;
+    double k;
+    const double *nu0;
+} visc_span;
+
+static inline visc_span visc_span_of(const hemo_sim *s, int64_t v, double h) {
+    const hemo_arrays *a = &s->a;
+    visc_span p;
+    p.st = a->vstart[v];
+    p.n = a->vn[v];
+    p.f0 = p.st + v;
+    p.e0 = 2 * v;
+    double dz = ROW(a->cp, C_DZ, a->n_cells)[p.st];
+    p.k = h / (s->rho * dz * dz);
+    p.nu0 = ROW(a->fp, F_VISC, a->n_faces);
+    return p;
+}
+
+/* nu at the right face of cell j: the mean area of its two cells inside, the boundary
+ * state half a cell away at the distal end (the gradient over dz/2: twice nu) */
+static inline double right_nu(const hemo_sim *s, const visc_span *p, int64_t j) {
+    const double *A = s->a.A;
+    int64_t i = p->st + j;
+    if (j == p->n - 1) return 2.0 * face_viscosity(p->nu0[p->f0 + p->n], s->a.UbA[p->e0 + 1]);
+    return face_viscosity(p->nu0[p->f0 + j + 1], 0.5 * (A[i] + A[i + 1]));
+}
+
+/* nu at the proximal end's face (twice nu: the boundary state half a cell away) */
+static inline double left_nu(const hemo_sim *s, const visc_span *p) {
+    return 2.0 * face_viscosity(p->nu0[p->f0], s->a.UbA[p->e0]);
+}
+
+/* One row of the Thomas algorithm's forward sweep for (I - h L): diagonal
+ * 1 + r (nu_m + nu_p), off-diagonals -r nu_m (none in the first row), -r nu_p (none in the
+ * last); c'_i, d'_i from the previous row's */
+static inline void thomas_row(const visc_span *p, int64_t j, double r, double nu_m,
+                              double nu_p, double rhs, double *c_prev, double *d_prev) {
+    double upper = j == p->n - 1 ? 0.0 : -r * nu_p;
+    double lower = j == 0 ? 0.0 : -r * nu_m;
+    double inv = 1.0 / (1.0 + r * (nu_m + nu_p) - lower * *c_prev);
+    *c_prev = upper * inv;
+    *d_prev = (rhs - lower * *d_prev) * inv;
+}
+
 /* out_i += h (L Q)_i in vessel v (the explicit half) */
 static void viscous_apply(hemo_sim *s, int64_t v, double h, double *out) {
-    const hemo_arrays *a = &s->a;
-    int64_t st = a->vstart[v], n = a->vn[v], f0 = st + v, e0 = 2 * v;
-    double dz = ROW(a->cp, C_DZ, a->n_cells)[st];
-    double k = h / (s->rho * dz * dz);
-    const double *nu0 = ROW(a->fp, F_VISC, a->n_faces);
-    const double *A = a->A, *Q = a->Q;
-    double nu_m = 2.0 * face_viscosity(nu0[f0], a->UbA[e0]);
-    double q_left = a->UbQ[e0];
-    for (int64_t j = 0; j < n; j++) {
-        int64_t i = st + j;
-        double nu_p, q_right;
-        if (j == n - 1) {
-            nu_p = 2.0 * face_viscosity(nu0[f0 + n], a->UbA[e0 + 1]);
-            q_right = a->UbQ[e0 + 1];
-        } else {
-            nu_p = face_viscosity(nu0[f0 + j + 1], 0.5 * (A[i] + A[i + 1]));
-            q_right = Q[i + 1];
-        }
+    visc_span p = visc_span_of(s, v, h);
+    const double *A = s->a.A, *Q = s->a.Q;
+    double nu_m = left_nu(s, &p);
+    double q_left = s->a.UbQ[p.e0];
+    for (int64_t j = 0; j < p.n; j++) {
+        int64_t i = p.st + j;
+        double nu_p = right_nu(s, &p, j);
+        double q_right = j == p.n - 1 ? s->a.UbQ[p.e0 + 1] : Q[i + 1];
         double q = Q[i];
-        out[i] += k * A[i] * (nu_p * (q_right - q) - nu_m * (q - q_left));
+        out[i] += p.k * A[i] * (nu_p * (q_right - q) - nu_m * (q - q_left));
         nu_m = nu_p;
         q_left = q;
     }
@@ -65,81 +102,51 @@ static void viscous_apply(hemo_sim *s, int64_t v, double h, double *out) {
  * forward sweep leaves c'_i in cw and d'_i in rhs_add (the matrix is strictly diagonally
  * dominant: no pivoting). */
 static void viscous_solve(hemo_sim *s, int64_t v, double h, double *rhs_add, double *cw) {
-    const hemo_arrays *a = &s->a;
-    int64_t st = a->vstart[v], n = a->vn[v], f0 = st + v, e0 = 2 * v;
-    double dz = ROW(a->cp, C_DZ, a->n_cells)[st];
-    double k = h / (s->rho * dz * dz);
-    const double *nu0 = ROW(a->fp, F_VISC, a->n_faces);
-    const double *A = a->A;
-    double *Q = a->Q;
-    double nu_m = 2.0 * face_viscosity(nu0[f0], a->UbA[e0]);
+    visc_span p = visc_span_of(s, v, h);
+    const double *A = s->a.A, *UbQ = s->a.UbQ;
+    double nu_m = left_nu(s, &p);
     double c_prev = 0.0, d_prev = 0.0;
-    for (int64_t j = 0; j < n; j++) {
-        int64_t i = st + j;
-        double r = k * A[i];
-        double rhs = Q[i] + rhs_add[i];
-        double nu_p, upper;
-        if (j == 0) rhs += r * nu_m * a->UbQ[e0];
-        if (j == n - 1) {
-            nu_p = 2.0 * face_viscosity(nu0[f0 + n], a->UbA[e0 + 1]);
-            rhs += r * nu_p * a->UbQ[e0 + 1];
-            upper = 0.0;
-        } else {
-            nu_p = face_viscosity(nu0[f0 + j + 1], 0.5 * (A[i] + A[i + 1]));
-            upper = -r * nu_p;
-        }
-        double lower = j == 0 ? 0.0 : -r * nu_m;
-        double inv = 1.0 / (1.0 + r * (nu_m + nu_p) - lower * c_prev);
-        c_prev = upper * inv;
-        d_prev = (rhs - lower * d_prev) * inv;
+    for (int64_t j = 0; j < p.n; j++) {
+        int64_t i = p.st + j;
+        double r = p.k * A[i];
+        double rhs = s->a.Q[i] + rhs_add[i];
+        double nu_p = right_nu(s, &p, j);
+        if (j == 0) rhs += r * nu_m * UbQ[p.e0];
+        if (j == p.n - 1) rhs += r * nu_p * UbQ[p.e0 + 1];
+        thomas_row(&p, j, r, nu_m, nu_p, rhs, &c_prev, &d_prev);
         cw[i] = c_prev;
         rhs_add[i] = d_prev;
         nu_m = nu_p;
     }
-    back_substitute(Q, cw, rhs_add, st, n);
+    back_substitute(s->a.Q, cw, rhs_add, p.st, p.n);
 }
 
 /* Q <- (I - h L)^{-1} (I + h L) Q in vessel v in one pass (each face's nu once), the ends'
  * flows qb_exp in the explicit half and qb_imp in the implicit one */
 static void viscous_cn_vessel(hemo_sim *s, int64_t v, const double *qb_exp,
                               const double *qb_imp, double h, double *cw, double *dw) {
-    const hemo_arrays *a = &s->a;
-    int64_t st = a->vstart[v], n = a->vn[v], f0 = st + v, e0 = 2 * v;
-    double dz = ROW(a->cp, C_DZ, a->n_cells)[st];
-    double k = h / (s->rho * dz * dz);
-    const double *nu0 = ROW(a->fp, F_VISC, a->n_faces);
-    const double *A = a->A;
-    double *Q = a->Q;
-    double nu_m = 2.0 * face_viscosity(nu0[f0], a->UbA[e0]);
-    double q_left = qb_exp[e0];
+    visc_span p = visc_span_of(s, v, h);
+    const double *A = s->a.A;
+    double *Q = s->a.Q;
+    double nu_m = left_nu(s, &p);
+    double q_left = qb_exp[p.e0];
     double c_prev = 0.0, d_prev = 0.0;
-    for (int64_t j = 0; j < n; j++) {
-        int64_t i = st + j;
-        double r = k * A[i];
+    for (int64_t j = 0; j < p.n; j++) {
+        int64_t i = p.st + j;
+        double r = p.k * A[i];
         double q = Q[i];
-        double nu_p, q_right, upper;
-        if (j == n - 1) {
-            nu_p = 2.0 * face_viscosity(nu0[f0 + n], a->UbA[e0 + 1]);
-            q_right = qb_exp[e0 + 1];
-            upper = 0.0;
-        } else {
-            nu_p = face_viscosity(nu0[f0 + j + 1], 0.5 * (A[i] + A[i + 1]));
-            q_right = Q[i + 1];
-            upper = -r * nu_p;
-        }
+        double nu_p = right_nu(s, &p, j);
+        double q_right = j == p.n - 1 ? qb_exp[p.e0 + 1] : Q[i + 1];
         double rhs = q + r * (nu_p * (q_right - q) - nu_m * (q - q_left));
-        if (j == 0) rhs += r * nu_m * qb_imp[e0];
-        if (j == n - 1) rhs += r * nu_p * qb_imp[e0 + 1];
-        double lower = j == 0 ? 0.0 : -r * nu_m;
-        double inv = 1.0 / (1.0 + r * (nu_m + nu_p) - lower * c_prev);
-        c_prev = upper * inv;
-        d_prev = (rhs - lower * d_prev) * inv;
+        if (j == 0) rhs += r * nu_m * qb_imp[p.e0];
+        if (j == p.n - 1) rhs += r * nu_p * qb_imp[p.e0 + 1];
+        thomas_row(&p, j, r, nu_m, nu_p, rhs, &c_prev, &d_prev);
         cw[i] = c_prev;
         dw[i] = d_prev;
         nu_m = nu_p;
         q_left = q;
     }
-    back_substitute(Q, cw, dw, st, n);
+    back_substitute(Q, cw, dw, p.st, p.n);
 }
 
 /* Crank-Nicolson over tau of dQ/dt = L Q in the viscoelastic vessels v0 .. v1-1 */
