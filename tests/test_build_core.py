@@ -21,7 +21,8 @@ def test_a_build_without_a_c_compiler_is_one_line_saying_what_to_install(tmp_pat
     for name in files:
         (src / name).parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(REPO / name, src / name)
-    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path / "dist"), str(src)], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
+                           str(tmp_path / "dist"), str(src)], capture_output=True,
                           text=True, timeout=600, env=dict(os.environ, CC="no-such-cc"))
     assert proc.returncode != 0
     lines = [ln.strip() for ln in (proc.stdout + proc.stderr).splitlines()
