@@ -136,7 +136,7 @@ static void *helper_main(void *arg)
     return 0;
 }
 
-team *team_start(int n_members, team_task run_task, void *ctx) {
+team *team_start(int n_members, team_task task, void *ctx) {
     if (n_members < 2) return NULL;
     team *t = calloc(1, sizeof *t);
     if (!t) return NULL;
@@ -147,7 +147,7 @@ team *team_start(int n_members, team_task run_task, void *ctx) {
     }
     mutex_init(&t->lock);
     cond_init(&t->wake);
-    t->run_task = run_task;
+    t->run_task = task;
     t->ctx = ctx;
     atomic_store(&t->resting, 1);
     for (int k = 0; k < n_members - 1; k++) {

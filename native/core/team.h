@@ -6,12 +6,12 @@
 #include <stdint.h>
 
 typedef struct team team;
-/* run_task(ctx, kind, g): task g of a phase of `kind` */
+/* task(ctx, kind, g): task g of a phase of `kind` */
 typedef void (*team_task)(void *ctx, int kind, int64_t g);
 
 /* A team of n_members (the caller and n_members - 1 helper threads), or NULL when the
  * threads cannot be started (the caller then runs every task itself). */
-team *team_start(int n_members, team_task run_task, void *ctx);
+team *team_start(int n_members, team_task task, void *ctx);
 /* Run tasks 0 .. n_tasks-1 of `kind` on the team (the caller takes its share) and return
  * when every one is done. */
 void team_run_phase(team *t, int kind, int64_t n_tasks);
