@@ -89,3 +89,19 @@ def test_bundled_visco_scenarios_load_and_differ_from_elastic():
         assert all(v.is_viscoelastic() for v in m.vessels)
         e = load_scenario(REPO / "scenarios" / f"{elastic}.toml")
         assert [v.name for v in m.vessels] == [v.name for v in e.vessels]
+
+
+def test_viscous_term_asks_for_openbf_s_operator_in_a_toml_scenario():
+    """viscous_term = "openbf" gives a TOML vessel openBF's operator (C_VISC, C_v =
+    Gamma / (rho sqrt(A0)) per cell); the default is the Kelvin-Voigt term; the key needs a
+    viscous wall and one of the two names."""
+    default = Simulation(model_from_dict(_scenario(Gamma=0.7)))
+    assert np.all(default.layout.cp[K.C_VISC] == K.VISC_KELVIN_VOIGT)
+    sim = Simulation(model_from_dict(_scenario(Gamma=0.7, viscous_term="openbf")))
+    assert np.all(sim.layout.cp[K.C_VISC] == K.VISC_OPENBF)
+    A0 = math.pi * 0.01 ** 2
+    assert sim.layout.cp[K.C_CV] == pytest.approx(0.7 / (1060.0 * math.sqrt(A0)), rel=1e-12)
+    with pytest.raises(ScenarioError, match="viscous_term"):
+        model_from_dict(_scenario(viscous_term="openbf"))
+    with pytest.raises(ScenarioError, match="viscous_term"):
+        model_from_dict(_scenario(Gamma=0.7, viscous_term="maxwell"))

@@ -105,7 +105,10 @@ void cell_rates(const hemo_sim *s, int64_t v, double *PhiA, double *PhiQ);
 void hancock_vessel(hemo_sim *s, int64_t v, double dt);
 void ab2_update(hemo_sim *s, int64_t v, double dt, double c1, double c2);
 /* viscous.c */
-int has_viscous_wall(const hemo_sim *s);
+int has_viscous_wall(const hemo_sim *s, double term);
+void openbf_viscous_step(int64_t n, const double *Cv, double dt, double dz, double *Q,
+                         double *cw, double *dw);
+void viscous_openbf(hemo_sim *s, int64_t v0, int64_t v1, double dt);
 void viscous_half_steps(hemo_sim *s, int64_t v0, int64_t v1, const double *UbQ_exp,
                         const double *UbQ_imp, double tau);
 void viscous_explicit(hemo_sim *s, int64_t v0, int64_t v1, double h);
@@ -114,7 +117,7 @@ void extrapolated_end_flows(hemo_sim *s, double ahead, double *out);
 /* phases.c: the passes of a step, each a set of independent tasks (one per group) */
 enum { PH_HANCOCK_BOUNDARIES = 1, PH_HANCOCK_VESSELS, PH_BOUNDARIES, PH_FLUX_VESSELS,
        PH_AB2_VESSELS, PH_VISCOUS_OPENING, PH_VISCOUS_CLOSING, PH_VISCOUS_EXPLICIT,
-       PH_VISCOUS_IMPLICIT };
+       PH_VISCOUS_IMPLICIT, PH_VISCOUS_OPENBF };
 void run_task(hemo_sim *s, int kind, int64_t g);
 void run_phase(hemo_sim *s, int kind, double p0, double p1, double p2);
 int first_group_failure(hemo_sim *s, int64_t *info);

@@ -7,7 +7,9 @@
 
 /* rows of the per-cell parameters cp[row * n_cells + i] */
 enum { C_BETA, C_SQRTA0, C_A0, C_P0, C_KR, C_DZ, C_DBETA, C_DSQRTA0, C_BAL, C_C0, C_TAPER,
-       C_VISC, C_M, N_CELL_PARAMS };
+       C_VISC, C_M, C_CV, N_CELL_PARAMS };
+/* the wall's viscous term of a vessel (C_VISC) */
+enum { VISC_NONE, VISC_KELVIN_VOIGT, VISC_OPENBF };
 /* rows of the per-face parameters fp[row * n_faces + f] */
 enum { F_BETA, F_A0, F_VISC, N_FACE_PARAMS };
 /* rows of the per-end parameters ep[row * n_ends + e]; E_R .. E_STEN_RT are port inputs */

@@ -45,6 +45,7 @@ void run_task(hemo_sim *s, int kind, int64_t g) {
         break;
     case PH_VISCOUS_EXPLICIT: viscous_explicit(s, vg[g], vg[g + 1], p[0]); break;
     case PH_VISCOUS_IMPLICIT: viscous_implicit(s, vg[g], vg[g + 1], p[0]); break;
+    case PH_VISCOUS_OPENBF: viscous_openbf(s, vg[g], vg[g + 1], p[0]); break;
     default: break;
     }
 }

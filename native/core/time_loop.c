@@ -148,7 +148,8 @@ int advance_body(hemo_sim *s, int integrator, double t_end, double sample_t0,
                  int64_t *info) {
     const hemo_arrays *a = &s->a;
     double *clock = a->clock;
-    int viscous = has_viscous_wall(s);
+    int viscous = has_viscous_wall(s, VISC_KELVIN_VOIGT);
+    int openbf_walls = has_viscous_wall(s, VISC_OPENBF);
     int64_t k_sample = 0;
     /* the first sample may coincide with the current time */
     while (k_sample < n_samples && sample_t0 + (double)k_sample * sample_dt <= clock[CLK_T] + 1e-12) {
@@ -201,6 +202,8 @@ int advance_body(hemo_sim *s, int integrator, double t_end, double sample_t0,
         if (viscous)  /* the implicit part, with the boundary states at t + dt */
             run_phase(s, integrator == INT_HANCOCK ? PH_VISCOUS_CLOSING : PH_VISCOUS_IMPLICIT,
                       0.5 * dt, 0.0, 0.0);
+        if (openbf_walls)  /* openBF's operator, in its place: after the whole step */
+            run_phase(s, PH_VISCOUS_OPENBF, dt, 0.0, 0.0);
         clock[CLK_T] = t + dt;
         clock[CLK_DT_PREV] = dt;
         clock[CLK_STEPS] += 1.0;

@@ -8,10 +8,11 @@
  * exact.  At an end the neighbour is the boundary state half a cell away (Dirichlet). */
 #include "internal.h"
 
-int has_viscous_wall(const hemo_sim *s) {
+/* Does any vessel's wall have the viscous term `term` (VISC_KELVIN_VOIGT, VISC_OPENBF)? */
+int has_viscous_wall(const hemo_sim *s, double term) {
     const hemo_arrays *a = &s->a;
     for (int64_t v = 0; v < a->n_vessels; v++)
-        if (ROW(a->cp, C_VISC, a->n_cells)[a->vstart[v]] != 0.0) return 1;
+        if (ROW(a->cp, C_VISC, a->n_cells)[a->vstart[v]] == term) return 1;
     return 0;
 }
 
@@ -19,7 +20,7 @@ int has_viscous_wall(const hemo_sim *s) {
 static inline double face_viscosity(double nu0, double area) { return nu0 / sqrt(area); }
 
 static inline int viscous(const hemo_sim *s, int64_t v) {
-    return ROW(s->a.cp, C_VISC, s->a.n_cells)[s->a.vstart[v]] != 0.0;
+    return ROW(s->a.cp, C_VISC, s->a.n_cells)[s->a.vstart[v]] == VISC_KELVIN_VOIGT;
 }
 
 /* the Thomas algorithm's back substitution Q[i] = d[i] - c[i] Q[i+1] over one vessel */
@@ -172,6 +173,56 @@ void viscous_explicit(hemo_sim *s, int64_t v0, int64_t v1, double h) {
 void viscous_implicit(hemo_sim *s, int64_t v0, int64_t v1, double h) {
     for (int64_t v = v0; v < v1; v++)
         if (viscous(s, v)) viscous_solve(s, v, h, s->visc_rhs, s->visc_c);
+}
+
+/* openBF 2.8's viscous operator (its src/solver.jl), for the models imported from it: after
+ * the hyperbolic step, (I - a L) Q1 = (I + a L) Q0 over the n cells of a vessel, with
+ * a_i = Cv_i dt / dz^2, (L Q)_i = a_{i-1} Q_{i-1} - 2 a_i Q_i + a_{i+1} Q_{i+1} and
+ * zero-gradient end rows (the missing neighbour is the end cell itself).  It is
+ * Crank-Nicolson with the full coefficient on both halves: the diffusion 2 Cv d2Q/dx2,
+ * twice the linearised Kelvin-Voigt term (docs/method.md).  cw, dw: n doubles of scratch.
+ * The operations follow openBF's order (its right-hand side, its diagonal); the solve is
+ * the Thomas algorithm (openBF's Tridiagonal solve pivots on none of these diagonally
+ * dominant rows: the same elimination up to round-off). */
+void openbf_viscous_step(int64_t n, const double *Cv, double dt, double dz, double *Q,
+                         double *cw, double *dw) {
+    if (n < 2) return;  /* one cell: both neighbours are itself, L Q = 0 */
+    double h = dt / (dz * dz);
+    double c_prev = 0.0, d_prev = 0.0;
+    for (int64_t i = 0; i < n; i++) {
+        double a = Cv[i] * h;
+        double a_lo = i > 0 ? Cv[i - 1] * h : 0.0, a_up = i < n - 1 ? Cv[i + 1] * h : 0.0;
+        double diag = 1.0 + 2.0 * a;
+        double rhs = (1.0 - 2.0 * a) * Q[i];
+        if (i == 0) {
+            diag -= a;
+            rhs += a_up * Q[i + 1] + a * Q[i];
+        } else if (i == n - 1) {
+            diag -= a;
+            rhs += a_lo * Q[i - 1] + a * Q[i];
+        } else {
+            rhs += a_lo * Q[i - 1] + a_up * Q[i + 1];
+        }
+        double lower = -a_lo, upper = -a_up;
+        double inv = 1.0 / (diag - lower * c_prev);
+        c_prev = upper * inv;
+        d_prev = (rhs - lower * d_prev) * inv;
+        cw[i] = c_prev;
+        dw[i] = d_prev;
+    }
+    back_substitute(Q, cw, dw, 0, n);
+}
+
+/* openbf_viscous_step over the openBF-form vessels v0 .. v1-1 */
+void viscous_openbf(hemo_sim *s, int64_t v0, int64_t v1, double dt) {
+    const hemo_arrays *a = &s->a;
+    int64_t nc = a->n_cells;
+    for (int64_t v = v0; v < v1; v++) {
+        int64_t st = a->vstart[v];
+        if (ROW(a->cp, C_VISC, nc)[st] != VISC_OPENBF) continue;
+        openbf_viscous_step(a->vn[v], ROW(a->cp, C_CV, nc) + st, dt, ROW(a->cp, C_DZ, nc)[st],
+                            a->Q + st, s->visc_c + st, s->visc_rhs + st);
+    }
 }
 
 /* The boundary flows `ahead` seconds after now, linear through the last two steps' (the

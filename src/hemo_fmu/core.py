@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import HemoError
 
-ABI = 2  # native/core/hemo_core.h: HEMO_CORE_ABI
+ABI = 3  # native/core/hemo_core.h: HEMO_CORE_ABI
 
 _SUFFIX = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
 _PREFIX = "" if sys.platform == "win32" else "lib"
@@ -92,6 +92,8 @@ def library():
     lib.hemo_waveform_value.argtypes = [_PI, _PI, _PD, _PD, _PD, _I64, _F64]
     lib.hemo_faces_health.restype = _F64
     lib.hemo_faces_health.argtypes = [_I64, _I64, _PD, _PD]
+    lib.hemo_openbf_viscous_step.restype = None
+    lib.hemo_openbf_viscous_step.argtypes = [_I64, _PD, _F64, _F64, _PD, _PD]
     _lib = lib
     return lib
 
@@ -214,3 +216,15 @@ def faces_health(f0, n, lam, sub) -> float:
     or -1 when a face is NaN, collapsed or supersonic."""
     return library().hemo_faces_health(int(f0), int(n), _pointer(lam, _PD, "lam"),
                                        _pointer(sub, _PD, "sub"))
+
+
+def openbf_viscous_step(Cv, dt, dz, Q) -> np.ndarray:
+    """openBF's viscous operator over one vessel's cells (hemo_openbf_viscous_step): Q after
+    one step of dt, for the cells' C_v [m^2/s] and cell length dz [m]."""
+    Cv = np.ascontiguousarray(Cv, dtype=np.float64)
+    out = np.array(Q, dtype=np.float64)
+    scratch = np.zeros(2 * out.shape[0])
+    library().hemo_openbf_viscous_step(out.shape[0], _pointer(Cv, _PD, "Cv"), float(dt),
+                                       float(dz), _pointer(out, _PD, "Q"),
+                                       _pointer(scratch, _PD, "scratch"))
+    return out

@@ -28,8 +28,11 @@ class Vessel:
 
     ``A0`` [m^2] is the rest area, ``beta`` [Pa/m] the stiffness (a ``WallStiffness``
     profile keeps the scenario's E, h and nu), ``Gamma`` [Pa s m] the Kelvin-Voigt wall
-    coefficient (None: purely elastic); ``p0`` = P_ext + P_d is the pressure at which
-    A = A0.  ``A0_at(z)``, ``beta_at(z)``, ``Gamma_at(z)`` evaluate them at z [m] from
+    coefficient (None: purely elastic); ``viscous_term`` says how the wall's viscosity
+    enters the momentum equation: "kelvin_voigt" (the physical term (A/rho) d/dx(Gamma /
+    (A0 sqrt(A)) dQ/dx), Crank-Nicolson around each step; the default) or "openbf" (openBF
+    2.8's operator, for its models: see docs/method.md); ``p0`` = P_ext + P_d is the
+    pressure at which A = A0.  ``A0_at(z)``, ``beta_at(z)``, ``Gamma_at(z)`` evaluate them at z [m] from
     the proximal end.
 
     ``law`` is the tube law (physics.py): "elastic" (beta), "olufsen" (Olufsen's
@@ -51,6 +54,7 @@ class Vessel:
     k2: float = physics.OLUFSEN_K2
     k3: float = physics.OLUFSEN_K3
     P_collapse: float = physics.POWER_P_COLLAPSE
+    viscous_term: str = "kelvin_voigt"
 
     def A0_at(self, z):
         return self.A0.at(_fraction(z, self.length))
@@ -74,7 +78,7 @@ class Vessel:
                 "A0": self.A0.to_dict(), "beta": self.beta.to_dict(), "gamma": self.gamma,
                 "p0": self.p0, "Gamma": None if self.Gamma is None else self.Gamma.to_dict(),
                 "law": self.law, "k1": self.k1, "k2": self.k2, "k3": self.k3,
-                "P_collapse": self.P_collapse}
+                "P_collapse": self.P_collapse, "viscous_term": self.viscous_term}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Vessel":
@@ -85,7 +89,8 @@ class Vessel:
                    **{k: d[k] for k in _LAW_KEYS if k in d})
 
 
-_LAW_KEYS = ("law", "k1", "k2", "k3", "P_collapse")
+_LAW_KEYS = ("law", "k1", "k2", "k3", "P_collapse", "viscous_term")
+VISCOUS_TERMS = ("kelvin_voigt", "openbf")
 
 
 def _fraction(z, length):

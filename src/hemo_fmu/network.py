@@ -103,18 +103,23 @@ def _vessel_params(vessel, blood):
         src_rest = -(dbeta * (2.0 / 3.0 * A0c ** 1.5 - A0c * np.sqrt(A0c)) - betac * A0c * dsqrt) / rho
         cp[K.C_BAL] = np.diff(g) / dz - src_rest
         cp[K.C_TAPER] = 1.0
-    cp[K.C_VISC], visc_f = wall_viscosity_rows(vessel)
+    cp[K.C_VISC], visc_f, cp[K.C_CV] = wall_viscosity_rows(vessel, rho)
     fp = np.vstack([betaf, A0f, visc_f])
     ends = np.array([mf[[0, -1]], betaf[[0, -1]], A0mf[[0, -1]], c0f[[0, -1]]])
     return cp, fp, zc, ends
 
 
-def wall_viscosity_rows(vessel):
-    """(flag 1/0, Gamma / A0 at the n + 1 faces [Pa s m^-1]) of a vessel's Kelvin-Voigt wall."""
+def wall_viscosity_rows(vessel, rho):
+    """The rows of a vessel's viscous wall: (its viscous term, rows.VISC_*; Gamma / A0 at
+    the n + 1 faces [Pa s m^-1] (the Kelvin-Voigt term's); openBF's C_v = Gamma / (rho
+    sqrt(A0)) at the n cells [m^2/s] (its operator's))."""
     zf = np.linspace(0.0, vessel.length, vessel.n_cells + 1)
+    zc = 0.5 * (zf[:-1] + zf[1:])
     if not vessel.is_viscoelastic():
-        return 0.0, np.zeros(zf.shape)
-    return 1.0, vessel.Gamma_at(zf) / vessel.A0_at(zf)
+        return K.VISC_NONE, np.zeros(zf.shape), np.zeros(zc.shape)
+    if vessel.viscous_term == "openbf":
+        return K.VISC_OPENBF, np.zeros(zf.shape), vessel.Gamma_at(zc) / (rho * np.sqrt(vessel.A0_at(zc)))
+    return K.VISC_KELVIN_VOIGT, vessel.Gamma_at(zf) / vessel.A0_at(zf), np.zeros(zc.shape)
 
 
 def _waveform_arrays(waveforms):

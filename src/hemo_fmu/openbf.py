@@ -59,10 +59,11 @@ network (one entry per vessel)
                             Gamma(R0) = b1 / (2 R0) + b0 [Pa s m], b0 = 0.6, b1 = 0.00150,
                             R0 the local radius in m (openBF src/vessel.jl; its diffusion
                             coefficient C_v = Gamma / (rho sqrt(A0)) is ours at A = A0).
-                            openBF solves the linearised dQ/dt = C_v d2Q/dx2 with zero-gradient
-                            ends; here (A/rho) d/dx(Gamma/(A0 sqrt(A)) dQ/dx) with the boundary
-                            flows held (see hemo_fmu.kernel); both add the viscous pressure to
-                            the wall law only, not to the junction and outlet laws
+                            Solved with openBF 2.8's own operator (viscous_term = "openbf",
+                            native/core/viscous.c: openbf_viscous_vessel): after each step,
+                            (I - a L) Q1 = (I + a L) Q0 with a = C_v dt / dz^2 per cell and
+                            zero-gradient end rows (docs/method.md says how it relates to the
+                            Kelvin-Voigt term); it adds nothing to the junction and outlet laws
     to_save                 false: no probe for this vessel (openBF: do not save it)
   outlet vessels only (tn is an outlet node); on any other vessel they are an error
   (except inlet_impedance_matching: false, openBF's default, accepted anywhere):
@@ -256,7 +257,7 @@ def _vessel(source, k, r, blood):
     p0 = r.number("Pext", default=0.0, unit="Pa")
     Gamma = OpenBFWallViscosity(radius) if r.boolean("visco-elastic", False) else None
     return Vessel(name=name, length=L, n_cells=openbf_cells(L, M), A0=A0, beta=beta, gamma=gamma,
-                  p0=p0, Gamma=Gamma)
+                  p0=p0, Gamma=Gamma, viscous_term="openbf")
 
 
 def _is_default_false(r, key):

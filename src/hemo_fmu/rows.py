@@ -14,9 +14,12 @@ from __future__ import annotations
 # C_BETA, C_SQRTA0: the tube law's stiffness G and A0^m (beta and sqrt(A0) for the elastic
 # law; physics.py); C_M: its exponent m (0.5 elastic, -0.5 Olufsen, the power law's m);
 # C_C0: the wave speed at rest.  A vessel has one law: m is uniform along it.
+# C_VISC: the wall's viscous term, VISC_NONE (elastic), VISC_KELVIN_VOIGT or VISC_OPENBF;
+# C_CV: openBF's coefficient C_v = Gamma / (rho sqrt(A0)) [m^2/s] (its operator only).
 (C_BETA, C_SQRTA0, C_A0, C_P0, C_KR, C_DZ, C_DBETA, C_DSQRTA0, C_BAL, C_C0, C_TAPER,
- C_VISC, C_M) = range(13)
-N_CELL_PARAMS = 13
+ C_VISC, C_M, C_CV) = range(14)
+N_CELL_PARAMS = 14
+VISC_NONE, VISC_KELVIN_VOIGT, VISC_OPENBF = range(3)
 # Rows of the per-face parameter array ``fp``.
 # F_BETA: the tube law's stiffness G at the face (beta for the elastic law)
 # F_VISC: Gamma / A0 at the face [Pa s m^-1] (Kelvin-Voigt wall; 0 for an elastic wall)

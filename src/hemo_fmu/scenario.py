@@ -17,7 +17,7 @@ import numpy as np
 from .checks import check_model, check_vessel
 from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls,
-                    Stenosis, Vessel)
+                    VISCOUS_TERMS, Stenosis, Vessel)
 from .physics import (OLUFSEN_K1, OLUFSEN_K2, OLUFSEN_K3, POWER_P_COLLAPSE, TUBE_LAWS,
                       characteristic_impedance, olufsen_stiffness)
 from .profiles import Linear, RadiusArea, WallStiffness, WallViscosity
@@ -36,7 +36,7 @@ _VESSEL_KEYS = {"name", "length", "A0", "radius", "A0_proximal", "A0_distal", "r
                 "E_distal", "h", "h_proximal", "h_distal", "nu", "gamma", "cells", "cell_size",
                 "P_ext", "P_d", "A_d", "description", "start_node", "end_node",
                 "Gamma", "Gamma_proximal", "Gamma_distal", "phi", "phi_proximal", "phi_distal",
-                "law", "k1", "k2", "k3", "P_collapse"}
+                "law", "k1", "k2", "k3", "P_collapse", "viscous_term"}
 _PORT_KEYS = {"name", "at", "type", "waveform", "value", "R", "P_src", "valve", "open", "Rt",
               "R1", "R2", "R_total", "C", "P_out", "P_C0", "external", "description"}
 DEFAULT_CELL_SIZE = 1.0e-3  # m
@@ -99,8 +99,14 @@ def _read_vessel(source, table, k, blood):
         r.fail("P_collapse", f"{P_collapse:g} Pa is not below P_ext + P_d = {p0:g} Pa (the "
                "pressure at the reference area)", "give a collapse pressure below P_ext + P_d "
                f"(Nektar++'s default is {POWER_P_COLLAPSE:.6g} Pa = -10 mmHg)")
+    Gamma = _wall_viscosity(r)
+    viscous_term = r.string("viscous_term", default="kelvin_voigt", choices=VISCOUS_TERMS)
+    if viscous_term != "kelvin_voigt" and Gamma is None:
+        r.fail("viscous_term", f"{viscous_term!r} given for an elastic wall (no Gamma or phi)",
+               "give the wall's Gamma [Pa s m] (or phi and h), or remove viscous_term")
     return Vessel(name=name, length=length, n_cells=n, A0=A0, beta=beta, gamma=gamma, p0=p0,
-                  Gamma=_wall_viscosity(r), law=law, k1=k1, k2=k2, k3=k3, P_collapse=P_collapse)
+                  Gamma=Gamma, law=law, k1=k1, k2=k2, k3=k3, P_collapse=P_collapse,
+                  viscous_term=viscous_term)
 
 
 def _stiffness(r, A0):

@@ -346,8 +346,9 @@ class Simulation:
         vessel.Gamma = Gamma
         lay = self.layout
         s, n = lay.vstart[v], lay.vn[v]
-        flag, visc_f = wall_viscosity_rows(vessel)
-        lay.cp[K.C_VISC, s:s + n] = flag
+        term, visc_f, cv = wall_viscosity_rows(vessel, self.model.blood.rho)
+        lay.cp[K.C_VISC, s:s + n] = term
+        lay.cp[K.C_CV, s:s + n] = cv
         lay.fp[K.F_VISC, s + v:s + v + n + 1] = visc_f
 
     def set_stenosis(self, name, area_ratio):
