@@ -85,11 +85,13 @@ RUNTIME_CASES = {
 def _write_variant(tmp_path, base, old, new, from_rest=False):
     """The scenario with ``old`` replaced by ``new``; ``from_rest`` starts its run from rest,
     where an inflow's front runs into the vessels (the steady state of a 1000x mean inflow is
-    a vessel inflated to ~1e7 Pa, which carries it subsonically)."""
+    a vessel inflated to ~1e7 Pa, which carries it subsonically), and allows the unphysical
+    inflow (the reader would refuse it: these cases test the solver's own errors)."""
     text = (SCENARIOS / f"{base}.toml").read_text()
     if from_rest:
-        assert "[run]\n" in text
+        assert "[run]\n" in text and "[scenario]\n" in text
         text = text.replace("[run]\n", '[run]\ninitial = "rest"\n', 1)
+        text = text.replace("[scenario]\n", "[scenario]\nallow_unphysical = true\n", 1)
     if old == "@windkessel":
         old = _windkessel_block(text)
     assert old in text, f"{base}.toml no longer contains {old!r}: update this test"

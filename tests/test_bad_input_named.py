@@ -38,6 +38,9 @@ CASES = {
     "E_1e300": ("E = 700.0e3", "E = 1e300", "vessels[0]", "wave speed"),
     "ten_km_vessel": ("length = 0.126", "length = 10000.0", "vessels", "cells"),
 }
+# cases whose value is also far outside physiology: the reader would name that first
+# (tests/test_plausibility.py); here the cost bound is what is tested
+UNPHYSICAL = {"E_1e300", "period_1e9", "ten_km_vessel"}
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -46,6 +49,8 @@ def test_each_case_is_a_named_error_before_any_work(tmp_path, case, capsys):
     assert old in CCA_TEXT, case
     path = tmp_path / f"{case}.toml"
     text = CCA_TEXT.split("[[ports]]")[0] if case == "scalar_ports" else CCA_TEXT
+    if case in UNPHYSICAL:
+        text = text.replace("[scenario]\n", "[scenario]\nallow_unphysical = true\n", 1)
     path.write_text(text.replace(old, new, 1))
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--quiet"]) == 2

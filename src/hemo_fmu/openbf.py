@@ -18,6 +18,9 @@ Top level
                             The inlet is the proximal end of the one vessel with ``sn = 1``
                             (openBF: "the inlet vessel is the one whose sn node is 1").
     write_results           subset of P, Q, u, A -> Model.write_results (what to write)
+    allow_unphysical        (hemo-fmu's, not openBF's) true: run values far outside physiology
+                            (EXPECTED below; e.g. R0 = 0.86 is a radius in cm, refused
+                            without it) and a network whose inflow has no outlet
 blood
     rho, mu                 Blood (kg/m^3, Pa s)
 solver
@@ -96,7 +99,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .checks import check_model, check_vessel
+from .checks import check_model, check_table, check_value, check_vessel, check_waveform
 from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls, Vessel,
                     Waveform)
@@ -108,7 +111,8 @@ from .reader import Reader
 # openbf_lookup_table belongs to this reader's interface too (how openBF reads its inlet files)
 from .waveforms import openbf_lookup_table, read_waveform_table  # noqa: F401
 
-_TOP_KEYS = {"project_name", "inlet_file", "write_results", "blood", "solver", "network"}
+_TOP_KEYS = {"project_name", "inlet_file", "write_results", "blood", "solver", "network",
+             "allow_unphysical"}
 _BLOOD_KEYS = {"rho", "mu"}
 _SOLVER_KEYS = {"Ccfl", "cycles", "jump", "convergence_tolerance"}
 _OUTLET_KEYS = ("Rt", "R1", "R2", "Cc", "Pout", "inlet_impedance_matching", "outlet")
@@ -116,6 +120,13 @@ _VESSEL_KEYS = {"label", "sn", "tn", "L", "E", "R0", "Rp", "Rd", "h0", "M", "gam
                 "gamma profile", "Pext", "to_save", "visco-elastic", *_OUTLET_KEYS}
 _RESULTS = ("P", "Q", "u", "A")
 SIGMA = 0.5  # openBF's Poisson ratio
+# The quantity of each number of a network entry (its range: checks.RANGES); a value orders
+# of magnitude outside is refused with the likely unit named (R0 = 0.86: in cm?).  The inlet
+# file's period and peak flow are checked as "period" and "flow".
+EXPECTED = {"L": "length", "E": "E", "R0": "radius", "Rp": "radius", "Rd": "radius",
+            "h0": "thickness", "Pext": "pressure", "R1": "resistance", "R2": "resistance",
+            "Cc": "compliance", "Pout": "pressure"}
+ESCAPE = "set allow_unphysical: true at the top level of the YAML"
 INLET_NODE = 1
 
 
@@ -339,6 +350,10 @@ def load_openbf(path) -> Model:
     t, q = read_waveform_table(inlet_path, source, "inlet_file", openbf_lookup=True)
     period = float(t[-1])
     waveform = Waveform("table", times=t, values=q, period=period, source=str(inlet_path))
+    allow = top.boolean("allow_unphysical", False)
+    check_value(source, f"inlet_file ({inlet_name}): its period (last time)", period, "period",
+                allow, ESCAPE)
+    check_waveform(source, f"inlet_file ({inlet_name})", waveform, "flow", allow, ESCAPE)
 
     entries = data.get("network")
     if not isinstance(entries, list) or not entries:
@@ -347,6 +362,7 @@ def load_openbf(path) -> Model:
     for k, entry in enumerate(entries):
         label = entry.get("label", k) if isinstance(entry, dict) else k
         r = _Table(source, entry, f"network[{k}] ({label})", _VESSEL_KEYS, "vessel")
+        check_table(source, r.path, entry, EXPECTED, allow, ESCAPE)
         v = _vessel(source, k, r, blood)
         if any(v.name == w.name for w in vessels):
             r.fail("label", f"{v.name!r} is used twice", "give each vessel a unique label")
@@ -400,4 +416,4 @@ def load_openbf(path) -> Model:
     model = Model(name=project, blood=blood, vessels=vessels, ports=ports, junctions=junctions,
                   probes=probes, run=run, source=path, plot_vessel=vessels[0].name,
                   write_results=list(write_results))
-    return check_model(source, model)
+    return check_model(source, model, allow, ESCAPE)

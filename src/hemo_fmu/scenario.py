@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .checks import check_model, check_vessel
+from .checks import check_model, check_table, check_value, check_vessel, check_waveform
 from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls,
                     Stenosis, Vessel)
@@ -41,6 +41,23 @@ _PORT_KEYS = {"name", "at", "type", "waveform", "value", "R", "P_src", "valve", 
               "R1", "R2", "R_total", "C", "P_out", "P_C0", "external", "description"}
 DEFAULT_CELL_SIZE = 1.0e-3  # m
 
+# The quantity of each number this reader expects (its range: checks.RANGES), per table;
+# <key>_proximal / <key>_distal are their key's.  A value orders of magnitude outside is
+# refused with the likely unit named, unless [scenario] allow_unphysical = true.
+EXPECTED = {
+    "vessels": {"length": "length", "radius": "radius", "A0": "area", "A_d": "area",
+                "E": "E", "h": "thickness", "beta": "beta", "P_ext": "pressure",
+                "P_d": "pressure"},
+    "ports": {"R": "resistance", "R1": "resistance", "R2": "resistance",
+              "R_total": "resistance", "C": "compliance", "P_src": "pressure",
+              "P_out": "pressure", "P_C0": "pressure"},
+    "stenoses": {"length": "length", "A_s": "area"},
+    "run": {"period": "period"},
+    "waveform": {"period": "period"},
+}
+# the waveform of a port: what its values are
+WAVEFORM_QUANTITY = {"flow": "flow", "pressure": "pressure"}
+
 
 def _pair(r, key, positive=True, unit=""):
     """A value given once (uniform) or as <key>_proximal / <key>_distal (tapered)."""
@@ -53,8 +70,9 @@ def _pair(r, key, positive=True, unit=""):
     return None
 
 
-def _read_vessel(source, table, k, blood):
+def _read_vessel(source, table, k, blood, allow):
     r = _Reader(source, table, f"vessels[{k}]", _VESSEL_KEYS)
+    check_table(source, r.path, table, EXPECTED["vessels"], allow)
     name = r.string("name")
     length = r.number("length", positive=True, unit="m")
     if r.has("A_d") and (r.has("A0") or r.has("radius")):
@@ -206,8 +224,9 @@ def _split_end(r, key, vessels):
     return vessel, end
 
 
-def _read_port(source, table, k, vessels, base_dir, blood):
+def _read_port(source, table, k, vessels, base_dir, blood, allow):
     r = _Reader(source, table, f"ports[{k}]", _PORT_KEYS)
+    check_table(source, r.path, table, EXPECTED["ports"], allow)
     name = r.string("name")
     vessel, end = _split_end(r, "at", vessels)
     kind = r.string("type", choices=PORT_TYPES)
@@ -215,9 +234,12 @@ def _read_port(source, table, k, vessels, base_dir, blood):
                 external=r.boolean("external", False), open=r.boolean("open", True))
     if kind in ("flow", "pressure"):
         if r.has("waveform"):
+            check_table(source, f"ports[{k}].waveform", r.table["waveform"], EXPECTED["waveform"], allow)
             port.waveform = load_waveform(source, r.table["waveform"], f"ports[{k}].waveform", base_dir)
+            check_waveform(source, f"ports[{k}].waveform", port.waveform, WAVEFORM_QUANTITY[kind], allow)
         elif r.has("value") or port.external:
             port.value = r.number("value", default=0.0)
+            check_value(source, f"ports[{k}].value", port.value, WAVEFORM_QUANTITY[kind], allow)
         else:
             r.fail("waveform", "missing", "give a waveform (file, half_sine, constant) or a value")
     elif kind == "reflective":
@@ -254,6 +276,9 @@ def _read_probe(source, table, k, vessels):
     if vessel not in vessels:
         r.fail("vessel", f"unknown vessel {vessel!r}", f"use one of: {', '.join(vessels)}")
     length = vessels[vessel].length
+    if r.has("fraction") and r.has("position"):
+        r.fail("fraction", "position and fraction both given (one would be ignored)",
+               "give the position [m] from the proximal end or the fraction of the length, not both")
     if r.has("fraction"):
         z = r.number("fraction") * length
     else:
@@ -264,10 +289,11 @@ def _read_probe(source, table, k, vessels):
     return Probe(name=name, vessel=vessel, position=min(max(z, 0.0), length))
 
 
-def _read_run(source, table):
+def _read_run(source, table, allow):
     r = _Reader(source, table, "run", {"period", "max_cycles", "cycles", "tolerance", "cfl",
                                         "output_dt", "end_time", "integrator", "threads",
                                         "initial"})
+    check_table(source, "run", table, EXPECTED["run"], allow)
     name = r.string("integrator", default=DEFAULT_INTEGRATOR, choices=sorted(INTEGRATORS))
     cfl = r.number("cfl", default=INTEGRATORS[name].default_cfl, positive=True)
     problem = cfl_problem(name, cfl)
@@ -310,9 +336,10 @@ def _read_junction(source, table, k, vessels):
     return Junction(name=name, ends=parsed)
 
 
-def _read_stenosis(source, table, k, vessels):
+def _read_stenosis(source, table, k, vessels, allow):
     """A [[stenoses]] entry: two ends (upstream first), length, area_ratio or A_s, Kv, Kt."""
     r = _Reader(source, table, f"stenoses[{k}]", _STENOSIS_KEYS)
+    check_table(source, r.path, table, EXPECTED["stenoses"], allow)
     name = r.string("name", default=f"stenosis_{k}")
     ends = table.get("ends")
     if not isinstance(ends, list) or len(ends) != 2:
@@ -384,7 +411,10 @@ def load_scenario(path) -> Model:
 
 def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
     top = _Reader(source, data, "", _TOP_KEYS)
-    head = _Reader(source, data.get("scenario", {}), "scenario", {"name", "units", "description"})
+    head = _Reader(source, data.get("scenario", {}), "scenario",
+                   {"name", "units", "description", "allow_unphysical"})
+    # a deliberate experiment outside physiology (checks.RANGES, a network without outlet)
+    allow = head.boolean("allow_unphysical", False)
     units = head.string("units", default="SI")
     if units != "SI":
         head.fail("units", f"{units!r} is not supported", 'convert the values to SI and write units = "SI"')
@@ -398,21 +428,22 @@ def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
         top.fail("vessels", "no vessels", "add at least one [[vessels]] table")
     vessels = {}
     for k, table in enumerate(vessel_tables):
-        v = _read_vessel(source, table, k, blood)
+        v = _read_vessel(source, table, k, blood, allow)
         check_name(source, f"vessels[{k}].name", v.name, colon=False)
         if v.name in vessels:
             raise ScenarioError(source, f"vessels[{k}].name", f"{v.name!r} is used twice", "give each vessel a unique name")
         check_vessel(source, k, v)  # before ports derive values from it (R1 = Z0)
         vessels[v.name] = v
-    ports = [_read_port(source, t, k, vessels, base_dir, blood) for k, t in enumerate(data.get("ports", []))]
+    ports = [_read_port(source, t, k, vessels, base_dir, blood, allow)
+             for k, t in enumerate(data.get("ports", []))]
     check_unique(source, "ports", [p.name for p in ports])
     junctions = [_read_junction(source, t, k, vessels) for k, t in enumerate(data.get("junctions", []))]
     junctions += junctions_from_nodes(source, vessel_tables, list(vessels))
-    stenoses = [_read_stenosis(source, t, k, vessels) for k, t in enumerate(data.get("stenoses", []))]
+    stenoses = [_read_stenosis(source, t, k, vessels, allow) for k, t in enumerate(data.get("stenoses", []))]
     check_unique(source, "stenoses", [s.name for s in stenoses])
     probes = [_read_probe(source, t, k, vessels) for k, t in enumerate(data.get("probes", []))]
     check_unique(source, "probes", [p.name for p in probes])
-    run = _read_run(source, data.get("run", {}))
+    run = _read_run(source, data.get("run", {}), allow)
     out = _Reader(source, data.get("output", {}), "output", {"plot_vessel", "plot_probes"})
     plot_vessel = out.string("plot_vessel", default=next(iter(vessels)))
     if plot_vessel not in vessels:
@@ -422,4 +453,4 @@ def model_from_dict(data, source="<scenario>", base_dir=".") -> Model:
                   vessels=list(vessels.values()), ports=ports, junctions=junctions, probes=probes,
                   stenoses=stenoses,
                   run=run, source=Path(source), plot_vessel=plot_vessel, plot_probes=plot_probes)
-    return check_model(source, model)
+    return check_model(source, model, allow)
