@@ -246,3 +246,19 @@ def check_waveform(source, field, waveform, quantity, allow, how=TOML_ESCAPE):
         raise ScenarioError(source, field, f"its peak {problem}", f"give the waveform in "
                             f"{RANGES[quantity].unit}, or {how} if it is meant")
 
+
+
+# Results: a pressure beyond this is no circulation (the highest measured arterial
+# pressures are ~ 300 mmHg); a run that reaches it ran, but on inputs to check.
+PLAUSIBLE_P_MAX_MMHG = 1000.0
+
+
+def pressure_warning(peaks_mmHg: dict):
+    """None when every |P| [mmHg] in ``peaks_mmHg`` (name -> the largest |P| recorded
+    there) is plausible, else what to say: the worst place and its value."""
+    finite = {k: v for k, v in peaks_mmHg.items() if v == v}
+    worst = max(finite, key=finite.get, default=None)
+    if worst is None or finite[worst] <= PLAUSIBLE_P_MAX_MMHG:
+        return None
+    return (f"|P| reaches {finite[worst]:.4g} mmHg at {worst!r}, far outside physiology "
+            f"(> {PLAUSIBLE_P_MAX_MMHG:g} mmHg): check the units of the inputs")

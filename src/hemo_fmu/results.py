@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import pressure_warning
 from .outputs import check_output_dir, clean_leftovers, new_partial, output_lock, remove_ours, swap_in
 from .units import MMHG
 from .simulation import RunResult
@@ -30,6 +31,12 @@ def probe_table(result: RunResult, quantities=QUANTITIES):
     return header, np.column_stack(columns)
 
 
+def peak_pressures_mmHg(result: RunResult) -> dict:
+    """The largest |P| [mmHg] recorded at each probe (every sample written)."""
+    return {name: float(np.max(np.abs(result.samples[:, k, 0]))) / MMHG
+            for k, name in enumerate(result.probe_names)} if len(result.times) else {}
+
+
 def summary(result: RunResult, model, scenario_path) -> dict:
     """The run in numbers: what ran, how long, and per-probe pressures and flows over the window."""
     probes = {}
@@ -42,6 +49,7 @@ def summary(result: RunResult, model, scenario_path) -> dict:
             "diastolic_P_mmHg": float(P.min() / MMHG), "mean_P_mmHg": float(P.mean() / MMHG),
             "mean_Q_m3_per_s": float(Q.mean()), "peak_Q_m3_per_s": float(Q.max()),
         }
+    warning = pressure_warning(peak_pressures_mmHg(result))
     return {
         "scenario": str(scenario_path),
         "name": model.name,
@@ -61,6 +69,9 @@ def summary(result: RunResult, model, scenario_path) -> dict:
         "cfl": model.run.cfl,
         "window_s": [float(result.times[0]), float(result.times[-1])],
         "probes": probes,
+        # false: a pressure far outside physiology (checks.pressure_warning), likely a unit slip
+        "plausible": warning is None,
+        "plausibility_warning": warning,
         "units": "SI: t s, P Pa, Q m^3/s, A m^2, u m/s (mmHg where named)",
     }
 

@@ -118,6 +118,7 @@ def _run(args):
     if progress is not None:
         progress.close()  # ends the bar's line when the run converged before max_cycles
     out = write_results(result, model, scenario, out, plot=args.plot, title=model.name)
+    _warn_implausible(result, out)
     if result.interrupted:
         what = (f"{result.cycles} cycles done, the last complete one written" if result.periodic
                 else f"{result.window:.3g} s of {model.run.end_time:g} s written")
@@ -138,6 +139,15 @@ def _run(args):
     else:
         print(f"{model.name}: {result.window:.3g} s simulated in {result.wall_time:.2f} s wall; results in {out}")
     return EXIT_DONE
+
+
+def _warn_implausible(result, out):
+    """One line when the run's pressures are far outside physiology (summary.json says so too)."""
+    from ..checks import pressure_warning
+    from ..results import peak_pressures_mmHg
+    warning = pressure_warning(peak_pressures_mmHg(result))
+    if warning:
+        print(f'hemo-fmu: warning: {out}: {warning} (summary.json "plausible": false)', file=sys.stderr)
 
 
 def cmd_build(args):

@@ -43,13 +43,31 @@ def _cosim(args):
               f"{exc.out_dir} (summary.json status \"interrupted\")", file=sys.stderr)
         return EXIT_INTERRUPTED
     print_report(result)
+    if result.summary.get("plausibility_warning"):  # pressures far outside physiology
+        print(f"hemo-fmu: warning: {result.out_dir}: {result.summary['plausibility_warning']} "
+              '(summary.json "plausible": false)',
+              file=sys.stderr)
     return EXIT_DONE
+
+
+def _check_ssp_options(args):
+    """--step a finite positive time, --cycles a positive count: named before any file is
+    checked or written (cosim would refuse the .ssd they make)."""
+    import math
+    from ..errors import ScenarioError
+    if args.step is not None and not (math.isfinite(args.step) and args.step > 0):
+        raise ScenarioError("hemo-fmu ssp", "--step", f"{args.step!r} is not a positive number of seconds",
+                            "give the macro step in s, e.g. --step 1e-3")
+    if args.cycles is not None and args.cycles < 1:
+        raise ScenarioError("hemo-fmu ssp", "--cycles", f"{args.cycles} is not >= 1",
+                            "give the experiment's length in heart beats, e.g. --cycles 10")
 
 
 def cmd_ssp(args):
     from ..errors import ScenarioError
     from ..systems.bundled import BUNDLED_SYSTEMS, default_fmu_dir, write_ssp, write_ssp_archive
 
+    _check_ssp_options(args)
     master = {}
     if args.step is not None:
         master["step_size"] = args.step

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import pressure_warning
 from ..progress import checked as checked_progress
 from ..progress import close as close_progress
 from .errors import CosimError, FMUFailure
@@ -476,6 +477,18 @@ def _finish_summary(summary, vsys, master, data, columns, signals, status, error
             stats[g.name] = entry
         summary["signal_statistics"] = stats
         summary["statistics_window_s"] = [float(t[window][0]), float(t[window][-1])]
+    # false: a pressure far outside physiology (checks.pressure_warning), likely a unit slip
+    warning = pressure_warning(_peak_pressures_mmHg(data, signals))
+    summary["plausible"] = warning is None
+    summary["plausibility_warning"] = warning
+
+
+def _peak_pressures_mmHg(data, signals):
+    """The largest |P| [mmHg] of each pressure signal (unit Pa) over every row kept."""
+    if data.shape[0] == 0:
+        return {}
+    return {g.name: float(np.max(np.abs(data[:, k]))) / MMHG
+            for k, g in enumerate(signals, start=1) if g.unit == "Pa"}
 
 
 def _write_summary(man, summary):

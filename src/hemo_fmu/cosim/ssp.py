@@ -619,9 +619,24 @@ def system_to_element(system: System) -> ET.Element:
     return root
 
 
+def check_experiment_settings(system: System, source):
+    """The macro step is a finite positive time and the experiment ends after it starts:
+    what ``read_ssd`` and the master require, so no .ssd is written that cosim refuses."""
+    step = system.master.step_size
+    if isinstance(step, bool) or not isinstance(step, (int, float)) or not math.isfinite(step) or step <= 0:
+        raise MasterSettingsError(source, "step size", f"{step!r} is not a positive number of seconds",
+                                  "give the macro step in s, e.g. 1e-3")
+    start, stop = system.start_time, system.stop_time
+    if not (math.isfinite(start) and math.isfinite(stop) and stop - start >= step):
+        raise MasterSettingsError(source, "DefaultExperiment", f"it runs from {start!r} to {stop!r} s, "
+                                  f"less than one step of {step:g} s", "give a stop time at least one step after the start")
+
+
 def write_ssd(system: System, path, comment=None) -> Path:
     """Write ``system`` as an SSP 1.0 .ssd (component sources are written as given); ``comment``
-    goes into an XML comment before the root element."""
+    goes into an XML comment before the root element.  Settings cosim would refuse are an
+    error here, before anything is written."""
     path = Path(path)
+    check_experiment_settings(system, path)
     _write_tree(system_to_element(system), path, comment)
     return path
