@@ -282,6 +282,15 @@ def _entry_matches(path: Path, entry, loose: bool) -> bool:
     return same(entry, found) or (loose and any(same(w, found) for w in entry.get("was") or []))
 
 
+def _cut_short(path: Path, entry) -> bool:
+    """An archive hemo-fmu wrote (a study's samples/*.npz), now shorter than recorded and no
+    longer a whole zip (a zip ends with its directory): our file damaged (a copy cut short),
+    holding nothing of a user's; its command writes it again instead of refusing the folder."""
+    import zipfile
+    return (path.suffix == ".npz" and isinstance(entry, dict)
+            and path.stat().st_size < entry.get("size", -1) and not zipfile.is_zipfile(path))
+
+
 def _parents(rel: str):
     parts = rel.split("/")[:-1]
     return {"/".join(parts[:k]) for k in range(1, len(parts) + 1)}
@@ -312,7 +321,7 @@ def mismatch(folder, data: dict, loose: bool) -> str | None:
                 continue
             if rel in listed:
                 seen.add(rel)
-                if not _entry_matches(path, listed[rel], loose):
+                if not (_entry_matches(path, listed[rel], loose) or _cut_short(path, listed[rel])):
                     return f"{rel} was changed after hemo-fmu wrote it"
             elif not (loose and rel in temps):
                 return f"{rel} is not a file hemo-fmu wrote"

@@ -30,7 +30,9 @@ import io
 import json
 import math
 import os
+import sys
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -112,6 +114,7 @@ class ResultStore:
                                  "base scenario changed since they were computed)",
                                  "give a new --out directory, or delete this one to start over")
             self.columns = manifest["columns"]
+            self.discard_damaged()
             return Design.from_json(manifest["design"])
         manifest = {"version": MANIFEST_VERSION, "study": study.name, "source": str(study.source),
                     "fingerprint": fingerprint, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -170,9 +173,23 @@ class ResultStore:
             with np.load(path, allow_pickle=False) as z:
                 row = json.loads(str(z["row"]))
                 wf = {k: z[k] for k in ("t", "P", "Q", "A") if k in z.files}
-        except (OSError, ValueError, KeyError):
-            return None
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+            return None  # damaged: the caller discards it and the sample runs again
         return row, (wf or None)
+
+    def discard_damaged(self, report=None):
+        """Remove the sample files that are not whole npz archives (a disk that filled, a
+        copy cut short) so that their samples run again, one line each on stderr: a damaged
+        file must not make every rerun die.  Only each file's tail is read (a zip ends with
+        its directory, which a truncated file lacks); a file damaged inside is found when
+        it is read (``load``) and runs again on the next run."""
+        report = report or (lambda line: print(f"hemo-fmu: {line}", file=sys.stderr))
+        for path in sorted(self.sample_dir.glob("[0-9]*.npz")):
+            if not zipfile.is_zipfile(path):
+                sample = path.name.split(".")[0]
+                self._remove(path)
+                report(f"{path}: not a complete sample file (truncated?); sample {int(sample)} "
+                       "runs again")
 
     def discard(self, sample_id):
         """Remove an unreadable result so that the sample runs again."""
