@@ -195,6 +195,9 @@ def read_yaml(path):
                             "save the file as UTF-8") from None
     except yaml.YAMLError as exc:
         raise ScenarioError(str(path), "file", f"is not valid YAML ({exc})", "fix the YAML syntax") from None
+    except RecursionError:  # PyYAML recurses once per nested sequence or mapping
+        raise ScenarioError(str(path), "file", "is nested too deeply to read",
+                            "flatten its nested sequences or mappings") from None
 
 
 class _Table(Reader):

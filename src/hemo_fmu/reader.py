@@ -87,6 +87,9 @@ def read_toml(path, what="scenario", error=ScenarioError) -> dict:
                     f"{exc.start})", "save the file as UTF-8 (TOML files are UTF-8)") from None
     except tomllib.TOMLDecodeError as exc:
         raise error(str(path), "file", f"is not valid TOML ({exc})", "fix the TOML syntax") from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise error(str(path), "file", "is nested too deeply to read",
+                    "flatten its nested arrays or tables") from None
 
 
 def table_array(top, data, key):

@@ -78,9 +78,24 @@ def run_command(func, args, interrupted="hemo-fmu: interrupted; nothing complete
         except HemoError as exc:
             print(error_line(exc), file=sys.stderr)
             return exit_code(exc)
+        except RecursionError:
+            # only a parser recurses this deep (5000 nested arrays in a TOML or YAML file;
+            # the readers name it themselves, this covers every other reader of the input)
+            print(f"hemo-fmu: error: {_input_of(args)}: file: is nested too deeply to read. Fix: "
+                  "flatten its nested arrays or tables (a few levels are all hemo-fmu reads)",
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
         except KeyboardInterrupt:
             print(interrupted, file=sys.stderr)
             return EXIT_INTERRUPTED
+
+
+def _input_of(args):
+    """The input file a command was given (for a line about it), or the command."""
+    for name in ("scenario", "system", "study"):
+        if getattr(args, name, None):
+            return getattr(args, name)
+    return f"hemo-fmu {getattr(args, 'command', '')}".strip()
 
 
 # A command first builds a large heap that lives until the process ends (the imported

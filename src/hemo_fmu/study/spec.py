@@ -47,6 +47,11 @@ DISTRIBUTIONS = ("uniform", "normal", "lognormal", "loguniform")
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 _TOP_KEYS = {"study", "run", "groups", "parameters", "pwv"}
+#: Columns of samples.csv that are not parameters or features (execute.table_columns): a
+#: parameter of one of these names would overwrite them.  (Feature columns hold a '.', which
+#: no parameter name does.)
+RESULT_COLUMNS = ("id", "block", "converged", "cycles", "cycle_difference_mmHg", "wall_time_s",
+                  "cpu_time_s", "status", "message")
 _STUDY_KEYS = {"name", "base", "runner", "design", "samples", "seed", "description"}
 _RUN_KEYS = {"max_cycles", "tolerance", "cfl", "output_dt", "cell_size", "initial"}
 _PARAM_KEYS = {"name", "type", "vessels", "group", "ports", "stenoses", "mode", "keep", "values",
@@ -258,6 +263,9 @@ def _read_parameter(source, table, k, design):
     name = r.string("name")
     if not _NAME.match(name):
         r.fail("name", f"{name!r} is not a plain identifier", "use letters, digits and _ (it becomes a CSV column)")
+    if name in RESULT_COLUMNS:
+        r.fail("name", f"{name!r} is a column of samples.csv already (the sample's own)",
+               f"rename the parameter (e.g. {name}_value); taken: {', '.join(RESULT_COLUMNS)}")
     p = Parameter(name=name, type=_canonical_type(ptype), field=path,
                   description=r.string("description", default=""))
     if p.type in ("Gamma", "stenosis"):
