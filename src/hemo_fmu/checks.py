@@ -185,6 +185,7 @@ RANGES = {
     "period": Range(0.01, 1.0, 60.0, "s", (("ms", 1e-3),)),
     "resistance": Range(1e5, 1e9, 1e14, "Pa s m^-3",
                         (("mmHg s/mL", MMHG_S_PER_ML), ("dyn s cm^-5", 1e5))),
+    "elastance": Range(1e5, 3e8, 1e11, "Pa/m^3", (("mmHg/mL", MMHG_S_PER_ML),)),
     "compliance": Range(1e-15, 1e-9, 1e-5, "m^3/Pa", (("mL/mmHg", ML_PER_MMHG), ("cm^5/dyn", 1e-5))),
     "flow": Range(0.0, 1e-4, 2e-3, "m^3/s", (("mL/s", 1e-6), ("L/min", 1e-3 / 60)), signed=True),
     "pressure": Range(0.0, 1.3e4, 1e5, "Pa", (("dyn/cm^2", 0.1),), signed=True),

@@ -48,8 +48,15 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from ..checks import implausible
 from ..errors import StepTooLongError
 from ..units import ML, MMHG, MMHG_PER_ML, MMHG_S_PER_ML
+
+
+# The quantity of each parameter (its range: hemo_fmu.checks.RANGES): E_max = 1e300 ran to
+# P_lv = -1.4e285 Pa, a period in ms or an elastance in mmHg/mL is refused by name.
+EXPECTED = {"period": "period", "E_max": "elastance", "E_min": "elastance",
+            "R_mv": "resistance", "R_av": "resistance"}
 
 
 @dataclass
@@ -112,6 +119,10 @@ class HeartParameters:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"heart parameter {name} = {value!r} must be a positive finite number")
+        for name, quantity in EXPECTED.items():  # orders of magnitude off: a unit slip
+            problem = implausible(getattr(self, name), quantity)
+            if problem:
+                raise ValueError(f"heart parameter {name}: {problem}")
         if self.dt_max < self.period * 1e-6:  # 1e-300 s: a doStep that never returns
             raise ValueError(f"heart parameter dt_max = {self.dt_max:.3g} s is below period / 1e6 "
                              f"({self.period * 1e-6:.3g} s): a macro step would take millions of "
