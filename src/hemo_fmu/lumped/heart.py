@@ -54,9 +54,10 @@ from ..units import ML, MMHG, MMHG_PER_ML, MMHG_S_PER_ML
 
 
 # The quantity of each parameter (its range: hemo_fmu.checks.RANGES): E_max = 1e300 ran to
-# P_lv = -1.4e285 Pa, a period in ms or an elastance in mmHg/mL is refused by name.
-EXPECTED = {"period": "period", "E_max": "elastance", "E_min": "elastance",
-            "R_mv": "resistance", "R_av": "resistance"}
+# P_lv = -1.4e285 Pa, a period in ms or an elastance in mmHg/mL is refused by name.  (The
+# valve resistances are not peripheral ones: an ideal open valve is near 0, so they are
+# only required positive.)
+EXPECTED = {"period": "period", "E_max": "elastance", "E_min": "elastance"}
 
 
 @dataclass
