@@ -92,6 +92,8 @@ def test_a_transient_field_keeps_at_most_its_row_budget(monkeypatch):
 
 def test_a_failed_run_exits_1_and_bad_input_exits_2(tmp_path):
     text = SINGLE.read_text().replace("amplitude = 1.0e-6", "amplitude = 1.0e-2")  # supersonic
+    # (10 L/s: the reader refuses it unless allowed; the solver's failure is tested here)
+    text = text.replace("[scenario]\n", "[scenario]\nallow_unphysical = true\n", 1)
     failing = tmp_path / "supersonic.toml"
     failing.write_text(text)
     proc = subprocess.run([sys.executable, "-m", "hemo_fmu", "run", str(failing), "--out",

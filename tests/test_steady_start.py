@@ -35,8 +35,9 @@ def _friction(gamma):
     return 2.0 * math.pi * (gamma + 2.0) * MU / RHO
 
 
-def _single(inflow, outlet, cells=100, length=0.2, A0=3.0e-4, beta=4.0e6, period=1.0, **vessel):
-    data = dict(scenario=dict(name="single"), blood=dict(rho=RHO, mu=MU), run=dict(period=period),
+def _single(inflow, outlet, cells=100, length=0.2, A0=3.0e-4, beta=4.0e6, period=1.0,
+            allow_unphysical=False, **vessel):
+    data = dict(scenario=dict(name="single", allow_unphysical=allow_unphysical), blood=dict(rho=RHO, mu=MU), run=dict(period=period),
                 vessels=[dict(name="v", length=length, A0=A0, beta=beta, cells=cells, **vessel)],
                 ports=[dict(name="in", at="v:proximal", type="flow", waveform=dict(constant=inflow)),
                        dict(name="out", at="v:distal", **outlet)])
@@ -279,8 +280,9 @@ def test_bad_initial_is_a_named_error(tmp_path):
 
 
 def test_network_without_a_pressure_level_has_no_mean_state():
-    """Inflow into a closed vessel: no steady state. Asked for, a named error; by default, rest."""
-    model = _single(1e-6, dict(type="reflective", Rt=1.0))
+    """Inflow into a closed vessel: no steady state. Asked for, a named error; by default, rest.
+    (The reader refuses such a network unless allowed: the solver's own answer is tested.)"""
+    model = _single(1e-6, dict(type="reflective", Rt=1.0), allow_unphysical=True)
     sim = Simulation(model)
     assert sim.initial == "rest"
     model.run.initial = "mean"
