@@ -77,9 +77,11 @@ class Reader:
 
 def read_toml(path, what="scenario", error=ScenarioError) -> dict:
     """The tables of a TOML file, or a named error for a missing file or bad syntax."""
+    from .filetypes import check_input_file
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise error(str(path), "file", "does not exist", f"give the path of a {what} .toml file")
+    check_input_file(path, f"a {what} .toml file", error)
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except UnicodeDecodeError as exc:

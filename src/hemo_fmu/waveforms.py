@@ -57,10 +57,12 @@ def read_waveform_table(path, source, field, openbf_lookup=False):
     replaced by the sorted one that gives the same values as openBF's lookup
     (``openbf_lookup_table``).
     """
+    from .filetypes import check_input_file
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise ScenarioError(source, field, f"waveform file {path} does not exist",
                             "give a path relative to the scenario file")
+    check_input_file(path, "a waveform table (two columns t, value)", source=source, field=field)
     try:
         data = np.loadtxt(path, ndmin=2)
     except ValueError as exc:

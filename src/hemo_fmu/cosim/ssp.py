@@ -227,6 +227,10 @@ class _Ctx:
 
 
 def _parse_xml(path, ctx, what):
+    from ..filetypes import input_problem
+    problem = input_problem(path)
+    if problem is not None:  # a FIFO would block the parser, a huge file fill the memory
+        ctx.fail("file", problem, f"give the path of an {what} (a regular file)")
     try:
         return ET.parse(path).getroot()
     except ET.ParseError as exc:
@@ -290,7 +294,7 @@ def read_ssv(path) -> tuple:
     """(name, [Parameter]) of an SSP 1.0 parameter set file."""
     path = Path(path)
     ctx = _Ctx(path)
-    if not path.is_file():
+    if not path.exists():
         raise MissingParameterSetError(path, "file", "does not exist", "give the path of an .ssv file")
     return _read_parameter_set(_parse_xml(path, ctx, ".ssv file"), ctx, "ssv:ParameterSet")
 
@@ -299,7 +303,7 @@ def read_ssd(path) -> System:
     """Read an SSP 1.0 .ssd into a ``System`` (syntax only; see validate.load_system for the checks)."""
     path = Path(path)
     ctx = _Ctx(path)
-    if not path.is_file():
+    if not path.exists():
         raise SSDSyntaxError(path, "file", "does not exist", "give the path of a system .ssd file")
     root = _parse_xml(path, ctx, ".ssd file")
     if root.tag != _q(NS_SSD, "SystemStructureDescription"):
@@ -410,7 +414,7 @@ def _read_component(el, ctx, where, base_dir):
         src = b.get("source")
         if src is not None:
             ssv = base_dir / src
-            if not ssv.is_file():
+            if not ssv.exists():
                 raise MissingParameterSetError(ctx.source, bw, f"parameter set file {ssv} does not exist",
                                                "give the .ssv path relative to the .ssd, or write the values inline")
             sctx = _Ctx(ssv)
