@@ -17,6 +17,9 @@ from .network import vessel_law
 MAX_CELLS = 1_000_000  # ~25 state arrays x 8 B: 200 MB of working state
 MAX_CELL_STEPS = 1.0e12  # hours of CPU at the kernel's speed
 MAX_RESULT_BYTES = 2.0e9  # probe samples held in memory and written to probes.csv
+# A study's samples: each is a run to periodic state (seconds to minutes), so 1e5 samples
+# are already days of CPU; the design's table of values is built in memory before any runs.
+MAX_SAMPLES = 100_000
 # measured on this machine's shared cores for the cca scenario: wall time per cell and step
 SECONDS_PER_CELL_STEP = 2.0e-8
 

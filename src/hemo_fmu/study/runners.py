@@ -25,10 +25,39 @@ from __future__ import annotations
 import math
 import numpy as np
 
+from ..cost import check_run_cost
+from ..errors import ScenarioError
 from ..model import DISTAL, PROXIMAL
 from .apply import apply_parameters, apply_run_overrides, resolve_targets
 from .base import Runner, SampleOutput
-from .spec import StudyError
+from .spec import ParameterError, StudyError
+
+# the [run] override that decides each field of check_run_cost's errors
+_OVERRIDE_OF = {"vessels": "cell_size", "run.max_cycles": "max_cycles", "run.output_dt": "output_dt"}
+
+
+def check_base_cost(study, model):
+    """The base with the study's [run] overrides is costed as ``hemo-fmu run`` costs a
+    scenario, before any cluster starts: ``cell_size = 1e-10`` or ``max_cycles = 1e9`` is
+    refused with the estimate, naming the override."""
+    try:
+        check_run_cost(model, study.source)
+    except ScenarioError as exc:
+        key = _OVERRIDE_OF.get(exc.field.split("[")[0])
+        overridden = key in study.run
+        field = f"run.{key}" if overridden else exc.field
+        source = study.source if overridden else study.base
+        problem = f"with the study's [run] overrides, {exc.problem}" if overridden else exc.problem
+        raise StudyError(source, field, problem, exc.fix) from None
+
+
+def check_sample_cost(model):
+    """One sample is costed before it runs: a sample over budget (a stiffness scale of 1e300
+    makes the time step vanish) is refused by itself, with the estimate; the study goes on."""
+    try:
+        return check_run_cost(model, "sample")
+    except ScenarioError as exc:
+        raise ParameterError(f"not run, over budget: {exc.field}: {exc.problem}. Fix: {exc.fix}") from None
 
 
 class ScenarioRunner(Runner):
@@ -50,6 +79,7 @@ class ScenarioRunner(Runner):
         problem = cfl_problem(ctl.integrator, ctl.cfl)
         if problem:
             raise StudyError(study.source, "run.cfl", problem, cfl_fix(ctl.integrator))
+        check_base_cost(study, self.model)
         if not self.model.probes:
             raise StudyError(study.base, "probes", "the base scenario has no probes",
                              "add [[probes]] where the study should measure the features")
@@ -68,6 +98,7 @@ class ScenarioRunner(Runner):
     def run_sample(self, values):
         from ..simulation import Simulation
         model = self.model_for(values)
+        check_sample_cost(model)
         result = Simulation(model).run()
         S = result.samples
         return SampleOutput(times=result.times - result.times[0], P=S[:, :, 0], Q=S[:, :, 1],

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cost import MAX_SAMPLES
 from ..errors import ScenarioError
 from ..reader import Reader, read_toml, table_array
 from ..steady import INITIAL_STATES
@@ -232,6 +233,9 @@ def _read_grid(source, spec, path):
     n = r.integer("n", minimum=1)
     if n is None:
         r.fail("n", "missing", "give the number of grid points n")
+    if n > MAX_SAMPLES:  # before the grid is built in memory
+        r.fail("n", f"{n} grid points are more than a study can run (at most {MAX_SAMPLES:.0e} samples)",
+               "give fewer grid points")
     log = spec.get("log", False)
     if not isinstance(log, bool):
         r.fail("log", f"{log!r} is not true/false", "write log = true for geometric spacing")
@@ -320,6 +324,26 @@ def _read_parameter(source, table, k, design):
     return p
 
 
+def design_size(design, samples, params) -> int:
+    """How many samples the design has (grid: the product of the value counts; Saltelli:
+    N (d + 2)), computed without building it."""
+    if design == "grid":
+        return math.prod(len(p.values) for p in params)
+    if design == "list":
+        return len(params[0].values)
+    return samples * (len(params) + 2) if design == "sobol" else samples
+
+
+def _check_design_size(source, design, samples, params):
+    n = design_size(design, samples, params)
+    if n > MAX_SAMPLES:
+        what = {"grid": "the grid's value counts multiply to", "sobol": "Saltelli's scheme runs N (d + 2) ="}
+        raise StudyError(source, "parameters" if design == "grid" else "study.samples",
+                         f"{what.get(design, 'the design has')} {n:.3g} samples, more than a study "
+                         f"can run (at most {MAX_SAMPLES:.0e})",
+                         "give fewer values or grid points" if design == "grid" else "give fewer samples")
+
+
 def load_study(path) -> Study:
     """Read a study file into a validated ``Study`` (the base is checked by its runner)."""
     path = Path(path)
@@ -337,6 +361,10 @@ def study_from_dict(data, source="<study>", base_dir=".") -> Study:
                          choices=("scenario", "ssp"))
     design = head.string("design", choices=DESIGNS)
     samples = head.integer("samples", minimum=1)
+    if samples is not None and samples > MAX_SAMPLES:  # before the design is built in memory
+        head.fail("samples", f"{samples} samples are more than a study can run (at most "
+                  f"{MAX_SAMPLES:.0e})", "give fewer samples (a study is resumable: run it in parts "
+                  "with --max-samples, not one design of this size)")
     seed = head.integer("seed", minimum=0)
     if design in ("random", "lhs", "sobol"):
         if samples is None:
@@ -376,6 +404,7 @@ def study_from_dict(data, source="<study>", base_dir=".") -> Study:
         if p.group is not None and p.group not in groups:
             raise StudyError(source, f"parameters[{k}].group", f"unknown group {p.group!r}",
                              f"define it under [groups] ({', '.join(groups) or 'none defined'})")
+    _check_design_size(source, design, samples, params)
     if design == "list":
         lengths = {len(p.values) for p in params}
         if len(lengths) > 1:
