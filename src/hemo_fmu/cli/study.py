@@ -25,10 +25,21 @@ def add_study_arguments(parser):
                              "(rerunning with the same DIR resumes the study); anything else is refused")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N", default=None,
-                       help="start a local Dask cluster of N worker processes (default: one per core; "
-                            "0 = no Dask, run in this process)")
+                       help="start a local Dask cluster of N worker processes (default and at most: "
+                            "one per usable core; 0 = no Dask, run in this process)")
     where.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                       help="use the running Dask scheduler at ADDRESS (tcp://host:port)")
+                       help="use the running Dask scheduler at ADDRESS: tls://host:port with the "
+                            "--tls-* certificates, or tcp://127.0.0.1:port on this machine.  The "
+                            "cluster runs code in this process: it must be trusted")
+    tls = parser.add_argument_group("TLS for --scheduler tls://... (PEM files)")
+    tls.add_argument("--tls-ca-file", metavar="PEM", default=None,
+                     help="the CA certificate that signed the scheduler's certificate")
+    tls.add_argument("--tls-cert", metavar="PEM", default=None, help="this client's certificate")
+    tls.add_argument("--tls-key", metavar="PEM", default=None,
+                     help="this client's private key (if not inside --tls-cert)")
+    parser.add_argument("--insecure", action="store_true",
+                        help="allow a plain tcp:// scheduler on another machine (unencrypted, "
+                             "unauthenticated: only on a network where every machine is trusted)")
     parser.add_argument("--plot", action="store_true", help="write feature histograms and Sobol' bar charts (PNG)")
     parser.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     parser.add_argument("--max-samples", type=int, metavar="K", default=None,
@@ -50,8 +61,13 @@ def study_main(args) -> int:
                                 "give 0 (no Dask) or a number of worker processes")
         study = resolve_input(args.study)
         require_kind(study, "hemo-fmu study", ("study",), "a study file (a TOML file with a [study] table)")
+        tls = {"tls_ca_file": args.tls_ca_file, "tls_cert": args.tls_cert, "tls_key": args.tls_key}
+        if args.scheduler is None and (any(tls.values()) or args.insecure):
+            raise ScenarioError("hemo-fmu study", "--tls-*/--insecure", "they apply to --scheduler only",
+                                "give --scheduler ADDRESS, or leave them out for a local cluster")
         table = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler,
-                          plot=args.plot, progress=args.progress, max_samples=args.max_samples)
+                          plot=args.plot, progress=args.progress, max_samples=args.max_samples,
+                          tls=tls, insecure=args.insecure)
     except KeyboardInterrupt:
         print(f"\nhemo-fmu: interrupted; finished samples are kept in {args.out}: "
               "run the same command again to resume", file=sys.stderr)

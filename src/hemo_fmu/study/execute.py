@@ -189,17 +189,33 @@ class _sigint_ignored:
         return False
 
 
-def open_client(workers=None, scheduler=None):
-    """(client, cluster): a LocalCluster of ``workers`` processes, or a client of ``scheduler``."""
+def usable_workers(workers):
+    """``workers`` (default: one per usable core), capped at the usable cores with one line
+    saying so: more processes than cores only share them and each costs its memory
+    (``--workers 100000`` would start 100,000 processes)."""
+    cores = default_workers()
+    n = workers or cores
+    if n > cores:
+        print(f"hemo-fmu: note: --workers {n} is more than the {cores} usable cores; starting "
+              f"{cores} workers", file=sys.stderr)
+        n = cores
+    return n
+
+
+def open_client(workers=None, scheduler=None, security=None):
+    """(client, cluster): a LocalCluster of ``workers`` processes, or a client of ``scheduler``
+    (checked by scheduler.probe_scheduler first, so that a wrong server ends in one line)."""
     from distributed import Client, LocalCluster
     if scheduler:
+        from .scheduler import connect_timeout, probe_scheduler
+        probe_scheduler(scheduler, security)
         try:
-            return Client(scheduler, timeout="20s"), None
+            return Client(scheduler, timeout=f"{connect_timeout():g}s", security=security), None
         except (OSError, TimeoutError) as exc:
             raise StudyRunError(f"cannot reach the Dask scheduler at {scheduler} ({exc}). Fix: check "
-                                "the address (tcp://host:port) and that `dask scheduler` runs there, "
+                                "the address (tls://host:port) and that `dask scheduler` runs there, "
                                 "or omit --scheduler to start a local cluster") from None
-    n = workers or default_workers()
+    n = usable_workers(workers)
     # The worker processes ignore SIGINT (the disposition is inherited when they start): a
     # Ctrl-C in the terminal reaches the whole process group, and only this driver should
     # act on it, by cancelling the tasks and closing the cluster; workers that caught it
@@ -279,11 +295,14 @@ def _record(store, design, k, row, waveforms, progress):
 
 
 def run_study(path, out, workers=None, scheduler=None, plot=False, progress=True, client=None,
-              max_samples=None) -> StudyTable:
+              max_samples=None, tls=None, insecure=False) -> StudyTable:
     """Run (or resume) the study of a study file; results in ``out``; returns the table.
 
-    workers: LocalCluster size (default: usable cores; 0 = no Dask, in this process);
-    scheduler: address of a running Dask scheduler; client: an existing Client;
+    workers: LocalCluster size (default and at most: the usable cores; 0 = no Dask, in this
+    process); scheduler: address of a running Dask scheduler, which must be trusted (see
+    scheduler.py): tls://host:port with ``tls`` = {"tls_ca_file", "tls_cert", "tls_key"}
+    (PEM paths), or tcp:// on the loopback interface, or anywhere with ``insecure``;
+    client: an existing Client;
     plot: write the PNGs; progress: a progress bar on stderr;
     max_samples: run at most this many of the missing samples, then stop (resumable).
     """
@@ -291,6 +310,11 @@ def run_study(path, out, workers=None, scheduler=None, plot=False, progress=True
         raise StudyRunError("give workers or scheduler, not both. Fix: --workers N starts a local "
                             "cluster, --scheduler ADDRESS uses a running one")
     from ..outputs import check_output_dir, output_lock
+    security = None
+    if scheduler is not None:  # the address and its security first: nothing else is asked
+        from .scheduler import probe_scheduler, security_for
+        security = security_for(scheduler, insecure=insecure, **(tls or {}))
+        probe_scheduler(scheduler, security)
     check_output_dir(out, "study")
     study = load_study(path)
     runner = make_runner(study)
@@ -303,13 +327,13 @@ def run_study(path, out, workers=None, scheduler=None, plot=False, progress=True
         store.lock(study.source)
         try:
             return _run(study, runner, design, columns, store, out, workers, scheduler, plot, progress,
-                        client, max_samples)
+                        client, max_samples, security)
         finally:
             store.unlock()
 
 
 def _run(study, runner, design, columns, store, out, workers, scheduler, plot, progress, client,
-         max_samples):
+         max_samples, security=None):
     design = store.open(study, design, runner, columns)
     columns = store.columns
     done = store.done()
@@ -321,7 +345,7 @@ def _run(study, runner, design, columns, store, out, workers, scheduler, plot, p
     lost, own, bar = [], None, None
     try:
         if todo and not local and client is None:
-            client, cluster = open_client(workers, scheduler)
+            client, cluster = open_client(workers, scheduler, security)
             own = (client, cluster)
         bar = Progress(study.name, len(todo), already, enabled=progress)
         if todo and local:
