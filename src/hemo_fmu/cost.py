@@ -73,6 +73,17 @@ def rest_time_step(model):
 MAX_WAVE_SPEED = 1.0e3
 
 
+def check_wave_speed(model, source):
+    """(dt, k, c0) of ``rest_time_step``; refuse a wave speed no artery has (its time step
+    would be tiny, every step-count estimate absurd)."""
+    dt, k, c0 = rest_time_step(model)
+    if not math.isfinite(c0) or c0 > MAX_WAVE_SPEED:
+        raise ScenarioError(source, f"vessels[{k}]", f"vessel {model.vessels[k].name!r} has a wave speed "
+                            f"c0 = {c0:.3g} m/s at rest (arteries: 3-15 m/s), so the time step would be "
+                            f"{dt:.2g} s", "check E, h or beta (and their units: Pa, m, Pa/m)")
+    return dt, k, c0
+
+
 def check_run_cost(model, source) -> str:
     """Refuse a run beyond reason (cells x steps, bytes of samples); else its estimate as text."""
     n = check_model_size(model, source)
@@ -80,11 +91,7 @@ def check_run_cost(model, source) -> str:
     transient = ctl.end_time is not None
     duration = ctl.end_time if transient else ctl.max_cycles * ctl.period
     field = "run.end_time" if transient else "run.max_cycles"
-    dt, k, c0 = rest_time_step(model)
-    if not math.isfinite(c0) or c0 > MAX_WAVE_SPEED:
-        raise ScenarioError(source, f"vessels[{k}]", f"vessel {model.vessels[k].name!r} has a wave speed "
-                            f"c0 = {c0:.3g} m/s at rest (arteries: 3-15 m/s), so the time step would be "
-                            f"{dt:.2g} s", "check E, h or beta (and their units: Pa, m, Pa/m)")
+    dt, k, c0 = check_wave_speed(model, source)
     steps = duration / dt if dt > 0 else math.inf
     work = n * steps
     seconds = work * SECONDS_PER_CELL_STEP
@@ -104,3 +111,36 @@ def check_run_cost(model, source) -> str:
     bound = "" if transient else f"at most {ctl.max_cycles} cycles, "
     return (f"{n} cells, {bound}~{steps:.3g} steps of {dt:.2g} s; estimated "
             f"{'' if transient else 'at most '}{_duration(seconds)}")
+
+
+# ---------------------------------------------------------------------- one FMU step
+# An fmi2DoStep is one call the host cannot interrupt, so a step whose estimated CPU time is
+# above MAX_STEP_SECONDS is refused (fmi2Error, the estimate logged) before it starts:
+# fmi2DoStep(0, 1e6) on the tree or the heart ran for days.  A minute is far above any
+# co-simulation step (ms) and above a whole cardiac cycle of the largest bundled tree.
+MAX_STEP_SECONDS = 60.0
+# measured: one internal sub-step of the lumped models (Python loops) on this machine
+SECONDS_PER_LUMPED_SUBSTEP = {"heart": 1.0e-6, "venous return": 3.0e-6}
+
+
+def step_problem(seconds, h, what) -> str | None:
+    """Why a step of ``h`` s estimated at ``seconds`` of CPU must not start, or None."""
+    if math.isfinite(seconds) and seconds <= MAX_STEP_SECONDS:
+        return None
+    return (f"the step h = {h:.6g} s would take about {_duration(seconds)} of CPU ({what}), above "
+            f"the limit of {_duration(MAX_STEP_SECONDS)} per fmi2DoStep. Fix: take shorter "
+            "communication steps")
+
+
+def tree_step_problem(n_cells, h, dt) -> str | None:
+    """A step of the 1D tree: n_cells x (h / dt) cell-steps, dt the CFL step at rest."""
+    steps = h / dt if dt > 0 else math.inf
+    return step_problem(n_cells * steps * SECONDS_PER_CELL_STEP, h,
+                        f"{n_cells} cells x {steps:.3g} time steps of {dt:.2g} s")
+
+
+def lumped_step_problem(kind, h, dt_max) -> str | None:
+    """A step of a lumped model (heart, venous return): ceil(h / dt_max) sub-steps."""
+    n = h / dt_max if dt_max > 0 else math.inf
+    return step_problem(n * SECONDS_PER_LUMPED_SUBSTEP[kind], h,
+                        f"{n:.3g} sub-steps of dt_max = {dt_max:.3g} s")

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import abc
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -54,6 +55,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from .. import __version__
+from ..cost import lumped_step_problem
 from ..errors import StepTooLongError
 from ..lumped.heart import HeartParameters, LeftHeart
 from ..lumped.windkessel import Windkessel3, WindkesselParameters
@@ -215,6 +217,9 @@ class UnitAdapter(abc.ABC):
         if self._failure is not None:
             return self._refuse(f"{self._failure} (no step is taken until a state is restored "
                                 "with fmi2SetFMUstate, or after fmi2Reset)")
+        too_long = self._step_problem(step_size)
+        if too_long is not None:  # refused before it starts: the state is unchanged
+            return self._refuse(self._name_failure(f"step t = {current_time:.9g} s refused: {too_long}"))
         try:
             self.step(current_time, step_size)
             return True
@@ -227,6 +232,19 @@ class UnitAdapter(abc.ABC):
                 return False
             self._failure = self._name_failure(message)
             return self._refuse(self._failure)
+
+    def _step_problem(self, h):
+        """Why a step of h must not start (hemo_fmu.cost: over MAX_STEP_SECONDS), or None."""
+        try:
+            h = float(h)
+        except (TypeError, ValueError):
+            return None  # step() names it
+        return self.step_cost_problem(h) if math.isfinite(h) and h > 0.0 else None
+
+    def step_cost_problem(self, h):
+        """Per unit: why a step of h > 0 s would cost too much, or None (a unit whose step
+        costs O(1), the Windkessel, keeps this)."""
+        return None
 
     def _refuse(self, message) -> bool:
         if self.raise_failed_steps:
@@ -284,16 +302,42 @@ def _check_time(unit_t, t, what):
 
 
 # ---------------------------------------------------------------------- tree
+def load_tree_model(path):
+    """The Model of a tree FMU's model.json, checked as a scenario is before anything is
+    allocated: a file of at most MAX_INPUT_BYTES, the reader's checks (hemo_fmu.checks), the
+    cells within MAX_CELLS and a wave speed an artery has.  A tampered model.json (1e9 cells
+    would allocate 7 GiB in fmi2Instantiate) is refused with the reason (ScenarioError)."""
+    from ..checks import check_model
+    from ..cost import check_model_size, check_wave_speed
+    from ..errors import ScenarioError
+    from ..filetypes import check_input_file
+    from ..model import Model
+    source = f"resources/{RESOURCE_DIR}/{MODEL_FILE}"
+    check_input_file(path, "the model.json hemo-fmu build wrote", source=source)
+    try:
+        model = Model.from_dict(json.loads(Path(path).read_text(encoding="utf-8")))
+    except (ValueError, TypeError, KeyError, AttributeError) as exc:
+        raise ScenarioError(source, "model", f"is not a model hemo-fmu wrote ({type(exc).__name__}: "
+                            f"{exc})", "rebuild the FMU with hemo-fmu build") from None
+    for k, v in enumerate(model.vessels):  # what a scenario's reader guarantees
+        if not (isinstance(v.n_cells, int) and v.n_cells >= 2 and math.isfinite(v.length) and v.length > 0):
+            raise ScenarioError(source, f"vessels[{k}]", f"length = {v.length!r} m, n_cells = "
+                                f"{v.n_cells!r}: a vessel needs a positive length and at least 2 cells",
+                                "rebuild the FMU with hemo-fmu build")
+    check_model(source, model)
+    check_model_size(model, source)
+    check_wave_speed(model, source)
+    return model
+
+
 class TreeAdapter(UnitAdapter):
     """A network scenario (read from the FMU's resources) as an FMI 2.0 co-simulation slave."""
 
     def __init__(self, slave):
         super().__init__(slave)
-        from ..model import Model
-
         if self.resource_dir is None or not (self.resource_dir / MODEL_FILE).is_file():
             raise FileNotFoundError(f"tree FMU without resources/{RESOURCE_DIR}/{MODEL_FILE}")
-        model = Model.from_dict(json.loads((self.resource_dir / MODEL_FILE).read_text()))
+        model = load_tree_model(self.resource_dir / MODEL_FILE)
         self.unit = TreeUnit(model)
         for var in self.unit.variables:
             setter = None if var.kind == "output" else (lambda v, n=var.name: self.unit.set(n, v))
@@ -317,6 +361,9 @@ class TreeAdapter(UnitAdapter):
 
     def step(self, t, h):
         self.unit.step(t, h)
+
+    def step_cost_problem(self, h):
+        return self.unit.step_cost_problem(h)
 
     def snapshot(self):
         return self.unit.get_state()
@@ -393,6 +440,9 @@ class HeartAdapter(UnitAdapter):
         self.heart.params.check()  # e.g. period = 0: named here, not a division by zero later
         self.heart.reset()
         self.heart.state.t = self.start_time
+
+    def step_cost_problem(self, h):
+        return lumped_step_problem("heart", h, self.heart.params.dt_max)
 
     def step(self, t, h):
         _check_time(self.heart.t, t, "heart")

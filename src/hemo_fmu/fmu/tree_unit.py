@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..cost import rest_time_step, tree_step_problem
 from ..errors import SimulationError
 from ..model import Model
 from ..integrators import cfl_problem
@@ -132,6 +133,8 @@ class TreeUnit:
             raise ValueError(f"blood.rho = {model.blood.rho!r} must be > 0 and blood.mu = "
                              f"{model.blood.mu!r} >= 0")
         self.sim_model = model
+        # the CFL step at rest per unit of cfl (cfl is tunable): what a step costs
+        self._dt_per_cfl = rest_time_step(model)[0] / model.run.cfl
         self.sim = Simulation(model)
         self._built_fixed = self._fixed_now()
         self._pending = set()
@@ -235,6 +238,10 @@ class TreeUnit:
             self._compute_outputs(h=0.0)
 
     # ------------------------------------------------------------------ stepping
+    def step_cost_problem(self, h):
+        """Why a step of h s would cost more than one call may (hemo_fmu.cost), or None."""
+        return tree_step_problem(self.sim.layout.n_cells, h, self._dt_per_cfl * self.sim.model.run.cfl)
+
     def step(self, t, h):
         """Advance over [t, t+h] with the inputs held; outputs are step means / end values."""
         sim = self.sim

@@ -30,6 +30,7 @@ from dataclasses import fields
 from pythonfmu.default_experiment import DefaultExperiment
 
 from .. import __version__
+from ..cost import lumped_step_problem
 from ..lumped.venous_return import VenousReturn, VenousReturnParameters
 from .slaves import UnitAdapter
 
@@ -111,6 +112,9 @@ class VenousReturnAdapter(UnitAdapter):
     def initialize(self):
         self.unit.reset()
         self.unit.state.t = self.start_time
+
+    def step_cost_problem(self, h):
+        return lumped_step_problem("venous return", h, self.unit.params.dt_max)
 
     def step(self, t, h):
         if abs(t - self.unit.t) > 1e-9 * max(1.0, abs(t)):
