@@ -227,3 +227,162 @@ def test_a_tampered_model_json_is_refused_at_instantiate(fmus, tmp_path, change,
     assert "fmi2Instantiate failed" in message and "resources/hemo_fmu/model.json" in message
     for w in words:
         assert w in message, message
+
+
+# ---------------------------------------------------------------------- FMU archives
+SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0" name="one">
+  <ssd:System name="one">
+    <ssd:Elements>
+      <ssd:Component name="heart" type="application/x-fmu-sharedlibrary" source="bomb.fmu"/>
+    </ssd:Elements>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="0.01"/>
+</ssd:SystemStructureDescription>
+"""
+
+
+def _bomb(fmus, path, declared=3_300_000_000):
+    """The heart FMU plus a small member whose central-directory entry declares ``declared``
+    bytes: what a 3 MB archive of a 3.3 GB file of zeros declares (the size extraction would
+    write), without the minutes of compressing one."""
+    shutil.copy(fmus["heart"], path)
+    with zipfile.ZipFile(path, "a", zipfile.ZIP_STORED) as z:
+        z.writestr("resources/zeros.bin", b"\0" * 1000)
+    data = bytearray(path.read_bytes())
+    entry = data.rindex(b"PK\x01\x02")  # the central entry of the last member: zeros.bin
+    assert data[entry + 46:entry + 46 + 19] == b"resources/zeros.bin"
+    data[entry + 24:entry + 28] = declared.to_bytes(4, "little")  # uncompressed size
+    path.write_bytes(bytes(data))
+    return path
+
+
+def test_an_fmu_that_would_unpack_to_gigabytes_is_refused_before_extraction(fmus, tmp_path):
+    from hemo_fmu.cosim.validate import MAX_FMU_UNPACKED_BYTES
+    _bomb(fmus, tmp_path / "bomb.fmu")
+    assert 3_300_000_000 > MAX_FMU_UNPACKED_BYTES
+    (tmp_path / "one.ssd").write_text(SSD)
+    env = {"TMPDIR": str(tmp_path / "tmp")}
+    (tmp_path / "tmp").mkdir()
+    before = listing(tmp_path)
+    line = assert_refused(hemo(["cosim", "one.ssd", "--out", "o"], tmp_path, env=env),
+                          "component 'heart'", "would unpack to 3.07 GiB", "'resources/zeros.bin'",
+                          cwd=tmp_path, before=before)
+    assert "above the limit of 1 GiB" in line
+    assert listing(tmp_path / "tmp") == []  # nothing extracted
+
+
+# ---------------------------------------------------------------------- --scheduler
+STUDY = SCENARIOS / "study_cca.toml"
+
+
+@pytest.mark.parametrize("address, words", [
+    ("tcp://10.1.2.3:8786", ["plain tcp:// to another machine", "--insecure", "tls://"]),
+    ("10.1.2.3:8786", ["plain tcp:// to another machine"]),
+    ("tcp://scheduler.example.org:8786", ["plain tcp:// to another machine"]),
+    ("http://127.0.0.1:8786", ["the scheme 'http' is not supported"]),
+    ("tcp://127.0.0.1:port", ["is not an address"]),
+    ("tcp://[::1", ["is not an address"]),
+    ("tcp://127.0.0.1", ["is not of the form scheme://host:port"]),
+    ("tls://127.0.0.1:8786", ["tls:// needs --tls-ca-file"]),
+])
+def test_scheduler_addresses_that_are_not_trusted_or_not_addresses_are_refused(tmp_path, address,
+                                                                               words):
+    before = listing(tmp_path)
+    assert_refused(hemo(["study", STUDY, "--out", "o", "--scheduler", address], tmp_path),
+                   f"--scheduler {address}: ", *words, cwd=tmp_path, before=before)
+
+
+def test_certificates_for_a_plain_tcp_address_are_refused(tmp_path):
+    (tmp_path / "ca.pem").write_text("not used")
+    before = listing(tmp_path)
+    assert_refused(hemo(["study", STUDY, "--out", "o", "--scheduler", "tcp://127.0.0.1:8786",
+                         "--tls-ca-file", "ca.pem"], tmp_path),
+                   "--tls-ca-file is given but tcp:// is not encrypted", cwd=tmp_path, before=before)
+
+
+def test_a_missing_certificate_file_is_named(tmp_path):
+    before = listing(tmp_path)
+    assert_refused(hemo(["study", STUDY, "--out", "o", "--scheduler", "tls://127.0.0.1:8786",
+                         "--tls-ca-file", "nope.pem", "--tls-cert", "nope.pem"], tmp_path),
+                   "--scheduler tls://127.0.0.1:8786: --tls-ca-file:", "nope.pem",
+                   cwd=tmp_path, before=before)
+
+
+def test_insecure_allows_plain_tcp_to_another_machine():
+    from hemo_fmu.study.scheduler import security_for
+    assert security_for("tcp://10.1.2.3:8786", insecure=True) is None
+    assert security_for("tcp://127.0.0.1:8786") is None and security_for("localhost:8786") is None
+    assert security_for("tcp://[::1]:8786") is None
+
+
+@pytest.fixture
+def silent_server():
+    """A TCP server on loopback that accepts connections and never answers (no Dask)."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    held = []
+
+    def accept():
+        while True:
+            try:
+                held.append(server.accept()[0])
+            except OSError:
+                return
+
+    threading.Thread(target=accept, daemon=True).start()
+    yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    server.close()
+    for conn in held:
+        conn.close()
+
+
+def test_a_server_that_is_no_dask_scheduler_ends_in_one_line(tmp_path, silent_server):
+    before = listing(tmp_path)
+    # Dask's connect timeout bounds the first contact; 2 s keeps the test short
+    env = {"DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"}
+    assert_refused(hemo(["study", STUDY, "--out", "o", "--scheduler", silent_server], tmp_path, env),
+                   f"--scheduler {silent_server}: no answer from a Dask scheduler within 2 s",
+                   cwd=tmp_path, before=before)
+
+
+def test_a_loopback_dask_scheduler_is_accepted_by_the_probe():
+    import distributed
+    from hemo_fmu.study.scheduler import probe_scheduler
+    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
+        assert probe_scheduler(cluster.scheduler_address, timeout=30)["type"] == "Scheduler"
+
+
+def _certificates(folder):
+    """A CA and a certificate signed by it for 127.0.0.1 (scheduler and client share it)."""
+    def run(*args):
+        subprocess.run(["openssl", *args], cwd=folder, check=True, capture_output=True,
+                       timeout=HANG_GUARD_S)
+    run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem",
+        "-days", "2", "-subj", "/CN=hemo-test-ca")
+    run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "key.pem", "-out", "req.csr",
+        "-subj", "/CN=localhost")
+    (folder / "ext.cnf").write_text("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
+    run("x509", "-req", "-in", "req.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial",
+        "-out", "cert.pem", "-days", "2", "-extfile", "ext.cnf")
+    return folder / "ca.pem", folder / "cert.pem", folder / "key.pem"
+
+
+@pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl to make certificates")
+def test_a_tls_scheduler_is_reached_with_certificates_and_plain_tcp_is_not(tmp_path):
+    import distributed
+    from distributed.security import Security
+    from hemo_fmu.study.scheduler import SchedulerError, probe_scheduler, security_for
+    ca, cert, key = _certificates(tmp_path)
+    server = Security(tls_ca_file=str(ca), tls_scheduler_cert=str(cert), tls_scheduler_key=str(key),
+                      tls_client_cert=str(cert), tls_client_key=str(key), require_encryption=True)
+    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None,
+                                  protocol="tls://", host="127.0.0.1", security=server) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tls://")
+        security = security_for(address, tls_ca_file=str(ca), tls_cert=str(cert), tls_key=str(key))
+        assert probe_scheduler(address, security, timeout=30)["type"] == "Scheduler"
+        with pytest.raises(SchedulerError, match="cannot reach a Dask scheduler there|no answer"):
+            probe_scheduler(address.replace("tls://", "tcp://"), None, timeout=5)

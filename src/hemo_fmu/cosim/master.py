@@ -474,6 +474,8 @@ class Master:
                 comp = system.component(n)
                 key = os.path.realpath(comp.path)
                 if key not in unzipped:
+                    # checked again here: the file may have changed since it was validated
+                    check_archive(system.source or system.name, f"component {n!r}", comp.path)
                     unzipped[key] = fmpy.extract(str(comp.path), unzipdir=os.path.join(
                         self._tmp, f"fmu{len(unzipped)}"))
                 unit = _Unit(n, vs.descriptions[n], unzipped[key], [])

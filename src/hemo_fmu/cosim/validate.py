@@ -72,6 +72,34 @@ def _check_component_name(src, where, name):
                        "<component>.<variable>)")
 
 
+# An FMU is extracted whole before it is loaded (and its modelDescription.xml read before
+# that): the sizes its archive declares are bounded first.  A zip's declared size is what
+# extraction writes (Python's zipfile stops there), so a 3 MB archive that unpacks to 3 GB is
+# refused here.  Our FMUs unpack to a few MB; vendors' FMUs with large binaries stay far below.
+MAX_FMU_UNPACKED_BYTES = 2**30
+MAX_FMU_MEMBERS = 100_000
+
+
+def check_archive(src, where, path):
+    """Refuse an FMU whose extraction would write more than MAX_FMU_UNPACKED_BYTES (or hold
+    more than MAX_FMU_MEMBERS files); a damaged archive is named too."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            infos = z.infolist()
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise MissingFMUError(src, where, f"{path} is not a readable zip archive ({exc})",
+                              "rebuild or re-download the FMU") from None
+    total = sum(i.file_size for i in infos)
+    if total > MAX_FMU_UNPACKED_BYTES or len(infos) > MAX_FMU_MEMBERS:
+        biggest = max(infos, key=lambda i: i.file_size)
+        raise CapabilityError(src, where, f"{path} would unpack to {total / 2**30:.3g} GiB in "
+                              f"{len(infos)} files ({biggest.filename!r} alone "
+                              f"{biggest.file_size / 2**30:.3g} GiB), above the limit of "
+                              f"{MAX_FMU_UNPACKED_BYTES / 2**30:.3g} GiB and {MAX_FMU_MEMBERS} files",
+                              "use an FMU of sane size (a damaged or hostile archive is refused)")
+    return total
+
+
 def _check_binary(src, where, path, identifier):
     """The FMU holds a binary for this platform (else loading it fails with a raw OSError)."""
     import fmpy
@@ -101,6 +129,7 @@ def validate(system: System) -> ValidatedSystem:
         if not zipfile.is_zipfile(path):
             raise MissingFMUError(src, where, f"{path} is not an FMU (not a zip archive)",
                                   "point source at an FMI 2.0 .fmu file")
+        check_archive(src, where, path)
         try:
             md = read_model_description(str(path), validate=False)
         except Exception as exc:  # fmpy raises plain Exceptions for unreadable descriptions
