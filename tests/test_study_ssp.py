@@ -131,3 +131,19 @@ def test_two_worker_local_cluster(tmp_path, ssd):
     for a, b in zip(table, local):
         for c in feature_columns(PROBES):
             assert a[c] == pytest.approx(b[c], rel=1e-12), c
+
+
+def test_an_ssp_study_of_too_many_cycles_is_refused_with_the_estimate(tmp_path, ssd):
+    path = _study(tmp_path, ssd, "long", [{"name": "E", "type": "heart.E_max", "values": [1.0]}],
+                  run="max_cycles = 1000000000\n")
+    with pytest.raises(StudyError, match=r"run\.max_cycles: 1000000000 cycles of 0\.8 s: .* macro steps"):
+        make_runner(load_study(path))
+
+
+def test_an_ssp_sample_over_budget_fails_by_itself(tmp_path, ssd):
+    # heart.period scaled by 1e9: two cycles of 8e8 s would be 1.6e12 macro steps
+    path = _study(tmp_path, ssd, "period", [{"name": "T", "type": "heart.period", "values": [1e9]}])
+    (row,) = run_study(path, tmp_path / "out", workers=0, progress=False)
+    assert row["status"] == "invalid"
+    assert row["message"].startswith("not run, over budget: DefaultExperiment stopTime:")
+    assert "macro steps" in row["message"]

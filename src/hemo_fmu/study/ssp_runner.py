@@ -58,6 +58,13 @@ PORT_PARAMETER_TYPES = ("R1", "R2", "C")
 DEFAULT_TOLERANCE_MMHG = 1.0  # model.RunControls.tolerance_mmHg
 
 
+class _Described:
+    """What check_experiment reads of a ValidatedSystem: its system."""
+
+    def __init__(self, system):
+        self.system = system
+
+
 def _split(ptype):
     comp, _, name = ptype.partition(".")
     return comp, name
@@ -108,6 +115,21 @@ class SSPRunner(Runner):
         self.base_period = self._period(s)
         span = s.stop_time - s.start_time
         self.cycles = int(study.run.get("max_cycles", max(1, round(span / self.base_period))))
+        self._check_length(s)
+
+    def _check_length(self, s):
+        """The base run of ``cycles`` periods is costed as `hemo-fmu cosim` costs a system
+        (``max_cycles = 1e9`` is refused here, before any cluster starts)."""
+        from ..cosim.errors import SSPError
+        from ..cosim.run import check_experiment
+        base = copy.copy(s)  # shallow: only the stop time differs
+        base.stop_time = s.start_time + self.cycles * self.base_period
+        try:
+            check_experiment(_Described(base), None)
+        except SSPError as exc:
+            field = "run.max_cycles" if "max_cycles" in self.study.run else "study.base"
+            raise StudyError(self.study.source, field, f"{self.cycles} cycles of {self.base_period:g} s: "
+                             f"{exc.problem}", "give fewer max_cycles (or a larger master step)") from None
 
     # ------------------------------------------------------------------ setup
     def _settable(self, comp, name):
@@ -235,7 +257,13 @@ class SSPRunner(Runner):
     def run_sample(self, values):
         from ..cosim.errors import CosimError, FMUFailure
         from ..cosim.run import run_cosim
+        from ..cosim.errors import SSPError
+        from ..cosim.run import check_experiment
         vsys, T = self.system_for(values)
+        try:  # a sample over budget (heart.period = 1e9 s) fails by itself, with the estimate
+            check_experiment(vsys, None)
+        except SSPError as exc:
+            raise ParameterError(f"not run, over budget: {exc.where}: {exc.problem}. Fix: {exc.fix}") from None
         try:
             result = run_cosim(None, None, system=vsys)
         except FMUFailure as exc:
