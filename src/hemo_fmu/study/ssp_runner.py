@@ -58,6 +58,15 @@ PORT_PARAMETER_TYPES = ("R1", "R2", "C")
 DEFAULT_TOLERANCE_MMHG = 1.0  # model.RunControls.tolerance_mmHg
 
 
+def _sha256(path, chunk=1 << 20):
+    """SHA-256 of a file read in chunks (an FMU may be large: never read whole)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(chunk), b""):
+            h.update(block)
+    return h.digest()
+
+
 class _Described:
     """What check_experiment reads of a ValidatedSystem: its system."""
 
@@ -301,11 +310,11 @@ class SSPRunner(Runner):
         s = self.vsys.system
         for c in s.components:
             path = Path(c.path) if c.path is not None else Path(c.source)
-            parts.append(c.name.encode() + hashlib.sha256(path.read_bytes()).digest())
+            parts.append(c.name.encode() + _sha256(path))
             base_dir = Path(s.source).parent if s.source is not None else Path(".")
             for b in c.bindings:
                 if b.source:
-                    parts.append(hashlib.sha256((base_dir / b.source).read_bytes()).digest())
+                    parts.append(_sha256(base_dir / b.source))
         return b"".join(parts)
 
     def describe(self):
