@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from hemo_fmu import rows
+from hemo_fmu.rows import SMP_P_ELASTIC, SMP_Q
 
 from support.core_cases import REFERENCE, REPO, cases, run_case
 
@@ -37,8 +38,12 @@ def _relative_difference(a, b):
 def test_core_reproduces_the_numba_kernel(case, reference):
     name, model_file, integ, threads, law = case
     samples, state, steps = run_case(model_file, integ, threads, law)
-    worst = _relative_difference(samples, reference[f"{name}/samples"])
-    identical = np.array_equal(samples, reference[f"{name}/samples"], equal_nan=True)
+    # the numba kernel's P was the elastic pressure: ours is the SMP_P_ELASTIC column (and
+    # the total SMP_P is the same number where the wall is elastic)
+    elastic = np.concatenate([samples[..., SMP_P_ELASTIC:], samples[..., SMP_Q:SMP_P_ELASTIC]],
+                             axis=-1)
+    worst = _relative_difference(elastic, reference[f"{name}/samples"])
+    identical = np.array_equal(elastic, reference[f"{name}/samples"], equal_nan=True)
     for k in STATE:
         worst = max(worst, _relative_difference(state[k], reference[f"{name}/{k}"]))
         identical &= np.array_equal(state[k], reference[f"{name}/{k}"])
@@ -56,7 +61,7 @@ def test_two_threads_give_one_threads_result_bit_for_bit(name, reference):
     n = int(round(CASE_TIME / SAMPLE_DT)) + 1
     samples = sim.advance(CASE_TIME, 0.0, SAMPLE_DT, n)
     assert sim._core.threads == 2  # the team really ran
-    assert np.array_equal(samples, reference[f"{name}-hancock-1/samples"])
+    assert np.array_equal(samples[..., :SMP_P_ELASTIC], reference[f"{name}-hancock-1/samples"])
     assert np.array_equal(sim.A, reference[f"{name}-hancock-1/A"])
 
 

@@ -29,6 +29,7 @@ hemo_sim *hemo_create(const hemo_arrays *arrays) {
     for (size_t k = 0; k < sizeof ends / sizeof *ends; k++) ok &= (*ends[k] = zeros(ne)) != NULL;
     ok &= (s->aq_old = zeros(2 * a->n_probes)) != NULL;
     ok &= (s->aq_new = zeros(2 * a->n_probes)) != NULL;
+    ok &= (s->probe_dadt = zeros(a->n_probes)) != NULL;
     ok &= (s->lam_v = zeros(a->n_vessels)) != NULL;
     /* each group's scratch block padded to whole cache lines (8 doubles), so that no two
      * groups share one */
@@ -51,7 +52,8 @@ void hemo_free(hemo_sim *s) {
     double *owned[] = {s->slopeA, s->slopeQ, s->dev, s->PhiA, s->PhiQ, s->A_old, s->Q_old,
                        s->hA, s->hQ, s->visc_rhs, s->visc_c, s->FA, s->FQ, s->LAM, s->SUB,
                        s->w_out, s->UbA_old, s->UbQ_old, s->UbA_half, s->UbQ_half, s->qb_mid,
-                       s->cap_p, s->cap_r, s->aq_old, s->aq_new, s->lam_v};
+                       s->cap_p, s->cap_r, s->aq_old, s->aq_new, s->probe_dadt,
+                       s->lam_v};
     for (size_t k = 0; k < sizeof owned / sizeof *owned; k++) free(owned[k]);
     if (s->gw) {
         int64_t n_groups = s->a.n_groups > 0 ? s->a.n_groups : 1;

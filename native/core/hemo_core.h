@@ -17,7 +17,7 @@
 #define HEMO_API __attribute__((visibility("default")))
 #endif
 
-#define HEMO_CORE_ABI 3  /* raised whenever hemo_arrays or a signature changes */
+#define HEMO_CORE_ABI 4  /* raised whenever hemo_arrays or a signature changes */
 
 typedef struct hemo_arrays {
     /* sizes */
@@ -42,8 +42,8 @@ typedef struct hemo_arrays {
     const int64_t *wf_kind, *wf_ptr;
     const double *wf_t, *wf_v, *wf_par;
     /* probes: two points each (>= 0 a cell, < 0 the boundary state of end -p-1), the
-     * weight of the second, the tube law at the probe (G, A0^m, p0, m); the cells whose
-     * (A, Q) a field records */
+     * weight of the second, the probe's parameters (PR_* columns of layout.h: the tube
+     * law there and its wall's viscous part); the cells whose (A, Q) a field records */
     const int64_t *probe_cells;
     const double *probe_weights, *probe_par;
     const int64_t *field_cells;
@@ -61,7 +61,8 @@ HEMO_API void hemo_free(hemo_sim *sim);
 
 /* Advance from clock[CLK_T] to exactly t_end with the integrator (INT_HANCOCK, INT_AB2)
  * at Courant number cfl; rho the blood density [kg/m^3].  Probe samples at
- * sample_t0 + k sample_dt (k < n_samples) go to samples[k][probe][P, Q, A, u]; field
+ * sample_t0 + k sample_dt (k < n_samples) go to samples[k][probe][SMP_*: P (total:
+ * elastic + the wall's viscous part), Q, A, u, P_elastic]; field
  * rows (at most n_field_rows) to field_A, field_Q [k][field cell].  Returns OK or a
  * status code, with info = [where (cell, end or node), status, Newton iterations] and
  * *residual the failed Newton solve's last residual. */

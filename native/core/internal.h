@@ -32,8 +32,8 @@ struct hemo_sim {
     double *FA, *FQ, *LAM, *SUB;
     /* per end */
     double *w_out, *UbA_old, *UbQ_old, *UbA_half, *UbQ_half, *qb_mid, *cap_p, *cap_r;
-    /* per probe: (A, Q) before and after a step */
-    double *aq_old, *aq_new;
+    /* per probe: (A, Q) before and after a step, and dA/dt over the last step */
+    double *aq_old, *aq_new, *probe_dadt;
     /* per vessel: the largest characteristic speed (-1: unhealthy) */
     double *lam_v;
     group_work *gw;

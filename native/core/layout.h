@@ -26,6 +26,13 @@ enum { K_JUNCTION, K_FLOW, K_PRESSURE, K_REFLECTIVE, K_THEVENIN, K_WINDKESSEL };
 /* waveform kinds and the columns of wf_par[w * N_WF_PAR + col] */
 enum { WF_TABLE, WF_HALF_SINE, WF_CONSTANT };
 enum { WP_PERIOD, WP_SCALE, WP_AMPLITUDE, WP_DURATION, N_WF_PAR };
+/* columns of a probe's parameters probe_par[p * N_PROBE_PAR + col]: the tube law at the
+ * probe (G, A0^m, p0, m) and its wall's viscous part (the coefficient and the term, VISC_*:
+ * Kelvin-Voigt Gamma / A0, openBF's C_v rho) */
+enum { PR_G, PR_A0M, PR_P0, PR_M, PR_VISC_K, PR_VISC_TERM, N_PROBE_PAR };
+/* what a probe sample holds, samples[k][p][col] */
+enum { SMP_P, SMP_Q, SMP_A, SMP_U, SMP_P_ELASTIC, N_SAMPLE_VALUES };
+
 /* status codes (info[1]) */
 enum { OK, ERR_NONFINITE, ERR_SUPERSONIC, ERR_JUNCTION, ERR_PORT, ERR_MAXSTEPS, ERR_RAISED,
        ERR_ARGUMENT };

@@ -116,20 +116,47 @@ static void probe_states(const hemo_sim *s, double *aq) {
     }
 }
 
-/* sample k of every probe, linear in time between the states before and after a step */
+/* The wall's viscous part of the pressure at area A changing at dA/dt: Kelvin-Voigt
+ * (Gamma / (A0 sqrt(A))) dA/dt, k = Gamma / A0; openBF's writer C_v rho / A dA/dt, k = C_v rho */
+static inline double viscous_pressure(double term, double k, double area, double dadt) {
+    if (term == VISC_OPENBF) return k / area * dadt;
+    return k / sqrt(area) * dadt;
+}
+
+/* sample k of every probe, linear in time between the states before and after a step; the
+ * pressure is the total one (elastic + the wall's viscous part, with dA/dt of the step),
+ * the elastic part beside it */
 static void write_sample(const hemo_sim *s, double theta, const double *aq_old,
                          const double *aq_new, double *out, int64_t k) {
     const hemo_arrays *a = &s->a;
     for (int64_t p = 0; p < a->n_probes; p++) {
         double ap = (1.0 - theta) * aq_old[2 * p] + theta * aq_new[2 * p];
         double qp = (1.0 - theta) * aq_old[2 * p + 1] + theta * aq_new[2 * p + 1];
-        const double *par = a->probe_par + 4 * p;
-        double *o = out + (k * a->n_probes + p) * 4;
-        o[0] = pressure(ap, par[0], par[1], par[2], par[3]);
-        o[1] = qp;
-        o[2] = ap;
-        o[3] = qp / ap;
+        const double *par = a->probe_par + N_PROBE_PAR * p;
+        double *o = out + (k * a->n_probes + p) * N_SAMPLE_VALUES;
+        double p_elastic = pressure(ap, par[PR_G], par[PR_A0M], par[PR_P0], par[PR_M]);
+        o[SMP_P] = p_elastic;
+        if (par[PR_VISC_K] != 0.0)
+            o[SMP_P] = p_elastic + viscous_pressure(par[PR_VISC_TERM], par[PR_VISC_K], ap,
+                                                    s->probe_dadt[p]);
+        o[SMP_Q] = qp;
+        o[SMP_A] = ap;
+        o[SMP_U] = qp / ap;
+        o[SMP_P_ELASTIC] = p_elastic;
     }
+}
+
+/* Does any probe sit on a viscous wall (its pressure then needs dA/dt at every step)? */
+static int has_viscous_probes(const hemo_sim *s) {
+    for (int64_t p = 0; p < s->a.n_probes; p++)
+        if (s->a.probe_par[N_PROBE_PAR * p + PR_VISC_K] != 0.0) return 1;
+    return 0;
+}
+
+/* dA/dt at every probe over the step of dt that led from aq_old to aq_new */
+static void probe_rates(const hemo_sim *s, double dt) {
+    for (int64_t p = 0; p < s->a.n_probes; p++)
+        s->probe_dadt[p] = (s->aq_new[2 * p] - s->aq_old[2 * p]) / dt;
 }
 
 static void record_fields(const hemo_sim *s, double *field_A, double *field_Q,
@@ -150,6 +177,7 @@ int advance_body(hemo_sim *s, int integrator, double t_end, double sample_t0,
     double *clock = a->clock;
     int viscous = has_viscous_wall(s, VISC_KELVIN_VOIGT);
     int openbf_walls = has_viscous_wall(s, VISC_OPENBF);
+    int viscous_probes = has_viscous_probes(s);
     int64_t k_sample = 0;
     /* the first sample may coincide with the current time */
     while (k_sample < n_samples && sample_t0 + (double)k_sample * sample_dt <= clock[CLK_T] + 1e-12) {
@@ -182,7 +210,7 @@ int advance_body(hemo_sim *s, int integrator, double t_end, double sample_t0,
         else if (2.0 * dt > remaining) dt = 0.5 * remaining;
         int sampling = k_sample < n_samples
             && sample_t0 + (double)k_sample * sample_dt <= t + dt + 1e-12;
-        if (sampling) probe_states(s, s->aq_old);
+        if (sampling || viscous_probes) probe_states(s, s->aq_old);
         if (viscous) {  /* the Kelvin-Voigt wall's term, explicit part */
             if (integrator == INT_HANCOCK) {  /* Strang: the first half, ends at t, t + dt/2 */
                 extrapolated_end_flows(s, 0.5 * dt, s->qb_mid);
@@ -208,8 +236,12 @@ int advance_body(hemo_sim *s, int integrator, double t_end, double sample_t0,
         clock[CLK_DT_PREV] = dt;
         clock[CLK_STEPS] += 1.0;
         steps++;
-        if (sampling) {
+        if (viscous_probes) {
             probe_states(s, s->aq_new);
+            probe_rates(s, dt);
+        }
+        if (sampling) {
+            if (!viscous_probes) probe_states(s, s->aq_new);
             while (k_sample < n_samples) {
                 double ts = sample_t0 + (double)k_sample * sample_dt;
                 if (ts > clock[CLK_T] + 1e-12) break;

@@ -232,6 +232,18 @@ def set_stenosis_coefficients(ep, e_up, stenosis, blood):
     ep[P.E_STEN_RT, e_up] = Rt
 
 
+def _probe_viscosity(vessel, z):
+    """(the wall's viscous term, VISC_*; its pressure coefficient at z): the viscous part of
+    the pressure is k / sqrt(A) dA/dt with k = Gamma / A0 (Kelvin-Voigt), k / A dA/dt with
+    k = Gamma / sqrt(A0) = C_v rho (openBF's writer)."""
+    if not vessel.is_viscoelastic():
+        return K.VISC_NONE, 0.0
+    Gamma, A0 = float(vessel.Gamma_at(z)), float(vessel.A0_at(z))
+    if vessel.viscous_term == "openbf":
+        return K.VISC_OPENBF, Gamma / np.sqrt(A0)
+    return K.VISC_KELVIN_VOIGT, Gamma / A0
+
+
 def probe_arrays(layout: Layout, model: Model, extra=()):
     """Interpolation stencils of the probes: two points (cell >= 0, end < 0) and a weight.
 
@@ -240,7 +252,7 @@ def probe_arrays(layout: Layout, model: Model, extra=()):
     points = [(p.vessel, p.position) for p in model.probes] + list(extra)
     idx = np.zeros((len(points), 2), dtype=np.int64)
     w = np.zeros(len(points))
-    par = np.zeros((len(points), 4))  # the tube law there: G, A0^m, p0, m
+    par = np.zeros((len(points), K.N_PROBE_PAR))  # the tube law there, its viscous part
     for k, (vname, z) in enumerate(points):
         v = layout.vessel_index[vname]
         vessel = model.vessel(vname)
@@ -259,5 +271,6 @@ def probe_arrays(layout: Layout, model: Model, extra=()):
             w[k] = x - i0
         w[k] = min(max(w[k], 0.0), 1.0)  # a probe at z = L must not extrapolate by round-off
         m, G, A0m, _ = vessel_law(vessel, np.array([z]), model.blood.rho)
-        par[k] = (float(G[0]), float(A0m[0]), vessel.p0, float(m[0]))
+        term, visc_k = _probe_viscosity(vessel, z)
+        par[k] = (float(G[0]), float(A0m[0]), vessel.p0, float(m[0]), visc_k, term)
     return idx, w, par

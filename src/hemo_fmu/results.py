@@ -16,18 +16,28 @@ import numpy as np
 from .checks import pressure_warning
 from .outputs import check_output_dir, clean_leftovers, new_partial, output_lock, remove_ours, swap_in
 from .units import MMHG
-from .simulation import RunResult
+from .simulation import QUANTITIES as SAMPLE_QUANTITIES, RunResult
 
 QUANTITIES = ("P", "Q", "A", "u")  # Pa, m^3/s, m^2, m/s
+P_ELASTIC = SAMPLE_QUANTITIES.index("P_elastic")
 
 
-def probe_table(result: RunResult, quantities=QUANTITIES):
+def viscous_probes(model) -> set:
+    """The probes on a viscoelastic wall: their P includes the wall's viscous part, and
+    probes.csv gives the elastic part beside it."""
+    return {p.name for p in model.probes if model.vessel(p.vessel).is_viscoelastic()}
+
+
+def probe_table(result: RunResult, quantities=QUANTITIES, viscous=()):
     """Header and rows of probes.csv: t [s], then <probe>:P, :Q, :A, :u for each probe
-    (only the ``quantities`` asked for, in that order: openBF's write_results)."""
+    (only the ``quantities`` asked for, in that order: openBF's write_results), and
+    <probe>:P_elastic after them for the probes named in ``viscous`` when P is asked for."""
     cols = [QUANTITIES.index(q) for q in QUANTITIES if q in quantities]
-    header = ["t"] + [f"{p}:{QUANTITIES[m]}" for p in result.probe_names for m in cols]
-    columns = [result.times] + [result.samples[:, k, m] for k in range(len(result.probe_names))
-                                for m in cols]
+    header, columns = ["t"], [result.times]
+    for k, name in enumerate(result.probe_names):
+        mine = cols + ([P_ELASTIC] if name in viscous and "P" in quantities else [])
+        header += [f"{name}:{SAMPLE_QUANTITIES[m]}" for m in mine]
+        columns += [result.samples[:, k, m] for m in mine]
     return header, np.column_stack(columns)
 
 
@@ -73,6 +83,9 @@ def summary(result: RunResult, model, scenario_path) -> dict:
         "plausible": warning is None,
         "plausibility_warning": warning,
         "units": "SI: t s, P Pa, Q m^3/s, A m^2, u m/s (mmHg where named)",
+        # on a viscoelastic wall P is the total pressure: the elastic P(A) and the wall's
+        # viscous part; probes.csv has the elastic part as <probe>:P_elastic
+        "pressure": "total (elastic + the wall's viscous part where Gamma > 0)",
     }
 
 
@@ -96,7 +109,7 @@ def write_results(result: RunResult, model, scenario_path, out_dir, plot=False, 
 
 
 def _write_files(new, result, model, scenario_path, plot, title):
-    header, table = probe_table(result, model.write_results or QUANTITIES)
+    header, table = probe_table(result, model.write_results or QUANTITIES, viscous_probes(model))
     text = io.StringIO()
     np.savetxt(text, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
     new.write("probes.csv", text.getvalue().encode())

@@ -65,6 +65,16 @@ PORT_INPUTS = slice(E_R, E_STEN_RT + 1)
 S_PC, S_QPREV, S_VOUT = range(3)
 N_PORT_STATE = 3
 
+# Columns of a probe's parameters (network.probe_arrays): the tube law at the probe and its
+# wall's viscous part (PR_VISC_K: Gamma / A0 for the Kelvin-Voigt term, C_v rho for openBF's;
+# PR_VISC_TERM: the vessel's VISC_*)
+PR_G, PR_A0M, PR_P0, PR_M, PR_VISC_K, PR_VISC_TERM = range(6)
+N_PROBE_PAR = 6
+# What a probe sample holds (Simulation.advance): the total pressure (elastic + the wall's
+# viscous part) [Pa], Q [m^3/s], A [m^2], u [m/s], the elastic pressure [Pa]
+SMP_P, SMP_Q, SMP_A, SMP_U, SMP_P_ELASTIC = range(5)
+N_SAMPLE_VALUES = 5
+
 # Waveform kinds
 WF_TABLE, WF_HALF_SINE, WF_CONSTANT = range(3)
 # Columns of ``wf_par``

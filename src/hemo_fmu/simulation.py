@@ -26,6 +26,8 @@ from .steady import (SteadyStateNotConverged, balanced_capacitors, initial_state
                      steady_state)
 
 MAX_STEPS_PER_CALL = 50_000_000
+# the quantities of a probe sample, in the order of rows.SMP_*
+QUANTITIES = ("P", "Q", "A", "u", "P_elastic")
 # memory budget of a recorded space-time field (run --plot): at most FIELD_ROWS time rows are
 # kept, and one core call records at most FIELD_CHUNK values per quantity (2 x 8 B each),
 # so the field never holds more than 2 x 8 B x cells x FIELD_ROWS + 2 x 8 B x FIELD_CHUNK
@@ -48,7 +50,9 @@ class RunResult:
     """What a run produced: the probes over the reported window and how it got there."""
     probe_names: list
     times: np.ndarray  # s
-    samples: np.ndarray  # (n_times, n_probes, 4): P [Pa], Q [m^3/s], A [m^2], u [m/s]
+    # (n_times, n_probes, 5): P [Pa] (total: elastic + the wall's viscous part), Q [m^3/s],
+    # A [m^2], u [m/s], P_elastic [Pa] (rows.SMP_*)
+    samples: np.ndarray
     cycles: int
     converged: bool
     cycle_difference_mmHg: float | None
@@ -63,7 +67,7 @@ class RunResult:
 
     def probe(self, name, quantity="P"):
         k = self.probe_names.index(name)
-        return self.samples[:, k, "PQAu".index(quantity)]
+        return self.samples[:, k, QUANTITIES.index(quantity)]
 
 
 class Simulation:
@@ -210,7 +214,7 @@ class Simulation:
         self.clock[K.CLK_T] = float(t0)
 
     def probe_values(self):
-        """(P, Q, A, u) at every probe at the current time: array (n_probes, 4)."""
+        """(P, Q, A, u, P_elastic) at every probe at the current time: array (n_probes, 5)."""
         return self.advance(self.t, self.t, 1.0, 1)[0, :len(self.probe_names)]
 
     def set_port_value(self, port_name, value):
@@ -245,7 +249,7 @@ class Simulation:
     def advance(self, t_end, sample_t0=0.0, sample_dt=1.0, n_samples=0):
         """Advance to t_end; return probe samples (P, Q, A, u) at sample_t0 + k sample_dt."""
         n_probe = self._pr_i.shape[0]
-        samples = np.full((n_samples, n_probe, 4), np.nan)
+        samples = np.full((n_samples, n_probe, K.N_SAMPLE_VALUES), np.nan)
         nf = self._field_cells.shape[0]
         fieldA = np.zeros((n_samples if nf else 0, nf))
         fieldQ = np.zeros_like(fieldA)
