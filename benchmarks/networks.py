@@ -110,7 +110,7 @@ def paired_speedup(name, threads=2, rounds=5):
     return best[1] / best[threads], best
 
 
-def two_core_ceiling(rounds=3, span=0.05):
+def two_core_ceiling(rounds=3, span=2.0):
     """What two threads can give here and now: two independent single-vessel simulations
     advanced one after the other against side by side on two Python threads (the core
     runs without the GIL), best of ``rounds`` each: the solver's own kind of work with
