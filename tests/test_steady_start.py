@@ -340,3 +340,32 @@ def test_a_loop_without_friction_starts_from_rest_with_a_note():
     model.run.initial = "mean"
     with pytest.raises(SteadyStateNotConverged):
         Simulation(model)
+
+
+def test_the_steady_state_knows_stenoses():
+    """cca_stenosis: the steady mean state passes the mean inflow through the stenosis with
+    Young and Tsai's drop of total pressure, H_up - H_down = R_v Q + R_t Q^2 (to the
+    iteration's tolerance), and a periodic run starts from it (the default), reaching the
+    periodic state in fewer cycles than from rest and the same one."""
+    from hemo_fmu.stenosis import young_tsai_coefficients
+    model = load_scenario(SCENARIOS / "cca_stenosis.toml")
+    st = model.stenoses[0]
+    state = steady_state(model)
+    names = [v.name for v in model.vessels]
+    ends = [2 * names.index(v) + (1 if e == DISTAL else 0) for v, e in st.ends]
+    rho = model.blood.rho
+    H = [state.P_end[e] + 0.5 * rho * (state.Q_end[e] / state.A_end[e]) ** 2 for e in ends]
+    Q = state.Q_end[ends[0]]
+    assert Q > 0 and state.Q_end[ends[1]] == pytest.approx(Q, rel=1e-12)
+    Rv, Rt = young_tsai_coefficients(st.A0, st.A_s, st.length, model.blood.mu, rho, st.Kv, st.Kt)
+    assert H[0] - H[1] == pytest.approx(Rv * Q + Rt * Q * Q, rel=1e-8)
+    assert H[0] - H[1] > 100.0  # Pa: a real drop (75 % area reduction)
+    runs = {}
+    for initial in ("rest", "mean"):
+        m = load_scenario(SCENARIOS / "cca_stenosis.toml")
+        m.run.initial = initial
+        runs[initial] = Simulation(m).run()
+    assert runs["mean"].converged and runs["mean"].cycles < runs["rest"].cycles
+    for name in runs["rest"].probe_names:
+        mean = [runs[k].probe(name, "P").mean() for k in ("rest", "mean")]
+        assert mean[1] == pytest.approx(mean[0], abs=0.1 * 133.322)  # the same periodic state

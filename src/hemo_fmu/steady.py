@@ -15,7 +15,9 @@ with every port at its mean:
   where a tapered vessel accelerates the flow) is integrated with the
   trapezoidal rule between the boundary points and the cell centres;
 * a junction conserves flow and has one total pressure P + rho u^2/2 at all its
-  ends (the junction law of junctions.py at steady flow);
+  ends (the core's junction law at steady flow);
+* a stenosis conserves flow and its total pressure drops by Young and Tsai's
+  R_v Q + R_t |Q| Q (the core's stenosis law at steady flow; |Q| lagged);
 * ports at their mean:
   - flow: Q = the time average of its waveform over one period (the waveform's
     period, or the run's when the waveform has none), or its set value;
@@ -49,6 +51,7 @@ import numpy as np
 from .errors import SimulationError
 from .model import DISTAL, Model, Waveform
 from .network import vessel_law
+from .stenosis import young_tsai_coefficients
 from .physics import (area_powers, areas_from_powers, areas_from_pressures,
                       friction_coefficient, wave_speeds_squared)
 
@@ -284,9 +287,9 @@ def _port_equation(eqs, port, e, pts, P, A, rho, run_period, valve_closed, capac
         eqs.equation([(eqs.p(e), 1.0), (eqs.q(v), -R_eff * s)], pts.p0[i])
 
 
-def _assemble(model, pts, P, A, u, r, b, ports_at, junction_of, valve_closed, capacitors):
+def _assemble(model, pts, P, A, u, r, b, ports_at, junction_of, valve_closed, capacitors, Q):
     rho = model.blood.rho
-    nv, nj = len(model.vessels), len(model.junctions)
+    nv, nj = len(model.vessels), len(model.junctions) + 2 * len(model.stenoses)
     eqs = _Assembly(nv, nj)
     for v in range(nv):
         seg = slice(pts.start[v], pts.start[v] + model.vessels[v].n_cells + 1)
@@ -303,7 +306,22 @@ def _assemble(model, pts, P, A, u, r, b, ports_at, junction_of, valve_closed, ca
     for j, junction in enumerate(model.junctions):
         ends = [_end_index(model, name, end) for name, end in junction.ends]
         eqs.equation([(eqs.q(e // 2), 1.0 if e % 2 == 1 else -1.0) for e in ends], 0.0)
+    for k, st in enumerate(model.stenoses):
+        _stenosis_equations(eqs, model, st, len(model.junctions) + 2 * k, Q)
     return eqs
+
+
+def _stenosis_equations(eqs, model, st, h_up, Q):
+    """A stenosis's two rows: no volume stored, and H_up - H_down = (R_v + R_t |q|) q with q
+    the flow out of the upstream vessel (its |q| from the last iteration)."""
+    e1, e2 = (_end_index(model, name, end) for name, end in st.ends)
+    s1, s2 = (1.0 if e % 2 == 1 else -1.0 for e in (e1, e2))
+    eqs.equation([(eqs.q(e1 // 2), s1), (eqs.q(e2 // 2), s2)], 0.0)
+    Rv, Rt = young_tsai_coefficients(st.A0, st.A_s, st.length, model.blood.mu, model.blood.rho,
+                                     st.Kv, st.Kt)
+    R_eff = Rv + Rt * abs(s1 * Q[e1 // 2])
+    eqs.equation([(eqs.h(h_up), 1.0), (eqs.h(h_up + 1), -1.0), (eqs.q(e1 // 2), -R_eff * s1)],
+                 0.0)
 
 
 def _end_index(model, vessel_name, end):
@@ -342,20 +360,14 @@ def has_steady_state(model: Model) -> bool:
 
 def initial_state_kind(model: Model) -> str:
     """run.initial, or its default: "mean" for a periodic run with a steady state, else "rest"
-    (a transient run is a pulse into a network at rest; the steady solve does not yet know
-    stenoses, so a network with one starts from rest)."""
+    (a transient run is a pulse into a network at rest)."""
     initial = model.run.initial
-    stenosed = bool(getattr(model, "stenoses", None))
     if initial is None:
         periodic = model.run.end_time is None
-        return "mean" if periodic and has_steady_state(model) and not stenosed else "rest"
+        return "mean" if periodic and has_steady_state(model) else "rest"
     if initial not in INITIAL_STATES:
         raise SimulationError(f"run.initial = {initial!r} is not known. Fix: use one of: "
                               f"{', '.join(INITIAL_STATES)}")
-    if initial == "mean" and stenosed:
-        raise SimulationError("run.initial = 'mean': the steady mean state of a network with "
-                              "stenoses is not computed yet. Fix: use initial = \"rest\" (the "
-                              "default for such networks)")
     return initial
 
 
@@ -391,6 +403,11 @@ def steady_state(model: Model, capacitors: dict | None = None) -> SteadyState:
     ports_at = {_end_index(model, p.vessel, p.end): p for p in model.ports}
     junction_of = {_end_index(model, name, end): j
                    for j, junction in enumerate(model.junctions) for name, end in junction.ends}
+    # a stenosis's two ends each have a total pressure of their own (the drop between them)
+    nj = len(model.junctions)
+    for k, st in enumerate(model.stenoses):
+        for side, (name, end) in enumerate(st.ends):
+            junction_of[_end_index(model, name, end)] = nj + 2 * k + side
     with _one_blas_thread():  # once for all the iterations' solves (see _one_blas_thread)
         P, Qv, iteration = _iterate(model, pts, rho, ports_at, junction_of, capacitors)
     _segment_drops(P, Qv, pts, rho)  # the final state must be subsonic and open too
@@ -406,7 +423,7 @@ def _iterate(model, pts, rho, ports_at, junction_of, capacitors):
     for iteration in range(1, MAX_ITERATIONS + 1):
         r, b, A, u = _segment_drops(P, Qv, pts, rho)
         eqs = _assemble(model, pts, P, A, u, r, b, ports_at, junction_of, valve_closed,
-                        capacitors)
+                        capacitors, Qv)
         try:
             x = np.linalg.solve(eqs.M, eqs.rhs)
         except np.linalg.LinAlgError:

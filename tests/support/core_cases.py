@@ -54,6 +54,8 @@ def load_case(model_file, integrator, threads, law):
     if law:
         for v in model.vessels:
             v.law = law
+    if model.stenoses:  # the numba era started a network with a stenosis from rest
+        model.run.initial = "rest"
     return model
 
 
