@@ -60,7 +60,8 @@ void end_invariants(const hemo_sim *s, int64_t e, double dt, double *w_out, doub
  * first failure is the one reported. */
 int solve_tasks(const hemo_sim *s, int64_t k0, int64_t k1, double t_new, const double *w_out,
                 double *UbA, double *UbQ, const double *p_cap, const double *r_cap,
-                double *dH, double *dA, double *res, int64_t *info) {
+                double *dH, double *dA, double *res, int64_t *info, const double *q_then,
+                double h) {
     const hemo_arrays *a = &s->a;
     for (int64_t k = k0; k < k1; k++) {
         int64_t nd = a->task_node[k];
@@ -69,7 +70,7 @@ int solve_tasks(const hemo_sim *s, int64_t k0, int64_t k1, double t_new, const d
             status = solve_port(a, a->task_end[a->task_ptr[k]], t_new, w_out, UbA, UbQ, p_cap,
                                 r_cap, s->rho, info);
         else
-            status = solve_node(a, nd, w_out, UbA, UbQ, s->rho, dH, dA, res, info);
+            status = solve_node(a, nd, w_out, UbA, UbQ, s->rho, dH, dA, res, info, q_then, h);
         if (status != OK) return status;
     }
     return OK;
@@ -81,7 +82,8 @@ int solve_tasks(const hemo_sim *s, int64_t k0, int64_t k1, double t_new, const d
  * back and forth at every iteration. */
 int boundaries_in_scratch(hemo_sim *s, int64_t k0, int64_t k1, double t_new, double *UbA,
                           double *UbQ, const double *w_out, const double *p_cap,
-                          const double *r_cap, double *scr, double *res, int64_t *info) {
+                          const double *r_cap, double *scr, double *res, int64_t *info,
+                          const double *q_then, double h) {
     const hemo_arrays *a = &s->a;
     int64_t st = s->scr_stride;
     double *a_new = scr + SCR_A * st, *q_new = scr + SCR_Q * st;
@@ -91,7 +93,7 @@ int boundaries_in_scratch(hemo_sim *s, int64_t k0, int64_t k1, double t_new, dou
         q_new[e] = UbQ[e];
     }
     int status = solve_tasks(s, k0, k1, t_new, w_out, a_new, q_new, p_cap, r_cap,
-                             scr + SCR_DH * st, scr + SCR_DA * st, res, info);
+                             scr + SCR_DH * st, scr + SCR_DA * st, res, info, q_then, h);
     if (status != OK) return status;
     for (int64_t m = a->task_ptr[k0]; m < a->task_ptr[k1]; m++) {
         int64_t e = a->task_end[m];
@@ -121,8 +123,9 @@ int hancock_boundaries(hemo_sim *s, int64_t k0, int64_t k1, double t, double dt,
         q_half[e] = UbQ[e];
         capacitor_line(a, e, 0.5 * dt, p_cap, r_cap);
     }
+    /* the states at t are UbA, UbQ during the half solve (it iterates in a_half, q_half) */
     int status = solve_tasks(s, k0, k1, t + 0.5 * dt, w_half, a_half, q_half, p_cap, r_cap,
-                             scr + SCR_DH * st, scr + SCR_DA * st, res, info);
+                             scr + SCR_DH * st, scr + SCR_DA * st, res, info, UbQ, 0.5 * dt);
     if (status != OK) return status;
     for (int64_t m = a->task_ptr[k0]; m < a->task_ptr[k1]; m++) {
         int64_t e = a->task_end[m];
@@ -135,5 +138,5 @@ int hancock_boundaries(hemo_sim *s, int64_t k0, int64_t k1, double t, double dt,
         if (guess > 0.0) UbA[e] = guess;
     }
     return boundaries_in_scratch(s, k0, k1, t + dt, UbA, UbQ, w_out, p_cap, r_cap, scr, res,
-                                 info);
+                                 info, s->UbQ_old, dt);
 }

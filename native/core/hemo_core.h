@@ -17,7 +17,7 @@
 #define HEMO_API __attribute__((visibility("default")))
 #endif
 
-#define HEMO_CORE_ABI 4  /* raised whenever hemo_arrays or a signature changes */
+#define HEMO_CORE_ABI 5  /* raised whenever hemo_arrays or a signature changes */
 
 typedef struct hemo_arrays {
     /* sizes */

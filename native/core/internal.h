@@ -77,21 +77,25 @@ int solve_port(const hemo_arrays *a, int64_t e, double t, const double *w_out, d
                double *UbQ, const double *p_cap, const double *r_cap, double rho,
                int64_t *info);
 /* junctions.c, stenosis.c */
+/* q_then, h: the ends' flows h seconds before t_new (a stenosis's inertance) */
 int solve_node(const hemo_arrays *a, int64_t nd, const double *w_out, double *UbA,
                double *UbQ, double rho, double *dH_end, double *dA_end, double *res,
-               int64_t *info);
+               int64_t *info, const double *q_then, double h);
 int64_t solve_stenosis(const hemo_arrays *a, int64_t e1, int64_t e2, const double *w_out,
-                       double *UbA, double *UbQ, double rho, double *res);
+                       double *UbA, double *UbQ, double rho, double *res, const double *q_then,
+                       double h);
 #define STENOSIS_MAX_IT 40
 /* boundaries.c */
 void end_invariants(const hemo_sim *s, int64_t e, double dt, double *w_out, double *w_half,
                     int half);
 int solve_tasks(const hemo_sim *s, int64_t k0, int64_t k1, double t_new, const double *w_out,
                 double *UbA, double *UbQ, const double *p_cap, const double *r_cap,
-                double *dH, double *dA, double *res, int64_t *info);
+                double *dH, double *dA, double *res, int64_t *info, const double *q_then,
+                double h);
 int boundaries_in_scratch(hemo_sim *s, int64_t k0, int64_t k1, double t_new, double *UbA,
                           double *UbQ, const double *w_out, const double *p_cap,
-                          const double *r_cap, double *scr, double *res, int64_t *info);
+                          const double *r_cap, double *scr, double *res, int64_t *info,
+                          const double *q_then, double h);
 int hancock_boundaries(hemo_sim *s, int64_t k0, int64_t k1, double t, double dt, double *scr,
                        double *res, int64_t *info);
 /* fluxes.c */

@@ -36,11 +36,12 @@ void node_flows(const hemo_arrays *a, const int64_t *ends, int64_t count, const 
  * dH_end, dA_end: per-end scratch.  Reads and writes the node's own ends only. */
 int solve_node(const hemo_arrays *a, int64_t nd, const double *w_out, double *UbA,
                double *UbQ, double rho, double *dH_end, double *dA_end, double *res,
-               int64_t *info) {
+               int64_t *info, const double *q_then, double h) {
     int64_t lo = a->node_ptr[nd], hi = a->node_ptr[nd + 1];
     const int64_t *ends = a->node_end;
     if (ROW(a->ep, E_STEN, a->n_ends)[ends[lo]] != 0.0) {
-        int64_t its = solve_stenosis(a, ends[lo], ends[lo + 1], w_out, UbA, UbQ, rho, res);
+        int64_t its = solve_stenosis(a, ends[lo], ends[lo + 1], w_out, UbA, UbQ, rho, res,
+                                     q_then, h);
         if (its > STENOSIS_MAX_IT) {
             info[0] = nd;
             info[1] = ERR_JUNCTION;

@@ -14,7 +14,7 @@ enum { VISC_NONE, VISC_KELVIN_VOIGT, VISC_OPENBF };
 enum { F_BETA, F_A0, F_VISC, N_FACE_PARAMS };
 /* rows of the per-end parameters ep[row * n_ends + e]; E_R .. E_STEN_RT are port inputs */
 enum { E_BETA, E_SQRTA0, E_A0, E_P0, E_C0, E_M, E_RT, E_VALVE, E_WF, E_STEN, E_R, E_PS, E_R2,
-       E_C, E_POUT, E_OPEN, E_VALUE, E_STEN_RV, E_STEN_RT, N_END_PARAMS };
+       E_C, E_POUT, E_OPEN, E_VALUE, E_STEN_RV, E_STEN_RT, E_STEN_L, N_END_PARAMS };
 /* rows of the per-end port state pstate[row * n_ends + e] */
 enum { S_PC, S_QPREV, S_VOUT, N_PORT_STATE };
 /* entries of the clock */

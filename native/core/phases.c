@@ -33,7 +33,7 @@ void run_task(hemo_sim *s, int kind, int64_t g) {
     case PH_BOUNDARIES:
         gw->status = boundaries_in_scratch(s, tg[g], tg[g + 1], p[0], s->a.UbA, s->a.UbQ,
                                            s->w_out, s->cap_p, s->cap_r, gw->scr, &gw->residual,
-                                           gw->info);
+                                           gw->info, s->UbQ_old, p[1]);
         break;
     case PH_FLUX_VESSELS: flux_vessels(s, vg[g], vg[g + 1]); break;
     case PH_AB2_VESSELS: ab2_vessels(s, vg[g], vg[g + 1], p[0], p[1], p[2]); break;

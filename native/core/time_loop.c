@@ -42,7 +42,7 @@ static int heun_bootstrap(hemo_sim *s, double t, double dt, double cfl, int64_t 
     double *scr = s->gw[0].scr;
     int status = solve_tasks(s, 0, a->n_tasks, t + dt, s->w_out, a->UbA, a->UbQ, s->cap_p,
                              s->cap_r, scr + SCR_DH * s->scr_stride,
-                             scr + SCR_DA * s->scr_stride, &s->newton_res, info);
+                             scr + SCR_DA * s->scr_stride, &s->newton_res, info, s->UbQ_old, dt);
     if (status != OK) return status;
     for (int64_t v = 0; v < a->n_vessels; v++) s->lam_v[v] = vessel_fluxes(s, v);
     flux_time_step(s, cfl, info);
@@ -89,7 +89,7 @@ static int ab2_step(hemo_sim *s, double t, double dt, double cfl, int64_t *info)
         }
     }
     for (int64_t e = 0; e < NE; e++) qprev[e] = s->UbQ_old[e];
-    run_phase(s, PH_BOUNDARIES, t + dt, 0.0, 0.0);
+    run_phase(s, PH_BOUNDARIES, t + dt, dt, 0.0);  /* UbQ_old: the ends' flows at t */
     return first_group_failure(s, info);
 }
 

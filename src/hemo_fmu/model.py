@@ -149,7 +149,8 @@ class Stenosis:
 
     ``ends`` = [upstream, downstream]; ``A0`` [m^2] is the unobstructed area (the
     upstream end's rest area), ``A_s`` the throat area, ``length`` L_s [m]; ``Kv`` None
-    means Young-Tsai's default 32 (L_s / D0) (A0 / A_s)^2.
+    means Young-Tsai's default 32 (L_s / D0) (A0 / A_s)^2; ``Ku`` the inertance
+    coefficient (L = Ku rho L_s / A0; 0: quasi-steady).
     """
     name: str
     ends: list
@@ -158,6 +159,7 @@ class Stenosis:
     A_s: float
     Kv: float | None = None
     Kt: float = 1.52
+    Ku: float = 1.2
 
     @property
     def area_ratio(self) -> float:

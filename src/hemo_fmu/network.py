@@ -15,7 +15,7 @@ from . import ports as P
 from .model import DISTAL, PROXIMAL, Model
 from .errors import SimulationError
 from .physics import friction_coefficient, law_parameters
-from .stenosis import young_tsai_coefficients
+from .stenosis import young_tsai_coefficients, young_tsai_inertance
 
 _WF_KINDS = {"table": P.WF_TABLE, "half_sine": P.WF_HALF_SINE, "constant": P.WF_CONSTANT}
 
@@ -230,6 +230,8 @@ def set_stenosis_coefficients(ep, e_up, stenosis, blood):
     ep[P.E_STEN, e_up] = 1.0
     ep[P.E_STEN_RV, e_up] = Rv
     ep[P.E_STEN_RT, e_up] = Rt
+    ep[P.E_STEN_L, e_up] = young_tsai_inertance(stenosis.A0, stenosis.length, blood.rho,
+                                                stenosis.Ku)
 
 
 def _probe_viscosity(vessel, z):

@@ -23,7 +23,7 @@ from __future__ import annotations
 # The rows of the per-end arrays, port kinds, waveform columns (rows.py; re-exported)
 from .rows import (  # noqa: F401
     E_A0, E_BETA, E_C, E_C0, E_M, E_OPEN, E_P0, E_POUT, E_PS, E_R, E_R2, E_RT, E_SQRTA0,
-    E_STEN, E_STEN_RT, E_STEN_RV, E_VALUE, E_VALVE, E_WF, KIND_NAMES, K_FLOW, K_JUNCTION,
+    E_STEN, E_STEN_L, E_STEN_RT, E_STEN_RV, E_VALUE, E_VALVE, E_WF, KIND_NAMES, K_FLOW, K_JUNCTION,
     K_PRESSURE, K_REFLECTIVE, K_THEVENIN, K_WINDKESSEL, N_END_PARAMS, N_PORT_STATE,
     PORT_INPUTS, S_PC, S_QPREV, S_VOUT, WF_CONSTANT, WF_HALF_SINE, WF_TABLE, WP_AMPLITUDE,
     WP_DURATION, WP_PERIOD, WP_SCALE)

@@ -56,11 +56,12 @@ KIND_NAMES = {"flow": K_FLOW, "pressure": K_PRESSURE, "reflective": K_REFLECTIVE
 # The tube law: E_BETA, E_SQRTA0 its stiffness G and A0^m (beta and sqrt(A0) for the
 # elastic law), E_M its exponent m (physics.py), E_C0 the wave speed at rest.
 (E_BETA, E_SQRTA0, E_A0, E_P0, E_C0, E_M, E_RT, E_VALVE, E_WF, E_STEN,
- E_R, E_PS, E_R2, E_C, E_POUT, E_OPEN, E_VALUE, E_STEN_RV, E_STEN_RT) = range(19)
-N_END_PARAMS = 19
-PORT_INPUTS = slice(E_R, E_STEN_RT + 1)
+ E_R, E_PS, E_R2, E_C, E_POUT, E_OPEN, E_VALUE, E_STEN_RV, E_STEN_RT, E_STEN_L) = range(20)
+N_END_PARAMS = 20
+PORT_INPUTS = slice(E_R, E_STEN_L + 1)
 # E_STEN = 1 on the upstream end of a stenosis node (stenosis.py), whose Young-Tsai
-# coefficients sit beside it: E_STEN_RV [Pa s m^-3] and E_STEN_RT [Pa s^2 m^-6]
+# coefficients sit beside it: E_STEN_RV [Pa s m^-3], E_STEN_RT [Pa s^2 m^-6] and the
+# inertance E_STEN_L [Pa s^2 m^-3]
 # Rows of the per-end dynamic port state ``pstate``
 S_PC, S_QPREV, S_VOUT = range(3)
 N_PORT_STATE = 3

@@ -18,6 +18,7 @@ from .checks import check_model, check_table, check_value, check_vessel, check_w
 from .errors import ScenarioError
 from .model import (DISTAL, PROXIMAL, Blood, Junction, Model, Port, Probe, RunControls,
                     VISCOUS_TERMS, Stenosis, Vessel)
+from .stenosis import KU_DEFAULT
 from .physics import (OLUFSEN_K1, OLUFSEN_K2, OLUFSEN_K3, POWER_P_COLLAPSE, TUBE_LAWS,
                       characteristic_impedance, olufsen_stiffness)
 from .profiles import Linear, RadiusArea, WallStiffness, WallViscosity
@@ -30,7 +31,7 @@ from .waveforms import load_waveform
 PORT_TYPES = ("flow", "pressure", "reflective", "thevenin", "windkessel")
 _TOP_KEYS = {"scenario", "blood", "run", "vessels", "ports", "junctions", "probes", "output",
              "stenoses"}
-_STENOSIS_KEYS = {"name", "ends", "length", "area_ratio", "A_s", "Kv", "Kt", "description"}
+_STENOSIS_KEYS = {"name", "ends", "length", "area_ratio", "A_s", "Kv", "Kt", "Ku", "description"}
 _VESSEL_KEYS = {"name", "length", "A0", "radius", "A0_proximal", "A0_distal", "radius_proximal",
                 "radius_distal", "beta", "beta_proximal", "beta_distal", "E", "E_proximal",
                 "E_distal", "h", "h_proximal", "h_distal", "nu", "gamma", "cells", "cell_size",
@@ -370,7 +371,8 @@ def _read_stenosis(source, table, k, vessels, allow):
                "give A_s <= A0 (area_ratio in (0, 1])")
     Kv = r.number("Kv", positive=True) if r.has("Kv") else None
     return Stenosis(name=name, ends=parsed, length=r.number("length", positive=True, unit="m"),
-                    A0=A0, A_s=A_s, Kv=Kv, Kt=r.number("Kt", default=1.52, nonnegative=True))
+                    A0=A0, A_s=A_s, Kv=Kv, Kt=r.number("Kt", default=1.52, nonnegative=True),
+                    Ku=r.number("Ku", default=KU_DEFAULT, nonnegative=True))
 
 
 def junctions_from_nodes(source, vessel_tables, names):

@@ -54,8 +54,10 @@ def load_case(model_file, integrator, threads, law):
     if law:
         for v in model.vessels:
             v.law = law
-    if model.stenoses:  # the numba era started a network with a stenosis from rest
+    if model.stenoses:  # the numba era: from rest, a quasi-steady stenosis
         model.run.initial = "rest"
+        for st in model.stenoses:
+            st.Ku = 0.0
     return model
 
 

@@ -39,9 +39,11 @@ def _total_pressure(A, Q):
     return BETA * (math.sqrt(A) - math.sqrt(A0)) + 0.5 * RHO * (Q / A) ** 2
 
 
-def _two_vessels(area_ratio, inlet, n_cells=60):
+def _two_vessels(area_ratio, inlet, n_cells=60, Ku=0.0):
+    """Two vessels joined by a stenosis; Ku = 0 (quasi-steady) unless the test is of its
+    inertance: the steady tests compare with the quasi-steady law, exactly."""
     vessels = [uniform_vessel("up", 0.06, n_cells, A0, BETA), uniform_vessel("down", 0.06, n_cells, A0, BETA)]
-    st = Stenosis("s", [("up", DISTAL), ("down", PROXIMAL)], LS, A0, area_ratio * A0)
+    st = Stenosis("s", [("up", DISTAL), ("down", PROXIMAL)], LS, A0, area_ratio * A0, Ku=Ku)
     outlet = Port(name="out", vessel="down", end=DISTAL, kind="reflective", Rt=0.0)
     model = Model(name="stenosis", blood=Blood(RHO, MU), vessels=vessels, ports=[inlet, outlet],
                   stenoses=[st], probes=[Probe("up", "up", 0.06), Probe("down", "down", 0.0)],
@@ -110,3 +112,39 @@ def test_stenosis_conserves_mass():
         throughput = max(throughput, abs(sim.port_volume("inlet")))
         worst = max(worst, abs(sim.vessel_volume() - V0 - net_in))
     assert throughput > 0.0 and worst <= 1e-10 * throughput, (worst, throughput)
+
+
+@pytest.mark.parametrize("frequency", [1.0, 5.0, 10.0])
+def test_the_drop_has_the_inertance_of_the_throat_under_sinusoidal_flow(frequency):
+    """Q = Q_m + Q_a sin(2 pi f t) through a 75 % stenosis with Young and Tsai's inertance
+    L = K_u rho L_s / A0 (K_u = 1.2): the drop of total pressure is
+    R_v Q + R_t |Q| Q + L dQ/dt.  The flow's derivative is taken here from the run's own
+    flow at the stenosis (central differences of 0.1 ms samples, the last of three cycles);
+    the part of the drop that is not the quasi-steady law must be L dQ/dt within 2 % of its
+    amplitude L 2 pi f Q_a (the core takes dQ/dt over its own steps)."""
+    Q_m, Q_a, Ku = 6e-6, 4e-6, 1.2
+    t = np.linspace(0.0, 1.0 / frequency, 401)
+    wf = Waveform("table", times=t, values=Q_m + Q_a * np.sin(2 * math.pi * frequency * t),
+                  period=1.0 / frequency)
+    inlet = Port(name="in", vessel="up", end=PROXIMAL, kind="flow", waveform=wf)
+    model = _two_vessels(0.25, inlet, Ku=Ku)
+    model.probes = [Probe("up", "up", 0.06), Probe("down", "down", 0.0)]
+    sim = Simulation(model)
+    T = 1.0 / frequency
+    sim.advance(2 * T)
+    dt = 1e-4
+    n = int(round(T / dt)) + 1
+    s = sim.advance(3 * T, 2 * T, dt, n)
+    A_up, Q_up = s[:, 0, 2], s[:, 0, 1]
+    A_down, Q_down = s[:, 1, 2], s[:, 1, 1]
+    drop = (BETA * (np.sqrt(A_up) - np.sqrt(A_down))
+            + 0.5 * RHO * ((Q_up / A_up) ** 2 - (Q_down / A_down) ** 2))
+    L = Ku * RHO * LS / A0
+    inertial = drop - young_tsai(Q_up, A0, 0.25 * A0, LS)
+    expected = L * np.gradient(Q_up, dt)
+    amplitude = L * 2 * math.pi * frequency * Q_a
+    err = np.max(np.abs(inertial[1:-1] - expected[1:-1])) / amplitude
+    print(f"f = {frequency} Hz: inertial part {np.max(np.abs(inertial)):.2f} Pa, L 2 pi f Q_a "
+          f"{amplitude:.2f} Pa, off by {100 * err:.2f} %")
+    assert err < 0.02
+    assert np.max(np.abs(inertial)) > 0.5 * amplitude  # the flow at the throat does oscillate
