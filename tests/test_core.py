@@ -45,8 +45,10 @@ def test_core_reproduces_the_numba_kernel(case, reference):
     worst = _relative_difference(elastic, reference[f"{name}/samples"])
     identical = np.array_equal(elastic, reference[f"{name}/samples"], equal_nan=True)
     for k in STATE:
-        worst = max(worst, _relative_difference(state[k], reference[f"{name}/{k}"]))
-        identical &= np.array_equal(state[k], reference[f"{name}/{k}"])
+        ref = reference[f"{name}/{k}"]
+        mine = state[k][:ref.shape[0]]  # pstate: the rows of the numba era (S_DADT came later)
+        worst = max(worst, _relative_difference(mine, ref))
+        identical &= np.array_equal(mine, ref)
     print(f"{name}: {steps} steps, max relative difference {worst:.2e}, "
           f"{'bit-identical' if identical else 'NOT bit-identical'}")
     assert worst <= 1e-12

@@ -22,7 +22,7 @@ hemo_sim *hemo_create(const hemo_arrays *arrays) {
                         &s->Q_old, &s->hA, &s->hQ, &s->visc_rhs, &s->visc_c};
     double **faces[] = {&s->FA, &s->FQ, &s->LAM, &s->SUB};
     double **ends[] = {&s->w_out, &s->UbA_old, &s->UbQ_old, &s->UbA_half, &s->UbQ_half,
-                       &s->qb_mid, &s->cap_p, &s->cap_r};
+                       &s->qb_mid, &s->cap_p, &s->cap_r, &s->UbA_start};
     int ok = 1;
     for (size_t k = 0; k < sizeof cells / sizeof *cells; k++) ok &= (*cells[k] = zeros(nc)) != NULL;
     for (size_t k = 0; k < sizeof faces / sizeof *faces; k++) ok &= (*faces[k] = zeros(nf)) != NULL;
@@ -52,7 +52,7 @@ void hemo_free(hemo_sim *s) {
     double *owned[] = {s->slopeA, s->slopeQ, s->dev, s->PhiA, s->PhiQ, s->A_old, s->Q_old,
                        s->hA, s->hQ, s->visc_rhs, s->visc_c, s->FA, s->FQ, s->LAM, s->SUB,
                        s->w_out, s->UbA_old, s->UbQ_old, s->UbA_half, s->UbQ_half, s->qb_mid,
-                       s->cap_p, s->cap_r, s->aq_old, s->aq_new, s->probe_dadt,
+                       s->cap_p, s->cap_r, s->UbA_start, s->aq_old, s->aq_new, s->probe_dadt,
                        s->lam_v};
     for (size_t k = 0; k < sizeof owned / sizeof *owned; k++) free(owned[k]);
     if (s->gw) {

@@ -45,6 +45,12 @@ HEMO_API double hemo_waveform_value(const int64_t *wf_kind, const int64_t *wf_pt
 HEMO_API double hemo_faces_health(int64_t f0, int64_t n, const double *LAM, const double *SUB) {
     return faces_health(LAM, SUB, f0, n);
 }
+double viscous_pressure(double term, double k, double area, double dadt);
+
+HEMO_API double hemo_viscous_pressure(double term, double k, double area, double dadt) {
+    return viscous_pressure(term, k, area, dadt);
+}
+
 HEMO_API void hemo_openbf_viscous_step(int64_t n, const double *Cv, double dt, double dz,
                                        double *Q, double *scratch) {
     openbf_viscous_step(n, Cv, dt, dz, Q, scratch, scratch + n);

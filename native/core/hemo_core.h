@@ -17,7 +17,7 @@
 #define HEMO_API __attribute__((visibility("default")))
 #endif
 
-#define HEMO_CORE_ABI 5  /* raised whenever hemo_arrays or a signature changes */
+#define HEMO_CORE_ABI 6  /* raised whenever hemo_arrays or a signature changes */
 
 typedef struct hemo_arrays {
     /* sizes */
@@ -98,6 +98,8 @@ HEMO_API double hemo_waveform_value(const int64_t *wf_kind, const int64_t *wf_pt
                                     const double *wf_t, const double *wf_v, const double *wf_par,
                                     int64_t w, double t);
 HEMO_API double hemo_faces_health(int64_t f0, int64_t n, const double *LAM, const double *SUB);
+/* the wall's viscous part of the pressure (term VISC_*, coefficient k) at area A, dA/dt */
+HEMO_API double hemo_viscous_pressure(double term, double k, double area, double dadt);
 /* openBF's viscous operator over n cells (Q in place; scratch: 2 n doubles) */
 HEMO_API void hemo_openbf_viscous_step(int64_t n, const double *Cv, double dt, double dz,
                                        double *Q, double *scratch);

@@ -31,7 +31,7 @@ struct hemo_sim {
     /* per face */
     double *FA, *FQ, *LAM, *SUB;
     /* per end */
-    double *w_out, *UbA_old, *UbQ_old, *UbA_half, *UbQ_half, *qb_mid, *cap_p, *cap_r;
+    double *w_out, *UbA_old, *UbQ_old, *UbA_half, *UbQ_half, *qb_mid, *cap_p, *cap_r, *UbA_start;
     /* per probe: (A, Q) before and after a step, and dA/dt over the last step */
     double *aq_old, *aq_new, *probe_dadt;
     /* per vessel: the largest characteristic speed (-1: unhealthy) */

@@ -16,7 +16,8 @@ enum { F_BETA, F_A0, F_VISC, N_FACE_PARAMS };
 enum { E_BETA, E_SQRTA0, E_A0, E_P0, E_C0, E_M, E_RT, E_VALVE, E_WF, E_STEN, E_R, E_PS, E_R2,
        E_C, E_POUT, E_OPEN, E_VALUE, E_STEN_RV, E_STEN_RT, E_STEN_L, N_END_PARAMS };
 /* rows of the per-end port state pstate[row * n_ends + e] */
-enum { S_PC, S_QPREV, S_VOUT, N_PORT_STATE };
+/* S_DADT: the boundary state's dA/dt over the last step (a viscous wall's port pressure) */
+enum { S_PC, S_QPREV, S_VOUT, S_DADT, N_PORT_STATE };
 /* entries of the clock */
 enum { CLK_T, CLK_DT_PREV, CLK_STEPS, CLK_STARTED, CLK_DT1, N_CLOCK };
 /* integrators */

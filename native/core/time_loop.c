@@ -118,7 +118,7 @@ static void probe_states(const hemo_sim *s, double *aq) {
 
 /* The wall's viscous part of the pressure at area A changing at dA/dt: Kelvin-Voigt
  * (Gamma / (A0 sqrt(A))) dA/dt, k = Gamma / A0; openBF's writer C_v rho / A dA/dt, k = C_v rho */
-static inline double viscous_pressure(double term, double k, double area, double dadt) {
+double viscous_pressure(double term, double k, double area, double dadt) {
     if (term == VISC_OPENBF) return k / area * dadt;
     return k / sqrt(area) * dadt;
 }
@@ -178,6 +178,8 @@ int advance_body(hemo_sim *s, int integrator, double t_end, double sample_t0,
     int viscous = has_viscous_wall(s, VISC_KELVIN_VOIGT);
     int openbf_walls = has_viscous_wall(s, VISC_OPENBF);
     int viscous_probes = has_viscous_probes(s);
+    int viscous_walls = viscous || openbf_walls;
+    double *end_dadt = ROW(a->pstate, S_DADT, a->n_ends);
     int64_t k_sample = 0;
     /* the first sample may coincide with the current time */
     while (k_sample < n_samples && sample_t0 + (double)k_sample * sample_dt <= clock[CLK_T] + 1e-12) {
@@ -211,6 +213,7 @@ int advance_body(hemo_sim *s, int integrator, double t_end, double sample_t0,
         int sampling = k_sample < n_samples
             && sample_t0 + (double)k_sample * sample_dt <= t + dt + 1e-12;
         if (sampling || viscous_probes) probe_states(s, s->aq_old);
+        if (viscous_walls) memcpy(s->UbA_start, a->UbA, (size_t)a->n_ends * sizeof(double));
         if (viscous) {  /* the Kelvin-Voigt wall's term, explicit part */
             if (integrator == INT_HANCOCK) {  /* Strang: the first half, ends at t, t + dt/2 */
                 extrapolated_end_flows(s, 0.5 * dt, s->qb_mid);
@@ -240,6 +243,8 @@ int advance_body(hemo_sim *s, int integrator, double t_end, double sample_t0,
             probe_states(s, s->aq_new);
             probe_rates(s, dt);
         }
+        if (viscous_walls)  /* the ports' dA/dt, for their pressure on a viscous wall */
+            for (int64_t e = 0; e < a->n_ends; e++) end_dadt[e] = (a->UbA[e] - s->UbA_start[e]) / dt;
         if (sampling) {
             if (!viscous_probes) probe_states(s, s->aq_new);
             while (k_sample < n_samples) {

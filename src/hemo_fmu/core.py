@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import HemoError
 
-ABI = 5  # native/core/hemo_core.h: HEMO_CORE_ABI
+ABI = 6  # native/core/hemo_core.h: HEMO_CORE_ABI
 
 _SUFFIX = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
 _PREFIX = "" if sys.platform == "win32" else "lib"
@@ -179,7 +179,7 @@ def relaxed_capacitor_pressure(p_c, q_in, h, R2, C, p_out) -> float:
 # The core's own functions (native/core/formulas.c), so that Python callers and tests use
 # the one implementation the time loop runs.
 _FORMULAS = {
-    "pressure": 5, "area_from_pressure": 5, "wave_speed": 4, "area_from_invariants": 5,
+    "viscous_pressure": 4, "pressure": 5, "area_from_pressure": 5, "wave_speed": 4, "area_from_invariants": 5,
     "pressure_flux": 4, "outward_flow": 4, "area_for_outward_flow": 5,
     "area_for_thevenin": 9,
 }
@@ -195,6 +195,7 @@ def _formula(name):
 
 
 pressure = _formula("pressure")
+viscous_pressure = _formula("viscous_pressure")
 area_from_pressure = _formula("area_from_pressure")
 wave_speed = _formula("wave_speed")
 area_from_invariants = _formula("area_from_invariants")

@@ -234,7 +234,7 @@ def set_stenosis_coefficients(ep, e_up, stenosis, blood):
                                                 stenosis.Ku)
 
 
-def _probe_viscosity(vessel, z):
+def wall_viscosity_at(vessel, z):
     """(the wall's viscous term, VISC_*; its pressure coefficient at z): the viscous part of
     the pressure is k / sqrt(A) dA/dt with k = Gamma / A0 (Kelvin-Voigt), k / A dA/dt with
     k = Gamma / sqrt(A0) = C_v rho (openBF's writer)."""
@@ -273,6 +273,6 @@ def probe_arrays(layout: Layout, model: Model, extra=()):
             w[k] = x - i0
         w[k] = min(max(w[k], 0.0), 1.0)  # a probe at z = L must not extrapolate by round-off
         m, G, A0m, _ = vessel_law(vessel, np.array([z]), model.blood.rho)
-        term, visc_k = _probe_viscosity(vessel, z)
+        term, visc_k = wall_viscosity_at(vessel, z)
         par[k] = (float(G[0]), float(A0m[0]), vessel.p0, float(m[0]), visc_k, term)
     return idx, w, par

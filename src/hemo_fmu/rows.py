@@ -63,8 +63,9 @@ PORT_INPUTS = slice(E_R, E_STEN_L + 1)
 # coefficients sit beside it: E_STEN_RV [Pa s m^-3], E_STEN_RT [Pa s^2 m^-6] and the
 # inertance E_STEN_L [Pa s^2 m^-3]
 # Rows of the per-end dynamic port state ``pstate``
-S_PC, S_QPREV, S_VOUT = range(3)
-N_PORT_STATE = 3
+# S_DADT: the boundary state's dA/dt over the last step (a viscous wall's port pressure)
+S_PC, S_QPREV, S_VOUT, S_DADT = range(4)
+N_PORT_STATE = 4
 
 # Columns of a probe's parameters (network.probe_arrays): the tube law at the probe and its
 # wall's viscous part (PR_VISC_K: Gamma / A0 for the Kelvin-Voigt term, C_v rho for openBF's;

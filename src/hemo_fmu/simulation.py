@@ -15,10 +15,10 @@ from . import ports as P
 from . import rows as K  # the rows and status codes of the core's arrays
 from .errors import SimulationError
 from .model import DISTAL, Model
-from .network import build_layout, probe_arrays
+from .network import build_layout, probe_arrays, wall_viscosity_at
 from .partition import task_groups, vessel_groups  # noqa: F401  (vessel_groups: the tests')
 from .integrators import cfl_fix, cfl_problem, integrator as _integrator
-from .core import CoreSimulation, pressure, wave_speed
+from .core import CoreSimulation, pressure, viscous_pressure, wave_speed
 from .physics import areas_shifted, pressures as _pressures
 from .units import MMHG
 from .profiles import Linear, Profile
@@ -229,6 +229,19 @@ class Simulation:
         return float(self.UbQ[self._end(port_name)])
 
     def port_pressure(self, port_name) -> float:
+        """The pressure at a port [Pa]: the port law's elastic pressure plus, on a viscous
+        wall, the wall's viscous part with the boundary state's dA/dt over the last step."""
+        e = self._end(port_name)
+        P_e = self.port_pressure_elastic(port_name)
+        vessel = self.model.vessels[e // 2]
+        term, k = wall_viscosity_at(vessel, vessel.length if e % 2 else 0.0)
+        if k == 0.0:
+            return P_e
+        return P_e + viscous_pressure(term, k, self.UbA[e], self.pstate[K.S_DADT, e])
+
+    def port_pressure_elastic(self, port_name) -> float:
+        """The elastic pressure P(A) of a port's boundary state [Pa]: what the port's law
+        and the junctions couple with."""
         e = self._end(port_name)
         ep = self.layout.ep
         return float(pressure(self.UbA[e], ep[P.E_BETA, e], ep[P.E_SQRTA0, e], ep[P.E_P0, e],

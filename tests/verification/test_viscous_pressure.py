@@ -73,3 +73,33 @@ def test_probes_csv_gives_the_elastic_part_beside_the_total(tmp_path, integrator
         assert np.max(np.abs(table[:, i] - table[:, i + 4])) > 0.1  # Pa: they differ
     plain = load("aortic_bifurcation")
     assert viscous_probes(plain) == set()
+
+
+@pytest.mark.parametrize("term", ["kelvin_voigt", "openbf"])
+def test_a_port_on_a_viscous_wall_reports_the_total_pressure(term):
+    """Simulation.port_pressure (a tree FMU's <port>.P) is the port law's elastic pressure
+    plus the wall's viscous part, with the boundary state's dA/dt; port_pressure_elastic
+    is the elastic part.  Checked on the port's own A(t): each call below is one time step
+    (DT is shorter than the step the CFL number allows), so the viscous part must be the
+    formula with the backward difference of the recorded areas, to round-off."""
+    model = load("single_vessel_visco")
+    vessel = model.vessels[0]
+    vessel.viscous_term = term
+    port = next(p for p in model.ports if p.end == "proximal")
+    sim = Simulation(model)
+    t = np.arange(1, 2001) * DT
+    A, P, P_e = np.empty(len(t)), np.empty(len(t)), np.empty(len(t))
+    e = sim.layout.port_end[port.name]
+    for k, tk in enumerate(t):
+        sim.advance(tk)
+        A[k], P[k], P_e[k] = sim.UbA[e], sim.port_pressure(port.name), sim.port_pressure_elastic(port.name)
+    Gamma, A0 = float(vessel.Gamma_at(0.0)), float(vessel.A0_at(0.0))
+    k_visc = Gamma / A0 if term == "kelvin_voigt" else Gamma / math.sqrt(A0)
+    power = 0.5 if term == "kelvin_voigt" else 1.0
+    assert sim.steps == len(t)  # one step a call
+    expected = k_visc / A[1:] ** power * np.diff(A) / DT
+    scale = np.max(np.abs(expected))
+    assert scale > 0.1
+    err = np.max(np.abs((P - P_e)[1:] - expected)) / scale
+    print(f"{term}: the port's viscous part up to {scale:.2f} Pa, off by {err:.1e} of it")
+    assert err < 1e-9
