@@ -36,3 +36,8 @@ class OutputError(HemoError):
         self.path = str(path)
         where = f"{option} {path}" if option else str(path)
         super().__init__(f"{where}: {problem}. Fix: {fix}")
+
+
+class WriteError(OutputError):
+    """A result that could not be written while running (disk full, file too large, a
+    read-only file system): not bad input, so the command exits 1 (hemo_fmu.cli.console)."""

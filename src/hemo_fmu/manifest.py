@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 from . import __version__, owner as owners
-from .errors import OutputError
+from .errors import OutputError, WriteError
 
 MANIFEST = ".hemo-fmu-output"
 # a folder written file by file for a long time (a study: one file per sample) appends one
@@ -58,13 +58,14 @@ def temp_name(path: Path, pid=None) -> Path:
     return path.with_name(f".{path.name}.tmp-{os.getpid() if pid is None else pid}")
 
 
-def write_error(path, exc: OSError) -> OutputError:
+def write_error(path, exc: OSError, kept="the previous file, if any, is unchanged") -> WriteError:
+    """The one line for a write that the system refused (every writer of results uses it)."""
     why = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "your disk quota is full",
            errno.EFBIG: "the file is too large for the file system",
            errno.EROFS: "the file system is read-only",
            errno.EACCES: "permission denied"}.get(exc.errno, exc.strerror or str(exc))
-    return OutputError(path, f"cannot be written ({why}); the previous file, if any, is unchanged",
-                       "free space or give a place you can write to", option="")
+    return WriteError(path, f"cannot be written ({why}); {kept}",
+                      "free space or give a place you can write to", option="")
 
 
 def atomic_write(path, data: bytes | None = None, produce=None):
@@ -162,29 +163,52 @@ def _journal_lines(folder: Path):
 
 
 class _Appender:
-    """A streamed file whose size and hash are known at every byte written (no re-reading)."""
+    """A streamed file whose size and hash are known at every byte written (no re-reading).
+    A write the system refuses (disk full, EFBIG) is a WriteError naming the file; after
+    one, close() only releases the file (its buffer cannot reach the disk either)."""
+
+    KEPT = "the rows written before are kept"
 
     def __init__(self, path: Path):
-        self.fh = open(path, "wb")
+        self.path = path
+        self.failed = False
+        self.fh = None
+        self._do(lambda: setattr(self, "fh", open(path, "wb")))
         self.hash = hashlib.sha256()
         self.size = 0
 
+    def _do(self, action):
+        try:
+            action()
+        except OSError as exc:
+            self.failed = True
+            raise write_error(self.path, exc, self.KEPT) from None
+
     def write(self, text: str):
         data = text.encode()
-        self.fh.write(data)
+        self._do(lambda: self.fh.write(data))
         self.hash.update(data)
         self.size += len(data)
 
     def flush(self):
-        if self.fh is not None:
-            self.fh.flush()
+        if self.fh is not None and not self.failed:
+            self._do(self.fh.flush)
 
     def close(self):
-        if self.fh is not None:
-            self.fh.close()
-            self.fh = None
+        if self.fh is None:
+            return
+        fh, self.fh = self.fh, None
+        if self.failed:
+            try:
+                fh.close()
+            except OSError:  # the same refusal again: already reported
+                pass
+        else:
+            self._do(fh.close)
 
     def entry(self, final=False) -> dict:
+        if self.failed:  # what reached the disk, not what was handed to the refused writes
+            return digest(self.path) if self.path.is_file() else digest_bytes(b"")
         e = {"size": self.size, "sha256": self.hash.hexdigest()}
         return e if final else dict(e, appending=True)
 

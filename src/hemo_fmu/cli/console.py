@@ -31,7 +31,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..errors import HemoError, SimulationError
+from ..errors import HemoError, SimulationError, WriteError
 
 EXIT_DONE, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -41,10 +41,11 @@ def error_line(exc) -> str:
 
 
 def exit_code(exc: HemoError) -> int:
-    """1 for a run that failed while running, 2 for bad input found before it."""
+    """1 for a run that failed while running (a result the disk refused included), 2 for
+    bad input found before it."""
     from ..cosim.errors import CosimError
     from ..study.execute import StudyRunError
-    if isinstance(exc, (SimulationError, CosimError, StudyRunError)) and not getattr(exc, "bad_input", False):
+    if isinstance(exc, (SimulationError, CosimError, StudyRunError, WriteError)) and not getattr(exc, "bad_input", False):
         return EXIT_FAILED
     return EXIT_BAD_INPUT
 
