@@ -8,6 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from .manifest import atomic_write  # noqa: E402
 from .units import MMHG  # noqa: E402
 
 # more lines than this in one axes cannot be told apart: plot a chosen subset instead
@@ -62,8 +63,7 @@ def plot_probes(result, path, title=None, chosen=None):
                 title_fontsize="small")
     ax_p.set_title(run_title(result, title))
     fig.tight_layout()
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_png(fig, path, bbox_inches="tight")
 
 
 def plot_space_time(fields, path, title=None):
@@ -81,5 +81,15 @@ def plot_space_time(fields, path, title=None):
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_png(fig, path)
+
+
+def save_png(fig, path, **kw):
+    """Write ``fig`` to ``path`` as the manifest writes every file (hemo_fmu.manifest.atomic_write):
+    through a temporary file, so a full disk or a Ctrl-C leaves no half-written PNG, and a
+    refused write is one WriteError line.  The figure is closed whatever happens."""
+    try:
+        # format given: the temporary name does not end in .png
+        atomic_write(path, produce=lambda tmp: fig.savefig(tmp, format="png", dpi=110, **kw))
+    finally:
+        plt.close(fig)

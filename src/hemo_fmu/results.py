@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .checks import pressure_warning
+from .manifest import write_error
 from .outputs import check_output_dir, clean_leftovers, new_partial, output_lock, remove_ours, swap_in
 from .units import MMHG
 from .simulation import QUANTITIES as SAMPLE_QUANTITIES, RunResult
@@ -89,35 +90,70 @@ def summary(result: RunResult, model, scenario_path) -> dict:
     }
 
 
+class PlotsInterrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM came while the PNGs were drawn: the run's files are in ``out_dir``
+    (swapped in, complete), the figures in ``left_out`` are not (none half-written)."""
+
+    def __init__(self, out_dir, left_out):
+        super().__init__(f"interrupted while drawing {', '.join(left_out)}")
+        self.out_dir, self.left_out = out_dir, left_out
+
+
 def write_results(result: RunResult, model, scenario_path, out_dir, plot=False, title=None) -> Path:
     """Write the result into ``out_dir`` (refused, touching nothing, unless hemo-fmu may write
     there: outputs.check_output_dir; the CLI checks before the run, this checks again).
-    Holds the output's lock while it writes (the CLI holds it for the whole command)."""
+    Holds the output's lock while it writes (the CLI holds it for the whole command).
+    A write the disk refuses is a WriteError and the earlier result stays; a Ctrl-C while
+    the figures are drawn keeps the run without them (PlotsInterrupted, after the swap)."""
     out_dir = check_output_dir(out_dir, "run")
+    try:
+        left_out = _write_swapped(result, model, scenario_path, out_dir, plot, title)
+    except OSError as exc:  # a staging folder or a rename the disk refused: one line
+        raise write_error(out_dir, exc, "the earlier result, if any, is unchanged") from None
+    if left_out:
+        raise PlotsInterrupted(out_dir, left_out)
+    return out_dir
+
+
+def _write_swapped(result, model, scenario_path, out_dir, plot, title):
     with output_lock(out_dir, "hemo-fmu run"):
         clean_leftovers(out_dir, "run")
         new = new_partial(out_dir, "run")
         try:
-            _write_files(new, result, model, scenario_path, plot, title)
+            left_out = _write_files(new, result, model, scenario_path, plot, title)
             new.finish()
             swap_in(new, out_dir)
         except BaseException:  # a failed or interrupted write leaves no half-written folder
             if new.folder != out_dir:  # (not swapped in yet)
                 remove_ours(new.folder, "run")
             raise
-    return out_dir
+    return left_out
 
 
 def _write_files(new, result, model, scenario_path, plot, title):
+    """probes.csv, summary.json and (``plot``) the PNGs into ``new``; the PNGs left out."""
     header, table = probe_table(result, model.write_results or QUANTITIES, viscous_probes(model))
     text = io.StringIO()
     np.savetxt(text, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
     new.write("probes.csv", text.getvalue().encode())
     new.write("summary.json", json.dumps(summary(result, model, scenario_path), indent=2).encode())
-    if plot:
-        from .plots import plot_probes, plot_space_time
-        pngs = ["probes.png"] + (["space_time.png"] if result.fields else [])
-        new.expect(*pngs)  # declared before matplotlib writes them
-        plot_probes(result, new.folder / "probes.png", title=title, chosen=model.plot_probes)
-        if result.fields:
-            plot_space_time(result.fields, new.folder / "space_time.png", title=title)
+    return _write_plots(new, result, model, title) if plot else []
+
+
+def _write_plots(new, result, model, title):
+    """The PNGs, one by one; a Ctrl-C (SIGTERM) stops drawing and returns the ones not
+    finished: the converged run is worth more than its figures, which a rerun can draw."""
+    from .plots import plot_probes, plot_space_time
+    jobs = [("probes.png", lambda p: plot_probes(result, p, title=title, chosen=model.plot_probes))]
+    if result.fields:
+        jobs.append(("space_time.png", lambda p: plot_space_time(result.fields, p, title=title)))
+    new.expect(*[name for name, _ in jobs])  # declared before matplotlib writes them
+    for k, (name, draw) in enumerate(jobs):
+        try:
+            draw(new.folder / name)
+        except KeyboardInterrupt:
+            left_out = [n for n, _ in jobs[k:]]
+            for n in left_out:  # (atomic_write removed its temporary: nothing half-written)
+                new.forget(n)
+            return left_out
+    return []

@@ -79,7 +79,7 @@ def _run(args):
     from ..cost import check_run_cost
     from ..outputs import check_output_dir, clean_leftovers
     from ..paths import resolve_input
-    from ..results import write_results
+    from ..results import PlotsInterrupted, write_results
     from ..simulation import Simulation
     out = check_output_dir(args.out, "run")
     scenario = resolve_input(args.scenario, (".toml", ".yaml", ".yml"))
@@ -117,7 +117,13 @@ def _run(args):
         raise SimulationError(f"{scenario}: {exc}", exc.time) from None
     if progress is not None:
         progress.close()  # ends the bar's line when the run converged before max_cycles
-    out = write_results(result, model, scenario, out, plot=args.plot, title=model.name)
+    try:
+        out = write_results(result, model, scenario, out, plot=args.plot, title=model.name)
+    except PlotsInterrupted as exc:  # the run is kept, only figures are missing
+        print(f"hemo-fmu: interrupted while drawing: {', '.join(exc.left_out)} left out; the run's "
+              f"probes.csv and summary.json are in {exc.out_dir} (rerun with --plot for the figures)",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     _warn_implausible(result, out)
     if result.interrupted:
         what = (f"{result.cycles} cycles done, the last complete one written" if result.periodic
