@@ -1,7 +1,6 @@
 """results.png of a co-simulation: pressures [mmHg] and flows [mL/s] of the recorded signals."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from ..units import MMHG
@@ -25,7 +24,7 @@ def plot_results(result, path, max_lines=None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..plots import MAX_PLOTTED_LINES, choose_probes, line_styles
+    from ..plots import MAX_PLOTTED_LINES, choose_probes, line_styles, save_png
     max_lines = max_lines or MAX_PLOTTED_LINES
 
     t = result.t
@@ -60,8 +59,5 @@ def plot_results(result, path, max_lines=None):
     axes[0, 0].set_title(title)
     fig.tight_layout()
     path = Path(path)
-    tmp = path.with_name("." + path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")  # the legend outside the axes stays in
-    plt.close(fig)
-    os.replace(tmp, path)
+    save_png(fig, path, bbox_inches="tight")  # the legend outside the axes stays in
     return path

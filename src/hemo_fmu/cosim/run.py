@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from ..checks import pressure_warning
+from ..errors import HemoError
 from ..progress import checked as checked_progress
 from ..progress import close as close_progress
 from .errors import CosimError, FMUFailure
@@ -163,7 +164,8 @@ class _Writer:
         self.t_write += self._last - w0
 
     def close(self):
-        self.flush()
+        if self.fh is not None and not self.fh.failed:  # (after a refused write: no retry)
+            self.flush()
         if self.fh is not None:
             self.fh.close()
 
@@ -251,7 +253,7 @@ def _run_cosim(ssd_path, out_dir, plot, progress, system):
                                         bar, plot)
     except BaseException:  # an error of our own (a full disk, a bug): the earlier result comes back
         if previous is not None:
-            _settle_previous(out, previous, "failed", None, None)
+            _settle_previous(out, previous, "failed", None, sys.exc_info()[1])
         raise
     if previous is not None:
         _settle_previous(out, previous, status, result, error)
@@ -261,9 +263,36 @@ def _run_cosim(ssd_path, out_dir, plot, progress, system):
 
 
 def _stream(vsys, ssd_path, master, columns, sig_r, sig_i, n_rows, out, man, bar, plot):
-    """Run the master, streaming the rows into ``man``'s folder; (result, status, error)."""
-    s = vsys.system
+    """Run the master, streaming the rows into ``man``'s folder; (result, status, error).
+    Whatever escapes (a full disk, a bug) first rewrites summary.json as "failed" with the
+    reason: a summary never stays "running" after an exit Python sees."""
     summary = _summary_head(vsys, ssd_path, master, columns)
+    try:
+        return _run_and_write(vsys, summary, master, columns, sig_r, sig_i, n_rows, out, man, bar, plot)
+    except BaseException as exc:
+        _record_failure(man, summary, master, exc)
+        raise
+
+
+def _record_failure(man, summary, master, exc):
+    """summary.json as "failed" with ``exc`` as the reason, the folder's manifest complete
+    (a failed result, replaceable by the next run).  If the disk refuses even that, the
+    "running" summary is removed rather than left to say the run goes on."""
+    if man is None:
+        return
+    summary.update(status="failed", complete=False, end_time_s=master.t,
+                   error={"message": str(exc) or type(exc).__name__, "time_s": master.t})
+    summary.pop("heartbeat", None)
+    try:
+        _write_summary(man, summary)
+        man.finish()
+    except (OSError, HemoError):
+        man.forget("summary.json")
+        (man.folder / "summary.json").unlink(missing_ok=True)
+
+
+def _run_and_write(vsys, summary, master, columns, sig_r, sig_i, n_rows, out, man, bar, plot):
+    s = vsys.system
     beat = {"last": _time.perf_counter()}
 
     def heartbeat():  # summary.json tells a live run (recent heartbeat, pid alive) from a dead one
