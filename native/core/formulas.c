@@ -2,14 +2,6 @@
  * (hemo_fmu.core) and the tests: the same code the time loop inlines. */
 #include "internal.h"
 
-double waveform_at(const int64_t *wf_kind, const int64_t *wf_ptr, const double *wf_t,
-                   const double *wf_v, const double *wf_par, int64_t w, double t);
-double area_for_outward_flow(double q_out, double w, double k, double a_guess, double m);
-double area_for_thevenin(double p_src, double R, double w, double k, double G, double A0m,
-                         double p0, double a_guess, double m);
-double faces_health(const double *restrict LAM, const double *restrict SUB, int64_t f0,
-                    int64_t n);
-
 HEMO_API double hemo_pressure(double A, double G, double A0m, double p0, double m) {
     return pressure(A, G, A0m, p0, m);
 }
@@ -45,8 +37,6 @@ HEMO_API double hemo_waveform_value(const int64_t *wf_kind, const int64_t *wf_pt
 HEMO_API double hemo_faces_health(int64_t f0, int64_t n, const double *LAM, const double *SUB) {
     return faces_health(LAM, SUB, f0, n);
 }
-double viscous_pressure(double term, double k, double area, double dadt);
-
 HEMO_API double hemo_viscous_pressure(double term, double k, double area, double dadt) {
     return viscous_pressure(term, k, area, dadt);
 }

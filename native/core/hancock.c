@@ -7,9 +7,6 @@
  * the Rusanov fluxes of the predicted edge states, the source at t + dt/2. */
 #include "internal.h"
 
-double hancock_interior_fluxes(hemo_sim *s, int64_t st, int64_t n, int64_t f0, double m);
-void hancock_slopes(hemo_sim *s, int64_t v);
-
 /* the predictor of a uniform vessel through the Jacobian (c^2 = k2 A^m); plain arrays
  * that share no memory (restrict), so that the loop vectorises */
 static inline void uniform_loop(const double *restrict A, const double *restrict Q,

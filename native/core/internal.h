@@ -67,8 +67,13 @@ static inline double taper_source(const taper_rows *t, double area, int64_t i, d
 }
 
 /* waveforms.c */
+double waveform_at(const int64_t *wf_kind, const int64_t *wf_ptr, const double *wf_t,
+                   const double *wf_v, const double *wf_par, int64_t w, double t);
 double waveform_value(const hemo_arrays *a, int64_t w, double t);
 /* ports.c */
+double area_for_outward_flow(double q_out, double w, double k, double a_guess, double m);
+double area_for_thevenin(double p_src, double R, double w, double k, double G, double A0m,
+                         double p0, double a_guess, double m);
 double relaxed_capacitor_pressure(double p_c, double q_in, double dt, double R2, double C,
                                   double p_out);
 void capacitor_line(const hemo_arrays *a, int64_t e, double h, double *p_cap, double *r_cap);
@@ -77,6 +82,8 @@ int solve_port(const hemo_arrays *a, int64_t e, double t, const double *w_out, d
                double *UbQ, const double *p_cap, const double *r_cap, double rho,
                int64_t *info);
 /* junctions.c, stenosis.c */
+void node_flows(const hemo_arrays *a, const int64_t *ends, int64_t count, const double *w_out,
+                const double *UbA, double *UbQ, double rho);
 /* q_then, h: the ends' flows h seconds before t_new (a stenosis's inertance) */
 int solve_node(const hemo_arrays *a, int64_t nd, const double *w_out, double *UbA,
                double *UbQ, double rho, double *dH_end, double *dA_end, double *res,
@@ -99,6 +106,10 @@ int boundaries_in_scratch(hemo_sim *s, int64_t k0, int64_t k1, double t_new, dou
 int hancock_boundaries(hemo_sim *s, int64_t k0, int64_t k1, double t, double dt, double *scr,
                        double *res, int64_t *info);
 /* fluxes.c */
+double faces_health(const double *restrict LAM, const double *restrict SUB, int64_t f0,
+                    int64_t n);
+double hancock_interior_fluxes(hemo_sim *s, int64_t st, int64_t n, int64_t f0, double m);
+void hancock_slopes(hemo_sim *s, int64_t v);
 double vessel_fluxes(hemo_sim *s, int64_t v);
 double flux_time_step(hemo_sim *s, double cfl, int64_t *info);
 double courant_time_step(hemo_sim *s, int64_t *info);
@@ -126,6 +137,7 @@ void run_task(hemo_sim *s, int kind, int64_t g);
 void run_phase(hemo_sim *s, int kind, double p0, double p1, double p2);
 int first_group_failure(hemo_sim *s, int64_t *info);
 /* time_loop.c */
+double viscous_pressure(double term, double k, double area, double dadt);
 int advance_body(hemo_sim *s, int integrator, double t_end, double sample_t0,
                  double sample_dt, int64_t n_samples, int64_t max_steps, double cfl,
                  double *samples, double *field_A, double *field_Q, int64_t n_field_rows,

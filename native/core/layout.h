@@ -35,8 +35,7 @@ enum { PR_G, PR_A0M, PR_P0, PR_M, PR_VISC_K, PR_VISC_TERM, N_PROBE_PAR };
 enum { SMP_P, SMP_Q, SMP_A, SMP_U, SMP_P_ELASTIC, N_SAMPLE_VALUES };
 
 /* status codes (info[1]) */
-enum { OK, ERR_NONFINITE, ERR_SUPERSONIC, ERR_JUNCTION, ERR_PORT, ERR_MAXSTEPS, ERR_RAISED,
-       ERR_ARGUMENT };
+enum { OK, ERR_NONFINITE, ERR_SUPERSONIC, ERR_JUNCTION, ERR_PORT, ERR_MAXSTEPS, ERR_ARGUMENT };
 
 /* Newton's stopping rule of every boundary solve: stop after a step whose relative size
  * is at most this (quadratic convergence leaves an error of its square: round-off). */

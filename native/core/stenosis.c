@@ -6,9 +6,6 @@
  * two areas, the 2 x 2 Jacobian solved exactly. */
 #include "internal.h"
 
-void node_flows(const hemo_arrays *a, const int64_t *ends, int64_t count, const double *w_out,
-                const double *UbA, double *UbQ, double rho);
-
 static inline end_terms stenosis_end(const hemo_arrays *a, double area, double w, int64_t e,
                                      double rho) {
     int64_t n = a->n_ends;

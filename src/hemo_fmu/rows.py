@@ -27,7 +27,7 @@ F_BETA, F_A0, F_VISC = range(3)
 N_FACE_PARAMS = 3
 
 # Status codes returned by ``advance`` (and by the port, junction and stenosis solves)
-OK, ERR_NONFINITE, ERR_SUPERSONIC, ERR_JUNCTION, ERR_PORT, ERR_MAXSTEPS, ERR_RAISED = range(7)
+OK, ERR_NONFINITE, ERR_SUPERSONIC, ERR_JUNCTION, ERR_PORT, ERR_MAXSTEPS, ERR_ARGUMENT = range(7)
 
 # Newton's stopping rule in the boundary solves (ports.py, junctions.py, stenosis.py):
 # stop after a step whose relative size is at most NEWTON_LAST_STEP.  Newton converges

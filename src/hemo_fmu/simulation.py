@@ -341,6 +341,10 @@ class Simulation:
                 f"t = {t:.6g} s: residual {self._newton_res:.3g} after {int(info[2])} Newton "
                 "iterations. Fix: check the vessels' areas and stiffness at this node, or lower "
                 "run.cfl.", t)
+        if status == K.ERR_ARGUMENT:  # hemo_advance refused its arguments: our bug, not the model's
+            return SimulationError(
+                f"the solver core refused its arguments at t = {t:.6g} s (integrator code "
+                f"{self._method.code}). This is a bug in hemo-fmu: please report it.", t)
         return SimulationError(f"the run exceeded {MAX_STEPS_PER_CALL} steps in one call at t = {t:.6g} s")
 
     def _is_stenosis(self, nd) -> bool:
