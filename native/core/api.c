@@ -10,6 +10,12 @@ double hemo_relaxed_capacitor_pressure(double p_c, double q_in, double h, double
     return relaxed_capacitor_pressure(p_c, q_in, h, R2, C, p_out);
 }
 
+double hemo_vessel_volume(int64_t n, const double *A, const double *dz) {
+    double v = 0.0;
+    for (int64_t i = 0; i < n; i++) v += A[i] * dz[i];
+    return v;
+}
+
 static double *zeros(int64_t n) { return calloc((size_t)(n > 0 ? n : 1), sizeof(double)); }
 
 hemo_sim *hemo_create(const hemo_arrays *arrays) {

@@ -11,10 +11,14 @@
 
 #include <stdint.h>
 
+/* exported from the core's own library; a native FMU, which compiles the core into its
+ * binary, defines HEMO_API as empty (only its fmi2* / fmi3* functions are exported) */
+#ifndef HEMO_API
 #ifdef _WIN32
 #define HEMO_API __declspec(dllexport)
 #else
 #define HEMO_API __attribute__((visibility("default")))
+#endif
 #endif
 
 #define HEMO_CORE_ABI 6  /* raised whenever hemo_arrays or a signature changes */
@@ -78,6 +82,9 @@ HEMO_API int hemo_threads(const hemo_sim *sim);
  * C dP/dt = q - (P - P_out)/R2 solved exactly. */
 HEMO_API double hemo_relaxed_capacitor_pressure(double p_c, double q_in, double h, double R2,
                                                 double C, double p_out);
+
+/* The blood in the vessels [m^3]: the sum over the n cells of A dz. */
+HEMO_API double hemo_vessel_volume(int64_t n, const double *A, const double *dz);
 
 /* The method's pointwise formulas (tube_law.h, ports.c, waveforms.c, fluxes.c), for callers
  * outside the time loop and for tests: the tube law P(A) and its inverse, the wave speed,

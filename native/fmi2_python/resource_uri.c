@@ -38,6 +38,17 @@ static void percent_decode(const char *in, char *out, size_t size)
  * remote host (file://server/p) or another scheme. */
 static const char *path_part(const char *uri)
 {
+#ifdef _WIN32
+    /* file:///C:/dir -> C:/dir; a plain C:\dir or C:/dir as it is */
+    const char *p = uri;
+    if (strncmp(p, "file://localhost/", 17) == 0) p += 16;
+    else if (strncmp(p, "file:///", 8) == 0) p += 7;
+    else if (strncmp(p, "file:/", 6) == 0) p += 5;
+    if (p[0] == '/' && ((p[1] >= 'A' && p[1] <= 'Z') || (p[1] >= 'a' && p[1] <= 'z')) && p[2] == ':')
+        return p + 1;
+    if (((p[0] >= 'A' && p[0] <= 'Z') || (p[0] >= 'a' && p[0] <= 'z')) && p[1] == ':')
+        return p;
+#endif
     if (strncmp(uri, "file://localhost/", 17) == 0)
         return uri + 16;
     if (strncmp(uri, "file:///", 8) == 0)

@@ -92,6 +92,8 @@ def library():
     lib.hemo_waveform_value.argtypes = [_PI, _PI, _PD, _PD, _PD, _I64, _F64]
     lib.hemo_faces_health.restype = _F64
     lib.hemo_faces_health.argtypes = [_I64, _I64, _PD, _PD]
+    lib.hemo_vessel_volume.restype = _F64
+    lib.hemo_vessel_volume.argtypes = [_I64, _PD, _PD]
     lib.hemo_openbf_viscous_step.restype = None
     lib.hemo_openbf_viscous_step.argtypes = [_I64, _PD, _F64, _F64, _PD, _PD]
     _lib = lib
@@ -217,6 +219,14 @@ def faces_health(f0, n, lam, sub) -> float:
     or -1 when a face is NaN, collapsed or supersonic."""
     return library().hemo_faces_health(int(f0), int(n), _pointer(lam, _PD, "lam"),
                                        _pointer(sub, _PD, "sub"))
+
+
+def vessel_volume(A, dz) -> float:
+    """The blood in the vessels [m^3], sum of A dz over the cells (hemo_vessel_volume: the
+    native tree FMU computes its V_vessels with the same function)."""
+    A = np.ascontiguousarray(A, dtype=np.float64)
+    dz = np.ascontiguousarray(dz, dtype=np.float64)
+    return library().hemo_vessel_volume(A.shape[0], _pointer(A, _PD, "A"), _pointer(dz, _PD, "dz"))
 
 
 def openbf_viscous_step(Cv, dt, dz, Q) -> np.ndarray:

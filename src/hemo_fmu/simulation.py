@@ -18,7 +18,7 @@ from .model import DISTAL, Model
 from .network import build_layout, probe_arrays, wall_viscosity_at
 from .partition import task_groups, vessel_groups  # noqa: F401  (vessel_groups: the tests')
 from .integrators import cfl_fix, cfl_problem, integrator as _integrator
-from .core import CoreSimulation, pressure, viscous_pressure, wave_speed
+from .core import CoreSimulation, pressure, vessel_volume, viscous_pressure, wave_speed
 from .physics import areas_shifted, pressures as _pressures
 from .units import MMHG
 from .profiles import Linear, Profile
@@ -255,8 +255,8 @@ class Simulation:
         return float(self.pstate[P.S_VOUT, self._end(port_name)])
 
     def vessel_volume(self) -> float:
-        """Blood volume [m^3] in all vessels: sum of A dz."""
-        return float(np.sum(self.A * self.layout.cp[K.C_DZ]))
+        """Blood volume [m^3] in all vessels: sum of A dz (core.vessel_volume)."""
+        return vessel_volume(self.A, self.layout.cp[K.C_DZ])
 
     # ------------------------------------------------------------------ stepping
     def advance(self, t_end, sample_t0=0.0, sample_dt=1.0, n_samples=0):

@@ -1,0 +1,522 @@
+/* The tree unit: a network (its layout written by hemo_fmu.fmu.unit_file from the same
+ * arrays hemo_fmu.simulation hands the core) stepped by the core, with the tree FMU's
+ * semantics of hemo_fmu.fmu.tree_unit.TreeUnit: inputs and tunable parameters written into
+ * the end parameters at every step, step-mean port flows from the volume through each end,
+ * port pressures at the end of the step, probes sampled at the end of the step. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../core/hemo_core.h"
+#include "../core/layout.h"
+#include "instance.h"
+
+enum { SZ_CELLS, SZ_FACES, SZ_ENDS, SZ_VESSELS, SZ_NODES, SZ_TASKS, SZ_WAVEFORMS, SZ_PROBES,
+       N_SIZES };
+/* the "controls" section */
+enum { CT_RHO, CT_DT_PER_CFL, CT_SECONDS_PER_CELL_STEP, CT_MAX_STEP_SECONDS, CT_MAX_STEPS,
+       CT_INTEGRATOR, N_CONTROLS };
+
+/* where a variable acts: the end-parameter row it is written to, or what it reads */
+typedef enum {
+    T_NONE, T_EP, T_CFL, T_THREADS, T_PORT_Q, T_PORT_P, T_WK_PC, T_WK_QVEN, T_PROBE_P,
+    T_PROBE_Q, T_VOLUME, T_STRUCTURAL
+} target_kind;
+
+typedef struct target {
+    target_kind kind;
+    int row; /* E_* for T_EP */
+    int64_t index; /* the end, probe or vessel */
+} target;
+
+typedef struct tree_unit {
+    int64_t size[N_SIZES];
+    double controls[N_CONTROLS];
+    hemo_arrays a;
+    /* what evolves (owned), and its initial values (the unit file's) */
+    double *state; /* A, Q, PhiA_prev, PhiQ_prev | UbA, UbQ, vol | clock | pstate | ep */
+    int64_t state_n;
+    const double *initial[10];
+    double *samples, *vol0, *ven0;
+    const int64_t *group_ptr, *group_flat, *task_group_flat;
+    int64_t n_thread_options;
+    hemo_sim *sim;
+    int64_t sim_option; /* the thread option the simulation was made for */
+    target *targets;
+    int64_t k_cfl, k_threads;
+    const double *end_visc, *z_cells;
+    const char **vessel_names, **node_names, **port_names;
+    char *vessel_text, *node_text, *port_text;
+} tree_unit;
+
+static const char *const STATE_ARRAYS[] = {"A", "Q", "PhiA_prev", "PhiQ_prev", "UbA", "UbQ",
+                                           "vol", "clock", "pstate", "ep"};
+
+static int64_t state_count(const tree_unit *u, int k)
+{
+    int64_t nc = u->size[SZ_CELLS], ne = u->size[SZ_ENDS];
+    switch (k) {
+    case 0: case 1: case 2: case 3: return nc;
+    case 4: case 5: case 6: return ne;
+    case 7: return N_CLOCK;
+    case 8: return (int64_t)N_PORT_STATE * ne;
+    default: return (int64_t)N_END_PARAMS * ne;
+    }
+}
+
+static tree_unit *unit_of(hemo_instance *inst) { return inst->unit; }
+
+static const void *need(hemo_instance *inst, const char *name, int type, int64_t count)
+{
+    const uf_section *s = inst_section(inst, name, type, count);
+    return s ? s->data : NULL;
+}
+
+static int lines(hemo_instance *inst, const char *name, int64_t n, char **text, const char ***out)
+{
+    const uf_section *s = inst_section(inst, name, UF_TEXT, 0);
+    if (!s) return -1;
+    *text = malloc((size_t)s->count + 1);
+    *out = calloc((size_t)(n > 0 ? n : 1), sizeof **out);
+    if (!*text || !*out) return -1;
+    memcpy(*text, s->data, (size_t)s->count);
+    (*text)[s->count] = '\0';
+    char *p = *text;
+    for (int64_t k = 0; k < n; k++) {
+        (*out)[k] = p;
+        char *nl = strchr(p, '\n');
+        if (!nl) return k == n - 1 ? 0 : -1;
+        *nl = '\0';
+        p = nl + 1;
+    }
+    return 0;
+}
+
+/* every index the core follows stays inside its array (a crafted file must not make the
+ * core read or write outside them) */
+static int in_range(const int64_t *v, int64_t n, int64_t lo, int64_t hi)
+{
+    for (int64_t i = 0; i < n; i++)
+        if (v[i] < lo || v[i] > hi) return 0;
+    return 1;
+}
+
+/* pointers p[0..n]: from 0, never decreasing, ending at most at limit */
+static int monotone(const int64_t *p, int64_t n, int64_t limit)
+{
+    if (p[0] != 0 || p[n] > limit) return 0;
+    for (int64_t i = 0; i < n; i++)
+        if (p[i + 1] < p[i]) return 0;
+    return 1;
+}
+
+static hemo_status check_layout(hemo_instance *inst, tree_unit *u, const int64_t *node_ptr_n,
+                                const int64_t *wf_counts)
+{
+    const hemo_arrays *a = &u->a;
+    int64_t nc = a->n_cells, ne = a->n_ends, nv = a->n_vessels;
+    int ok = nv >= 1 && ne == 2 * nv && a->n_faces == nc + nv;
+    for (int64_t v = 0; ok && v < nv; v++)
+        ok = a->vn[v] >= 2 && a->vstart[v] == (v ? a->vstart[v - 1] + a->vn[v - 1] : 0);
+    ok = ok && a->vstart[nv - 1] + a->vn[nv - 1] == nc;
+    ok = ok && in_range(a->ekind, ne, K_JUNCTION, K_WINDKESSEL);
+    ok = ok && monotone(a->node_ptr, a->n_nodes, node_ptr_n[1]) &&
+         in_range(a->node_end, a->node_ptr[a->n_nodes], 0, ne - 1);
+    ok = ok && monotone(a->task_ptr, a->n_tasks, ne) && a->task_ptr[a->n_tasks] == ne &&
+         in_range(a->task_end, ne, 0, ne - 1) &&
+         in_range(a->task_node, a->n_tasks, -1, a->n_nodes - 1);
+    ok = ok && monotone(a->wf_ptr, a->n_waveforms, wf_counts[0]) &&
+         in_range(a->wf_kind, a->n_waveforms, WF_TABLE, WF_CONSTANT);
+    ok = ok && in_range(a->probe_cells, 2 * a->n_probes, -ne, nc - 1);
+    for (int64_t e = 0; ok && e < ne; e++) {
+        double w = a->ep[E_WF * ne + e];
+        ok = w == -1.0 || (w >= 0.0 && w < (double)a->n_waveforms && w == floor(w));
+    }
+    for (int64_t o = 0; ok && o < u->n_thread_options; o++) {
+        int64_t g0 = u->group_ptr[o], g1 = u->group_ptr[o + 1];
+        ok = g1 - g0 >= 2 && u->group_flat[g0] == 0 && u->group_flat[g1 - 1] == nv &&
+             u->task_group_flat[g0] == 0 && u->task_group_flat[g1 - 1] == a->n_tasks &&
+             in_range(u->group_flat + g0, g1 - g0, 0, nv) &&
+             in_range(u->task_group_flat + g0, g1 - g0, 0, a->n_tasks);
+    }
+    if (!ok)
+        return inst_error(inst, "unit file: the network's arrays are inconsistent (an index "
+                                "outside its array). Fix: rebuild the FMU with hemo-fmu build");
+    return ST_OK;
+}
+
+static hemo_status parse_targets(hemo_instance *inst, tree_unit *u)
+{
+    static const struct { const char *name; target_kind kind; int row; } TABLE[] = {
+        {"port.P_src", T_EP, E_PS}, {"port.R", T_EP, E_R}, {"port.open", T_EP, E_OPEN},
+        {"port.Q_set", T_EP, E_VALUE}, {"port.P_set", T_EP, E_VALUE},
+        {"wk.R1", T_EP, E_R}, {"wk.R2", T_EP, E_R2}, {"wk.C", T_EP, E_C},
+        {"wk.P_out", T_EP, E_POUT}, {"cfl", T_CFL, 0}, {"threads", T_THREADS, 0},
+        {"port.Q", T_PORT_Q, 0}, {"port.P", T_PORT_P, 0}, {"wk.P_C", T_WK_PC, 0},
+        {"wk.Q_ven", T_WK_QVEN, 0}, {"probe.P", T_PROBE_P, 0}, {"probe.Q", T_PROBE_Q, 0},
+        {"V_vessels", T_VOLUME, 0}, {"blood.rho", T_STRUCTURAL, 0},
+        {"blood.mu", T_STRUCTURAL, 0}, {"vessel.beta_scale", T_STRUCTURAL, 0},
+        {"vessel.Gamma", T_STRUCTURAL, 0}, {"stenosis.area_ratio", T_STRUCTURAL, 0}};
+    u->targets = calloc((size_t)(inst->n_vars > 0 ? inst->n_vars : 1), sizeof *u->targets);
+    if (!u->targets) return inst_error(inst, "out of memory");
+    u->k_cfl = u->k_threads = -1;
+    int64_t ne = u->size[SZ_ENDS];
+    for (int64_t k = 0; k < inst->n_vars; k++) {
+        size_t t;
+        for (t = 0; t < sizeof TABLE / sizeof *TABLE; t++)
+            if (strcmp(inst->vtargets[k], TABLE[t].name) == 0) break;
+        if (t == sizeof TABLE / sizeof *TABLE)
+            return inst_error(inst, "unit file: variable '%s' has the unknown target '%s'. "
+                                    "Fix: rebuild the FMU with hemo-fmu build",
+                              inst->vnames[k], inst->vtargets[k]);
+        target *g = &u->targets[k];
+        g->kind = TABLE[t].kind;
+        g->row = TABLE[t].row;
+        g->index = inst->vindex[k];
+        int64_t limit = (g->kind == T_PROBE_P || g->kind == T_PROBE_Q) ? u->size[SZ_PROBES]
+                        : (g->kind == T_EP || g->kind == T_PORT_Q || g->kind == T_PORT_P ||
+                           g->kind == T_WK_PC || g->kind == T_WK_QVEN) ? ne
+                                                                       : INT64_MAX;
+        if (g->index < -1 || g->index >= limit)
+            return inst_error(inst, "unit file: variable '%s' points outside the network. "
+                                    "Fix: rebuild the FMU with hemo-fmu build", inst->vnames[k]);
+        if (g->kind == T_CFL) u->k_cfl = k;
+        if (g->kind == T_THREADS) u->k_threads = k;
+    }
+    if (u->k_cfl < 0 || u->k_threads < 0)
+        return inst_error(inst, "unit file: no cfl or threads parameter. Fix: rebuild the FMU");
+    return ST_OK;
+}
+
+static hemo_status tree_create(hemo_instance *inst)
+{
+    tree_unit *u = calloc(1, sizeof *u);
+    if (!u) return inst_error(inst, "out of memory");
+    inst->unit = u;
+    const int64_t *size = need(inst, "sizes", UF_I64, N_SIZES);
+    const double *controls = need(inst, "controls", UF_F64, N_CONTROLS);
+    if (!size || !controls) return ST_ERROR;
+    memcpy(u->size, size, sizeof u->size);
+    memcpy(u->controls, controls, sizeof u->controls);
+    int64_t nc = size[SZ_CELLS], nf = size[SZ_FACES], ne = size[SZ_ENDS], nv = size[SZ_VESSELS],
+            nn = size[SZ_NODES], nt = size[SZ_TASKS], nw = size[SZ_WAVEFORMS],
+            np = size[SZ_PROBES];
+    if (nc < 2 || nc > 100000000 || nf < 0 || ne < 2 || nv < 1 || nn < 0 || nt < 1 || nw < 0 ||
+        np < 0 || nf > 2 * nc || ne > 2 * nc || nn > ne || nt > ne || np > 1000000 ||
+        nw > 1000000)
+        return inst_error(inst, "unit file: impossible network sizes. Fix: rebuild the FMU");
+    hemo_arrays *a = &u->a;
+    a->n_cells = nc; a->n_faces = nf; a->n_ends = ne; a->n_vessels = nv; a->n_nodes = nn;
+    a->n_tasks = nt; a->n_waveforms = nw; a->n_probes = np; a->n_field_cells = 0;
+    const uf_section *ne_s = inst_section(inst, "node_end", UF_I64, 1),
+                     *wt = inst_section(inst, "wf_t", UF_F64, 1),
+                     *wv = inst_section(inst, "wf_v", UF_F64, 1);
+    if (!ne_s || !wt || !wv || wv->count < wt->count) return ST_ERROR;
+    a->cp = need(inst, "cp", UF_F64, (int64_t)N_CELL_PARAMS * nc);
+    a->fp = need(inst, "fp", UF_F64, (int64_t)N_FACE_PARAMS * nf);
+    a->vstart = need(inst, "vstart", UF_I64, nv);
+    a->vn = need(inst, "vn", UF_I64, nv);
+    a->ekind = need(inst, "ekind", UF_I64, ne);
+    a->node_ptr = need(inst, "node_ptr", UF_I64, nn + 1);
+    a->node_end = ne_s->data;
+    a->task_ptr = need(inst, "task_ptr", UF_I64, nt + 1);
+    a->task_end = need(inst, "task_end", UF_I64, ne);
+    a->task_node = need(inst, "task_node", UF_I64, nt);
+    a->wf_kind = need(inst, "wf_kind", UF_I64, nw);
+    a->wf_ptr = need(inst, "wf_ptr", UF_I64, nw + 1);
+    a->wf_t = wt->data;
+    a->wf_v = wv->data;
+    a->wf_par = need(inst, "wf_par", UF_F64, (int64_t)N_WF_PAR * nw);
+    a->probe_cells = need(inst, "probe_cells", UF_I64, 2 * np);
+    a->probe_weights = need(inst, "probe_weights", UF_F64, np);
+    a->probe_par = need(inst, "probe_par", UF_F64, (int64_t)N_PROBE_PAR * np);
+    static const int64_t none = 0;
+    a->field_cells = &none;
+    u->end_visc = need(inst, "end_visc", UF_F64, 2 * ne);
+    u->z_cells = need(inst, "z_cells", UF_F64, nc);
+    const uf_section *gp = inst_section(inst, "group_ptr", UF_I64, 2);
+    if (!a->cp || !a->fp || !a->vstart || !a->vn || !a->ekind || !a->node_ptr || !a->task_ptr ||
+        !a->task_end || !a->task_node || !a->wf_kind || !a->wf_ptr || !a->wf_par ||
+        !a->probe_cells || !a->probe_weights || !a->probe_par || !u->end_visc || !u->z_cells ||
+        !gp)
+        return ST_ERROR;
+    u->n_thread_options = gp->count - 1;
+    u->group_ptr = gp->data;
+    if (!monotone(u->group_ptr, u->n_thread_options, u->group_ptr[u->n_thread_options]))
+        return inst_error(inst, "unit file: bad thread groups. Fix: rebuild the FMU");
+    int64_t ng = u->group_ptr[u->n_thread_options];
+    u->group_flat = need(inst, "group_flat", UF_I64, ng);
+    u->task_group_flat = need(inst, "task_group_flat", UF_I64, ng);
+    if (!u->group_flat || !u->task_group_flat) return ST_ERROR;
+    /* the evolving arrays, one block; their initial values */
+    u->state_n = 0;
+    for (int k = 0; k < 10; k++) {
+        u->initial[k] = need(inst, STATE_ARRAYS[k], UF_F64, state_count(u, k));
+        if (!u->initial[k]) return ST_ERROR;
+        u->state_n += state_count(u, k);
+    }
+    u->state = malloc((size_t)u->state_n * sizeof(double));
+    u->samples = malloc((size_t)(np > 0 ? np : 1) * N_SAMPLE_VALUES * sizeof(double));
+    u->vol0 = malloc((size_t)ne * sizeof(double));
+    u->ven0 = malloc((size_t)ne * sizeof(double));
+    if (!u->state || !u->samples || !u->vol0 || !u->ven0) return inst_error(inst, "out of memory");
+    double *p = u->state;
+    double **slots[10] = {&a->A, &a->Q, &a->PhiA_prev, &a->PhiQ_prev, &a->UbA, &a->UbQ, &a->vol,
+                          &a->clock, &a->pstate, &a->ep};
+    for (int k = 0; k < 10; k++) {
+        *slots[k] = p;
+        memcpy(p, u->initial[k], (size_t)state_count(u, k) * sizeof(double));
+        p += state_count(u, k);
+    }
+    int64_t counts[1] = {wt->count};
+    int64_t node_n[2] = {0, ne_s->count};
+    if (check_layout(inst, u, node_n, counts) != ST_OK) return ST_ERROR;
+    if (lines(inst, "vessel_names", nv, &u->vessel_text, &u->vessel_names) != 0 ||
+        lines(inst, "node_names", nn, &u->node_text, &u->node_names) != 0 ||
+        lines(inst, "port_names", ne, &u->port_text, &u->port_names) != 0)
+        return inst_error(inst, "unit file: the names do not match the network. Fix: rebuild");
+    u->sim_option = -1;
+    return parse_targets(inst, u);
+}
+
+static void tree_release(hemo_instance *inst)
+{
+    tree_unit *u = unit_of(inst);
+    if (!u) return;
+    if (u->sim) hemo_free(u->sim);
+    free(u->state);
+    free(u->samples);
+    free(u->vol0);
+    free(u->ven0);
+    free(u->targets);
+    free(u->vessel_names);
+    free(u->vessel_text);
+    free(u->node_names);
+    free(u->node_text);
+    free(u->port_names);
+    free(u->port_text);
+    free(u);
+    inst->unit = NULL;
+}
+
+/* the core's simulation for the thread count asked for (a new team when it changes) */
+static hemo_status simulation(hemo_instance *inst, tree_unit *u)
+{
+    int64_t threads = (int64_t)inst->values[u->k_threads];
+    int64_t option = (threads < 1 ? 1 : threads > u->n_thread_options ? u->n_thread_options
+                                                                       : threads) - 1;
+    if (u->sim && option == u->sim_option) return ST_OK;
+    if (u->sim) hemo_free(u->sim);
+    int64_t g0 = u->group_ptr[option];
+    u->a.n_groups = u->group_ptr[option + 1] - g0 - 1;
+    u->a.groups = u->group_flat + g0;
+    u->a.task_groups = u->task_group_flat + g0;
+    u->sim = hemo_create(&u->a);
+    u->sim_option = option;
+    if (!u->sim) return inst_error(inst, "out of memory creating the solver");
+    return ST_OK;
+}
+
+/* inputs and parameters into the end parameters (TreeUnit._apply_inputs, set_*) */
+static void apply_values(hemo_instance *inst, tree_unit *u)
+{
+    int64_t ne = u->size[SZ_ENDS];
+    for (int64_t k = 0; k < inst->n_vars; k++)
+        if (u->targets[k].kind == T_EP)
+            u->a.ep[u->targets[k].row * ne + u->targets[k].index] = inst->values[k];
+}
+
+static double port_pressure(const tree_unit *u, int64_t e)
+{
+    int64_t ne = u->size[SZ_ENDS];
+    const double *ep = u->a.ep;
+    double A = u->a.UbA[e];
+    double p = hemo_pressure(A, ep[E_BETA * ne + e], ep[E_SQRTA0 * ne + e], ep[E_P0 * ne + e],
+                             ep[E_M * ne + e]);
+    double term = u->end_visc[e], k = u->end_visc[ne + e];
+    if (k == 0.0) return p;
+    return p + hemo_viscous_pressure(term, k, A, u->a.pstate[S_DADT * ne + e]);
+}
+
+static double vessel_volume(const tree_unit *u)
+{
+    return hemo_vessel_volume(u->a.n_cells, u->a.A, u->a.cp + C_DZ * u->a.n_cells);
+}
+
+/* the outputs after a step of h (h = 0: at the start, flows are the boundary states') */
+static void outputs(hemo_instance *inst, tree_unit *u, double h, int sampled)
+{
+    int64_t ne = u->size[SZ_ENDS];
+    for (int64_t k = 0; k < inst->n_vars; k++) {
+        const target *g = &u->targets[k];
+        int64_t e = g->index;
+        switch (g->kind) {
+        case T_PORT_Q:
+            inst->values[k] = h > 0.0 ? (u->a.vol[e] - u->vol0[e]) / h : u->a.UbQ[e];
+            break;
+        case T_PORT_P: inst->values[k] = port_pressure(u, e); break;
+        case T_WK_PC: inst->values[k] = u->a.pstate[S_PC * ne + e]; break;
+        case T_WK_QVEN:
+            if (h > 0.0) inst->values[k] = (u->a.pstate[S_VOUT * ne + e] - u->ven0[e]) / h;
+            break;
+        case T_PROBE_P:
+            if (sampled) inst->values[k] = u->samples[e * N_SAMPLE_VALUES + SMP_P];
+            break;
+        case T_PROBE_Q:
+            if (sampled) inst->values[k] = u->samples[e * N_SAMPLE_VALUES + SMP_Q];
+            break;
+        case T_VOLUME: inst->values[k] = vessel_volume(u); break;
+        default: break;
+        }
+    }
+}
+
+static int has_probe_outputs(hemo_instance *inst, const tree_unit *u)
+{
+    for (int64_t k = 0; k < inst->n_vars; k++)
+        if (u->targets[k].kind == T_PROBE_P || u->targets[k].kind == T_PROBE_Q) return 1;
+    return 0;
+}
+
+static hemo_status core_failure(hemo_instance *inst, tree_unit *u, int status,
+                                const int64_t *info, double residual, double t, double h);
+
+/* advance to t_end, sampling the probes there when the FMU has probe outputs */
+static int advance(hemo_instance *inst, tree_unit *u, double t_end, int64_t *info,
+                   double *residual)
+{
+    int64_t n = has_probe_outputs(inst, u) ? 1 : 0;
+    for (int64_t i = 0; i < u->a.n_probes * N_SAMPLE_VALUES; i++) u->samples[i] = NAN;
+    return hemo_advance(u->sim, t_end, t_end, 1.0, n, (int64_t)u->controls[CT_MAX_STEPS],
+                        inst->values[u->k_cfl], u->controls[CT_RHO],
+                        (int)u->controls[CT_INTEGRATOR], u->samples, NULL, NULL, 0, info,
+                        residual);
+}
+
+static hemo_status tree_start(hemo_instance *inst)
+{
+    tree_unit *u = unit_of(inst);
+    double *p = u->state;
+    for (int k = 0; k < 10; k++) {
+        memcpy(p, u->initial[k], (size_t)state_count(u, k) * sizeof(double));
+        p += state_count(u, k);
+    }
+    u->a.clock[CLK_T] = inst->start_time;
+    apply_values(inst, u);
+    if (simulation(inst, u) != ST_OK) return ST_ERROR;
+    int64_t info[4] = {0, 0, 0, 0};
+    double residual = 0.0;
+    int status = advance(inst, u, inst->start_time, info, &residual);
+    if (status != OK) return core_failure(inst, u, status, info, residual, inst->start_time, 0.0);
+    outputs(inst, u, 0.0, 1);
+    return ST_OK;
+}
+
+static hemo_status tree_check(hemo_instance *inst, int64_t k, double value)
+{
+    tree_unit *u = unit_of(inst);
+    const target *g = &u->targets[k];
+    if (g->kind == T_THREADS && value != floor(value))
+        return inst_error(inst, "'threads' = %g: give an integer in 1..256", value);
+    if (g->kind == T_STRUCTURAL && value != inst->vstart[k])
+        return inst_error(inst, "'%s' = %.9g: this native FMU runs the network built with "
+                                "%.9g; a changed value needs the layout rebuilt, which this "
+                                "binary cannot yet do. Fix: build the FMU with --python, or "
+                                "change the scenario and rebuild", inst->vnames[k], value,
+                          inst->vstart[k]);
+    return ST_OK;
+}
+
+static hemo_status tree_step(hemo_instance *inst, double t, double h)
+{
+    tree_unit *u = unit_of(inst);
+    int64_t ne = u->size[SZ_ENDS];
+    double cfl = inst->values[u->k_cfl];
+    double dt = u->controls[CT_DT_PER_CFL] * cfl;
+    double steps = dt > 0.0 ? h / dt : INFINITY;
+    double seconds = (double)u->a.n_cells * steps * u->controls[CT_SECONDS_PER_CELL_STEP];
+    if (!(seconds <= u->controls[CT_MAX_STEP_SECONDS])) {
+        inst_error(inst, "%s instance '%s': step t = %.9g s refused: the step h = %g s would "
+                         "take about %.3g s of CPU (%lld cells x %.3g time steps of %.2g s), "
+                         "above the limit of %g s per DoStep. Fix: take shorter communication "
+                         "steps; nothing was changed", inst->model_identifier, inst->name, t, h,
+                   seconds, (long long)u->a.n_cells, steps, dt, u->controls[CT_MAX_STEP_SECONDS]);
+        return ST_REFUSED;
+    }
+    apply_values(inst, u);
+    if (simulation(inst, u) != ST_OK) return ST_ERROR;
+    memcpy(u->vol0, u->a.vol, (size_t)ne * sizeof(double));
+    memcpy(u->ven0, u->a.pstate + S_VOUT * ne, (size_t)ne * sizeof(double));
+    int64_t info[4] = {0, 0, 0, 0};
+    double residual = 0.0;
+    int status = advance(inst, u, t + h, info, &residual);
+    if (status != OK) return core_failure(inst, u, status, info, residual, t, h);
+    outputs(inst, u, h, 1);
+    return ST_OK;
+}
+
+static int64_t tree_state_size(hemo_instance *inst) { return unit_of(inst)->state_n; }
+
+static void tree_get_state(hemo_instance *inst, double *out)
+{
+    tree_unit *u = unit_of(inst);
+    memcpy(out, u->state, (size_t)u->state_n * sizeof(double));
+}
+
+static hemo_status tree_set_state(hemo_instance *inst, const double *in)
+{
+    tree_unit *u = unit_of(inst);
+    memcpy(u->state, in, (size_t)u->state_n * sizeof(double));
+    return ST_OK;
+}
+
+/* ------------------------------------------------------------------ failures */
+static const char *end_label(const tree_unit *u, int64_t e, char *buf, size_t len)
+{
+    snprintf(buf, len, "%.280s:%s", u->vessel_names[e / 2], e % 2 ? "distal" : "proximal");
+    return buf;
+}
+
+static hemo_status core_failure(hemo_instance *inst, tree_unit *u, int status,
+                                const int64_t *info, double residual, double t, double h)
+{
+    char where[1200], label[300];
+    double now = u->a.clock[CLK_T];
+    int64_t i = info[0];
+    if ((status == ERR_NONFINITE || status == ERR_SUPERSONIC) && i >= 0 && i < u->a.n_cells) {
+        int64_t v = 0;
+        while (v + 1 < u->a.n_vessels && u->a.vstart[v + 1] <= i) v++;
+        snprintf(where, sizeof where, "vessel '%.400s' at z = %.4g m (cell %lld)",
+                 u->vessel_names[v], u->z_cells[i], (long long)(i - u->a.vstart[v]));
+    } else if (status == ERR_PORT && i >= 0 && i < u->a.n_ends) {
+        end_label(u, i, label, sizeof label);
+        snprintf(where, sizeof where, "port '%.400s' (%s)",
+                 u->port_names[i][0] ? u->port_names[i] : label, label);
+    } else if (status == ERR_JUNCTION && i >= 0 && i < u->a.n_nodes) {
+        int sten = u->a.ep[E_STEN * u->a.n_ends + u->a.node_end[u->a.node_ptr[i]]] != 0.0;
+        snprintf(where, sizeof where, "%s '%.400s' (residual %.3g after %lld Newton iterations)",
+                 sten ? "stenosis" : "junction", u->node_names[i], residual, (long long)info[2]);
+    } else {
+        snprintf(where, sizeof where, "the network");
+    }
+    static const char *const WHAT[] = {
+        "", "the state turned NaN or its area non-positive",
+        "the flow became supersonic (|u| >= c)", "a junction or stenosis did not converge",
+        "a port has no subsonic solution", "the run exceeded its step limit in one call",
+        "the solver core refused its arguments (a bug in hemo-fmu: please report it)"};
+    static const char *const FIX[] = {
+        "", "lower cfl, or check that the inputs and port parameters are physiological",
+        "lower the inflow, or raise the wave speed (stiffer or wider vessels)",
+        "check the vessels' areas and stiffness at this node, or lower cfl",
+        "lower the prescribed flow, raise the prescribed pressure, or stiffen the vessel",
+        "take shorter communication steps", "report it"};
+    int s = status >= 1 && status <= ERR_ARGUMENT ? status : ERR_ARGUMENT;
+    inst_error(inst, "%s instance '%s': step t = %.9g s, h = %g s failed at t = %.6g s: %s in "
+                     "%s. Fix: %s. The instance takes no step until a state is restored "
+                     "(SetFMUState) or it is reset",
+               inst->model_identifier, inst->name, t, h, now, WHAT[s], where, FIX[s]);
+    return ST_ERROR;
+}
+
+const unit_ops tree_ops = {"tree", tree_create, tree_release, tree_start, tree_check,
+                           tree_step, tree_state_size, tree_get_state, tree_set_state};
