@@ -142,8 +142,8 @@ static fmi2Status get_values(hemo_instance *inst, const char *fn, int type,
         for (size_t i = 0; i < m; i++) refs[i] = vr[done + i];
         if (inst_get(inst, fn, type, refs, m, vals) != ST_OK) return fmi2Error;
         for (size_t i = 0; i < m; i++) {
-            if (type == VT_REAL) ((fmi2Real *)out)[done + i] = vals[i];
-            else if (type == VT_INT) ((fmi2Integer *)out)[done + i] = (fmi2Integer)vals[i];
+            if (type == VAR_REAL) ((fmi2Real *)out)[done + i] = vals[i];
+            else if (type == VAR_INT) ((fmi2Integer *)out)[done + i] = (fmi2Integer)vals[i];
             else ((fmi2Boolean *)out)[done + i] = vals[i] != 0.0 ? fmi2True : fmi2False;
         }
     }
@@ -159,8 +159,8 @@ static fmi2Status set_values(hemo_instance *inst, const char *fn, int type,
     double vals[CHUNK];
     for (size_t i = 0; i < n; i++) {
         refs[i] = vr[i];
-        if (type == VT_REAL) vals[i] = ((const fmi2Real *)in)[i];
-        else if (type == VT_INT) vals[i] = (double)((const fmi2Integer *)in)[i];
+        if (type == VAR_REAL) vals[i] = ((const fmi2Real *)in)[i];
+        else if (type == VAR_INT) vals[i] = (double)((const fmi2Integer *)in)[i];
         else vals[i] = ((const fmi2Boolean *)in)[i] ? 1.0 : 0.0;
     }
     return (fmi2Status)inst_set(inst, fn, type, refs, n, vals);
@@ -173,7 +173,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 {
     INSTANCE(c, "fmi2GetReal", MASK_GET);
     NULL_ARGS("fmi2GetReal");
-    return get_values(inst, "fmi2GetReal", VT_REAL, vr, n, value);
+    return get_values(inst, "fmi2GetReal", VAR_REAL, vr, n, value);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
@@ -181,7 +181,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 {
     INSTANCE(c, "fmi2GetInteger", MASK_GET);
     NULL_ARGS("fmi2GetInteger");
-    return get_values(inst, "fmi2GetInteger", VT_INT, vr, n, value);
+    return get_values(inst, "fmi2GetInteger", VAR_INT, vr, n, value);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
@@ -189,7 +189,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 {
     INSTANCE(c, "fmi2GetBoolean", MASK_GET);
     NULL_ARGS("fmi2GetBoolean");
-    return get_values(inst, "fmi2GetBoolean", VT_BOOL, vr, n, value);
+    return get_values(inst, "fmi2GetBoolean", VAR_BOOL, vr, n, value);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
@@ -207,7 +207,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 {
     INSTANCE(c, "fmi2SetReal", MASK_SET);
     NULL_ARGS("fmi2SetReal");
-    return set_values(inst, "fmi2SetReal", VT_REAL, vr, n, value);
+    return set_values(inst, "fmi2SetReal", VAR_REAL, vr, n, value);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
@@ -215,7 +215,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 {
     INSTANCE(c, "fmi2SetInteger", MASK_SET);
     NULL_ARGS("fmi2SetInteger");
-    return set_values(inst, "fmi2SetInteger", VT_INT, vr, n, value);
+    return set_values(inst, "fmi2SetInteger", VAR_INT, vr, n, value);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
@@ -223,7 +223,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 {
     INSTANCE(c, "fmi2SetBoolean", MASK_SET);
     NULL_ARGS("fmi2SetBoolean");
-    return set_values(inst, "fmi2SetBoolean", VT_BOOL, vr, n, value);
+    return set_values(inst, "fmi2SetBoolean", VAR_BOOL, vr, n, value);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,

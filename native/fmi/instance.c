@@ -144,7 +144,7 @@ static hemo_status read_variables(hemo_instance *inst)
         return inst_error(inst, "unit file: the variable names do not match the table. Fix: "
                                 "rebuild the FMU with hemo-fmu build");
     for (int64_t k = 0; k < n; k++)
-        if (inst->vtype[k] < VT_REAL || inst->vtype[k] > VT_BOOL || inst->causality[k] < 0 ||
+        if (inst->vtype[k] < VAR_REAL || inst->vtype[k] > VAR_BOOL || inst->causality[k] < 0 ||
             inst->causality[k] > CA_LOCAL || inst->variability[k] < 0 ||
             inst->variability[k] > VA_CONSTANT)
             return inst_error(inst, "unit file: variable %lld has an unknown type. Fix: "
@@ -401,10 +401,10 @@ static hemo_status check_value(hemo_instance *inst, const char *function, uint64
                                 "initialisation (set it before ExitInitializationMode, or "
                                 "Reset); nothing was changed", function, name);
     int64_t type = inst->vtype[k], flags = inst->vflags[k];
-    if (type == VT_REAL && !isfinite(v))
+    if (type == VAR_REAL && !isfinite(v))
         return inst_error(inst, "%s: '%s' = %g is not finite; nothing was changed", function,
                           name, v);
-    if (type == VT_BOOL && v != 0.0 && v != 1.0)
+    if (type == VAR_BOOL && v != 0.0 && v != 1.0)
         return inst_error(inst, "%s: '%s': a Boolean is 0 or 1", function, name);
     double lo = inst->vmin[k], hi = inst->vmax[k];
     int below = !isnan(lo) && ((flags & VF_MIN_EXCLUSIVE) ? v <= lo : v < lo);

@@ -16,7 +16,7 @@ typedef enum { ST_OK, ST_WARNING, ST_DISCARD, ST_ERROR, ST_FATAL,
                ST_REFUSED } hemo_status;
 
 /* the variables' types, causalities and variabilities (the unit file's var_* sections) */
-enum { VT_REAL, VT_INT, VT_BOOL };
+enum { VAR_REAL, VAR_INT, VAR_BOOL };
 enum { CA_PARAMETER, CA_INPUT, CA_OUTPUT, CA_LOCAL };
 enum { VA_FIXED, VA_TUNABLE, VA_CONTINUOUS, VA_DISCRETE, VA_CONSTANT };
 /* var_flags bits: the bound is exclusive (FMI's min/max are inclusive; 0 < cfl) */
@@ -99,18 +99,19 @@ struct hemo_instance {
     fmu_state *states;
 };
 
+/* printf-style checks (mingw's C99 printf with __USE_MINGW_ANSI_STDIO is gnu_printf) */
+#if defined(__MINGW32__)
+#define HEMO_PRINTF(f, a) __attribute__((format(gnu_printf, f, a)))
+#elif defined(__GNUC__)
+#define HEMO_PRINTF(f, a) __attribute__((format(printf, f, a)))
+#else
+#define HEMO_PRINTF(f, a)
+#endif
+
 /* messages: one line, to the host's logger (errors always; others when enabled) */
 void inst_log(hemo_instance *inst, hemo_status status, const char *category,
-              const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 4, 5)))
-#endif
-    ;
-hemo_status inst_error(hemo_instance *inst, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
+              const char *fmt, ...) HEMO_PRINTF(4, 5);
+hemo_status inst_error(hemo_instance *inst, const char *fmt, ...) HEMO_PRINTF(2, 3);
 
 /* lifecycle */
 hemo_instance *inst_create(const char *name, const char *guid, const char *resources,
