@@ -8,3 +8,4 @@
 #include "tree.c"
 #include "lumped.c"
 #include "fmi2.c"
+#include "fmi3.c"

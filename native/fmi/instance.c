@@ -130,6 +130,9 @@ static hemo_status read_variables(hemo_instance *inst)
                      *names = inst_section(inst, "var_names", UF_TEXT, 0),
                      *targets = inst_section(inst, "var_targets", UF_TEXT, 0);
     if (!ca || !va || !fl || !ix || !st || !mn || !mx || !names || !targets) return ST_ERROR;
+    const uf_section *count = inst_section(inst, "var_count", UF_I64, n);
+    if (!count) return ST_ERROR;
+    inst->vcount = count->data;
     inst->n_vars = n;
     inst->vtype = type->data;
     inst->causality = ca->data;
@@ -145,8 +148,9 @@ static hemo_status read_variables(hemo_instance *inst)
                                 "rebuild the FMU with hemo-fmu build");
     for (int64_t k = 0; k < n; k++)
         if (inst->vtype[k] < VAR_REAL || inst->vtype[k] > VAR_BOOL || inst->causality[k] < 0 ||
-            inst->causality[k] > CA_LOCAL || inst->variability[k] < 0 ||
-            inst->variability[k] > VA_CONSTANT)
+            inst->causality[k] > CA_INDEPENDENT || inst->variability[k] < 0 ||
+            inst->variability[k] > VA_CONSTANT || inst->vcount[k] < 1 ||
+            (inst->vcount[k] > 1 && (inst->causality[k] != CA_OUTPUT || !inst->ops->get_array)))
             return inst_error(inst, "unit file: variable %lld has an unknown type. Fix: "
                                     "rebuild the FMU with hemo-fmu build", (long long)k);
     inst->values = malloc((size_t)(n > 0 ? n : 1) * sizeof(double));
@@ -369,6 +373,9 @@ static hemo_status check_vr(hemo_instance *inst, const char *function, int type,
         return inst_error(inst, "%s: unknown value reference %llu (this FMU has 0 .. %lld); "
                                 "nothing was changed", function, (unsigned long long)vr,
                           (long long)inst->n_vars - 1);
+    if (inst->vcount[vr] != 1 && function[3] == '2')
+        return inst_error(inst, "%s: value reference %llu ('%s') is an array variable (of the "
+                                "FMI 3.0 FMU)", function, (unsigned long long)vr, inst->vnames[vr]);
     if (inst->vtype[vr] != type)
         return inst_error(inst, "%s: value reference %llu ('%s') is a %s variable, not %s; "
                                 "nothing was changed", function, (unsigned long long)vr,
@@ -383,7 +390,32 @@ hemo_status inst_get(hemo_instance *inst, const char *function, int type, const 
         return inst_error(inst, "%s: NULL value reference or value array", function);
     for (size_t i = 0; i < n; i++)
         if (check_vr(inst, function, type, vr[i]) != ST_OK) return ST_ERROR;
-    for (size_t i = 0; i < n; i++) out[i] = inst->values[vr[i]];
+    for (size_t i = 0; i < n; i++)
+        out[i] = inst->causality[vr[i]] == CA_INDEPENDENT ? inst->t : inst->values[vr[i]];
+    return ST_OK;
+}
+
+hemo_status inst_get_values(hemo_instance *inst, const char *function, int type,
+                            const uint64_t *vr, size_t n_vr, double *out, size_t n_values)
+{
+    if (n_vr > 0 && (!vr || !out))
+        return inst_error(inst, "%s: NULL value reference or value array", function);
+    size_t total = 0;
+    for (size_t i = 0; i < n_vr; i++) {
+        if (check_vr(inst, function, type, vr[i]) != ST_OK) return ST_ERROR;
+        total += (size_t)inst->vcount[vr[i]];
+    }
+    if (total != n_values)
+        return inst_error(inst, "%s: the %zu value references have %zu values, not %zu "
+                                "(nValues)", function, n_vr, total, n_values);
+    size_t at = 0;
+    for (size_t i = 0; i < n_vr; i++) {
+        int64_t k = (int64_t)vr[i];
+        if (inst->causality[k] == CA_INDEPENDENT) out[at] = inst->t;
+        else if (inst->vcount[k] == 1) out[at] = inst->values[k];
+        else inst->ops->get_array(inst, k, out + at);
+        at += (size_t)inst->vcount[k];
+    }
     return ST_OK;
 }
 
@@ -391,7 +423,7 @@ static hemo_status check_value(hemo_instance *inst, const char *function, uint64
 {
     const char *name = inst->vnames[k];
     int64_t ca = inst->causality[k], va = inst->variability[k];
-    if (ca == CA_OUTPUT || ca == CA_LOCAL || va == VA_CONSTANT)
+    if (ca == CA_OUTPUT || ca == CA_LOCAL || ca == CA_INDEPENDENT || va == VA_CONSTANT)
         return inst_error(inst, "%s: '%s' is %s: it cannot be set (set the inputs and "
                                 "parameters; outputs are computed by the FMU); nothing was "
                                 "changed", function, name,

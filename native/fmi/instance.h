@@ -17,7 +17,7 @@ typedef enum { ST_OK, ST_WARNING, ST_DISCARD, ST_ERROR, ST_FATAL,
 
 /* the variables' types, causalities and variabilities (the unit file's var_* sections) */
 enum { VAR_REAL, VAR_INT, VAR_BOOL };
-enum { CA_PARAMETER, CA_INPUT, CA_OUTPUT, CA_LOCAL };
+enum { CA_PARAMETER, CA_INPUT, CA_OUTPUT, CA_LOCAL, CA_INDEPENDENT /* FMI 3.0's time */ };
 enum { VA_FIXED, VA_TUNABLE, VA_CONTINUOUS, VA_DISCRETE, VA_CONSTANT };
 /* var_flags bits: the bound is exclusive (FMI's min/max are inclusive; 0 < cfl) */
 enum { VF_MIN_EXCLUSIVE = 1, VF_MAX_EXCLUSIVE = 2 };
@@ -52,6 +52,8 @@ typedef struct unit_ops {
     void (*release)(hemo_instance *inst);
     /* the initial state from the values set so far (exit initialisation, reset) */
     hemo_status (*start)(hemo_instance *inst);
+    /* the elements of array variable k (var_count[k] of them; NULL: the unit has none) */
+    void (*get_array)(hemo_instance *inst, int64_t k, double *out);
     /* a value set to variable k passed the generic checks: the unit's own (NULL: none) */
     hemo_status (*check)(hemo_instance *inst, int64_t k, double value);
     /* over [t, t + h] with the inputs held; the outputs into inst->values */
@@ -90,6 +92,7 @@ struct hemo_instance {
     const char **vtargets; /* what the unit does with each variable */
     char *vtarget_text;
     const int64_t *vindex;
+    const int64_t *vcount; /* elements: 1 for a scalar, more for an array (FMI 3.0) */
     double *values; /* the current value of every variable (Integer and Boolean too) */
     double start_time, stop_time;
     int stop_time_defined;
@@ -137,6 +140,9 @@ hemo_status inst_get(hemo_instance *inst, const char *function, int type, const 
                      size_t n, double *out);
 hemo_status inst_set(hemo_instance *inst, const char *function, int type, const uint64_t *vr,
                      size_t n, const double *in);
+/* FMI 3.0's getter: n_vr references whose elements (arrays whole) fill n_values values */
+hemo_status inst_get_values(hemo_instance *inst, const char *function, int type,
+                            const uint64_t *vr, size_t n_vr, double *out, size_t n_values);
 
 /* FMU states */
 hemo_status inst_get_state(hemo_instance *inst, fmu_state **state);

@@ -20,7 +20,7 @@ enum { CT_RHO, CT_DT_PER_CFL, CT_SECONDS_PER_CELL_STEP, CT_MAX_STEP_SECONDS, CT_
 /* where a variable acts: the end-parameter row it is written to, or what it reads */
 typedef enum {
     T_NONE, T_EP, T_CFL, T_THREADS, T_PORT_Q, T_PORT_P, T_WK_PC, T_WK_QVEN, T_PROBE_P,
-    T_PROBE_Q, T_VOLUME, T_STRUCTURAL
+    T_PROBE_Q, T_VOLUME, T_STRUCTURAL, T_FIELD_A, T_FIELD_Q, T_FIELD_P
 } target_kind;
 
 typedef struct target {
@@ -156,7 +156,8 @@ static hemo_status parse_targets(hemo_instance *inst, tree_unit *u)
         {"wk.Q_ven", T_WK_QVEN, 0}, {"probe.P", T_PROBE_P, 0}, {"probe.Q", T_PROBE_Q, 0},
         {"V_vessels", T_VOLUME, 0}, {"blood.rho", T_STRUCTURAL, 0},
         {"blood.mu", T_STRUCTURAL, 0}, {"vessel.beta_scale", T_STRUCTURAL, 0},
-        {"vessel.Gamma", T_STRUCTURAL, 0}, {"stenosis.area_ratio", T_STRUCTURAL, 0}};
+        {"vessel.Gamma", T_STRUCTURAL, 0}, {"stenosis.area_ratio", T_STRUCTURAL, 0},
+        {"time", T_NONE, 0}, {"field.A", T_FIELD_A, 0}, {"field.Q", T_FIELD_Q, 0}, {"field.P", T_FIELD_P, 0}};
     u->targets = calloc((size_t)(inst->n_vars > 0 ? inst->n_vars : 1), sizeof *u->targets);
     if (!u->targets) return inst_error(inst, "out of memory");
     u->k_cfl = u->k_threads = -1;
@@ -177,6 +178,11 @@ static hemo_status parse_targets(hemo_instance *inst, tree_unit *u)
                         : (g->kind == T_EP || g->kind == T_PORT_Q || g->kind == T_PORT_P ||
                            g->kind == T_WK_PC || g->kind == T_WK_QVEN) ? ne
                                                                        : INT64_MAX;
+        int field = g->kind == T_FIELD_A || g->kind == T_FIELD_Q || g->kind == T_FIELD_P;
+        if (field && !(g->index >= 0 && g->index < u->a.n_vessels &&
+                       inst->vcount[k] == u->a.vn[g->index]))
+            return inst_error(inst, "unit file: the array '%s' does not match its vessel. Fix: "
+                                    "rebuild the FMU with hemo-fmu build", inst->vnames[k]);
         if (g->index < -1 || g->index >= limit)
             return inst_error(inst, "unit file: variable '%s' points outside the network. "
                                     "Fix: rebuild the FMU with hemo-fmu build", inst->vnames[k]);
@@ -412,6 +418,22 @@ static hemo_status tree_start(hemo_instance *inst)
     return ST_OK;
 }
 
+/* a whole-vessel field at the cells: area, flow, elastic pressure P(A) */
+static void tree_get_array(hemo_instance *inst, int64_t k, double *out)
+{
+    tree_unit *u = unit_of(inst);
+    const target *g = &u->targets[k];
+    int64_t s = u->a.vstart[g->index], n = u->a.vn[g->index], nc = u->a.n_cells;
+    const double *cp = u->a.cp;
+    for (int64_t i = s; i < s + n; i++) {
+        if (g->kind == T_FIELD_A) out[i - s] = u->a.A[i];
+        else if (g->kind == T_FIELD_Q) out[i - s] = u->a.Q[i];
+        else
+            out[i - s] = hemo_pressure(u->a.A[i], cp[C_BETA * nc + i], cp[C_SQRTA0 * nc + i],
+                                       cp[C_P0 * nc + i], cp[C_M * nc + i]);
+    }
+}
+
 static hemo_status tree_check(hemo_instance *inst, int64_t k, double value)
 {
     tree_unit *u = unit_of(inst);
@@ -518,5 +540,5 @@ static hemo_status core_failure(hemo_instance *inst, tree_unit *u, int status,
     return ST_ERROR;
 }
 
-const unit_ops tree_ops = {"tree", tree_create, tree_release, tree_start, tree_check,
+const unit_ops tree_ops = {"tree", tree_create, tree_release, tree_start, tree_get_array, tree_check,
                            tree_step, tree_state_size, tree_get_state, tree_set_state};

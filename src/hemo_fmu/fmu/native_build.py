@@ -21,7 +21,7 @@ from pathlib import Path
 from .. import __version__
 from ..units import BASE_UNITS, DISPLAY_UNITS
 from . import unit_file
-from .native_vars import NativeVar, variable_sections
+from .native_vars import TIME, NativeVar, variable_sections
 
 # FMI 3.0 platform tuple -> (FMI 2.0 platform folder or None, library suffix)
 PLATFORMS = {
@@ -66,6 +66,13 @@ class NativeUnit:
     default_experiment: dict = field(default_factory=lambda: {"startTime": 0.0, "stopTime": 1.0,
                                                                "stepSize": 1.0e-3})
     documentation: str = ""  # an HTML paragraph on what the unit is
+    fmi3_variables: list[NativeVar] = field(default_factory=list)  # arrays: FMI 3.0 only
+    terminals: dict = field(default_factory=dict)  # {terminal: [member variable names]}
+
+    def variables_of(self, fmi: int) -> list[NativeVar]:
+        """The FMU's variables (value reference = position): FMI 3.0 adds its independent
+        time and the array variables after the others."""
+        return list(self.variables) if fmi == 2 else [*self.variables, TIME, *self.fmi3_variables]
 
 
 # ---------------------------------------------------------------------- binaries and sources
@@ -185,6 +192,95 @@ def model_description_fmi2(unit: NativeUnit, guid: str) -> bytes:
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
 
 
+_FMI3_TYPES = {"real": "Float64", "int": "Int32", "bool": "Boolean"}
+
+
+def model_description_fmi3(unit: NativeUnit, token: str) -> bytes:
+    variables = unit.variables_of(3)
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": unit.model_name, "instantiationToken": token,
+        "description": unit.description, "author": "hemo-fmu", "version": __version__,
+        "license": "Apache-2.0", "generationTool": f"hemo-fmu {__version__}",
+        "variableNamingConvention": "structured"})
+    ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": unit.identifier, "needsExecutionTool": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true", "providesDirectionalDerivatives": "false",
+        "providesAdjointDerivatives": "false", "providesPerElementDependencies": "false",
+        "canHandleVariableCommunicationStepSize": "true", "maxOutputDerivativeOrder": "0",
+        "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false",
+        "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false",
+        "providesEvaluateDiscreteStates": "false"})
+    _unit_definitions(root, variables)
+    cats = ET.SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES:
+        ET.SubElement(cats, "Category", {"name": name, "description": text})
+    ET.SubElement(root, "DefaultExperiment", {k: _number(v) for k, v in unit.default_experiment.items()})
+    mv = ET.SubElement(root, "ModelVariables")
+    for vr, v in enumerate(variables):
+        attrs = {"name": v.name, "valueReference": str(vr), "description": v.description,
+                 "causality": v.causality, "variability": v.variability}
+        initial = _initial(v)
+        if initial:
+            attrs["initial"] = initial
+        with_start = initial != "calculated" and v.causality != "independent"
+        if v.type == "real":
+            attrs.update(_real_attributes(v, with_start))
+        elif v.type == "int":
+            if with_start:
+                attrs["start"] = str(int(v.start))
+            if v.min is not None:
+                attrs["min"] = str(int(v.min))
+            if v.max is not None:
+                attrs["max"] = str(int(v.max))
+        elif with_start:
+            attrs["start"] = "true" if v.start else "false"
+        el = ET.SubElement(mv, _FMI3_TYPES[v.type], attrs)
+        if v.count > 1:
+            ET.SubElement(el, "Dimension", {"start": str(v.count)})
+    ms = ET.SubElement(root, "ModelStructure")
+    outputs = [k for k, v in enumerate(variables) if v.causality == "output"]
+    knowns = [k for k, v in enumerate(variables)
+              if v.causality == "parameter" and v.variability in ("fixed", "tunable")]
+    for k in outputs:  # no output depends on an input within a step
+        ET.SubElement(ms, "Output", {"valueReference": str(k), "dependencies": ""})
+    for k in outputs:
+        ET.SubElement(ms, "InitialUnknown", {
+            "valueReference": str(k), "dependencies": " ".join(str(j) for j in knowns),
+            "dependenciesKind": " ".join("dependent" for _ in knowns)})
+    ET.indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
+
+
+def build_description_fmi3() -> bytes:
+    """sources/buildDescription.xml: one unity source, C11, the include folders."""
+    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
+    conf = ET.SubElement(root, "BuildConfiguration", {"modelIdentifier": "*",
+                                                      "description": "any model identifier"})
+    fs = ET.SubElement(conf, "SourceFileSet", {"language": "C99", "compiler": "cc",
+                                               "compilerOptions": "-std=c11 -O2"})
+    ET.SubElement(fs, "SourceFile", {"name": UNITY_SOURCE})
+    ET.SubElement(fs, "IncludeDirectory", {"name": "fmi/headers"})
+    ET.SubElement(conf, "Library", {"name": "m", "description": "libm (not on Windows)"})
+    ET.indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
+
+
+def terminals_fmi3(unit: NativeUnit) -> bytes:
+    """terminalsAndIcons/terminalsAndIcons.xml: each port's variables as one terminal."""
+    root = ET.Element("fmiTerminalsAndIcons", {"fmiVersion": "3.0"})
+    terms = ET.SubElement(root, "Terminals")
+    for name, members in unit.terminals.items():
+        t = ET.SubElement(terms, "Terminal", {"name": name, "matchingRule": "bus",
+                                              "description": f"the variables of port {name}"})
+        for variable in members:
+            ET.SubElement(t, "TerminalMemberVariable", {
+                "variableName": variable, "memberName": variable.rpartition(".")[2],
+                "variableKind": "signal"})
+    ET.indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
+
+
 def _unit_definitions(root, variables):
     used = sorted({v.si_unit for v in variables if v.type == "real" and v.si_unit})
     if not used:
@@ -198,12 +294,12 @@ def _unit_definitions(root, variables):
 
 
 # ---------------------------------------------------------------------- documentation
-def documentation_html(unit: NativeUnit) -> bytes:
+def documentation_html(unit: NativeUnit, fmi: int = 2) -> bytes:
     rows = "\n".join(
         f"<tr><td><code>{html.escape(v.name)}</code></td><td>{v.causality}</td>"
         f"<td>{v.variability}</td><td>{html.escape(v.si_unit)}</td>"
         f"<td>{html.escape(_range_text(v))}</td><td>{html.escape(v.description)}</td></tr>"
-        for v in unit.variables)
+        for v in unit.variables_of(fmi))
     platforms = ", ".join(sorted(binaries()))
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{html.escape(unit.identifier)}</title></head>
@@ -211,7 +307,7 @@ def documentation_html(unit: NativeUnit) -> bytes:
 <h1>{html.escape(unit.model_name)} ({html.escape(unit.identifier)})</h1>
 <p>{html.escape(unit.description)}</p>
 {unit.documentation}
-<p>FMI 2.0 co-simulation, built by hemo-fmu {__version__}. Binaries: {platforms}; the C
+<p>FMI {fmi}.0 co-simulation, built by hemo-fmu {__version__}. Binaries: {platforms}; the C
 sources are in <code>sources/</code> (compile <code>{UNITY_SOURCE}</code> as a shared library,
 for example <code>cc -std=c11 -O2 -shared -fPIC -fvisibility=hidden {UNITY_SOURCE} -lm
 -lpthread</code>). Nothing else is needed on the host.</p>
@@ -271,26 +367,35 @@ def _entry(name: str, mode: int) -> zipfile.ZipInfo:
     return info
 
 
-def archive(unit: NativeUnit) -> bytes:
-    """The FMU's bytes (FMI 2.0)."""
+def archive(unit: NativeUnit, fmi: int = 2) -> bytes:
+    """The FMU's bytes (FMI 2.0 or 3.0)."""
+    if fmi not in (2, 3):
+        raise ValueError(f"fmi = {fmi!r}: give 2 or 3")
     libs = binaries()
     sources = source_files()
+    describe = model_description_fmi2 if fmi == 2 else model_description_fmi3
     body = dict(unit.sections)
-    body.update(variable_sections(unit.variables))
+    body.update(variable_sections(unit.variables_of(fmi)))
     body.update(kind=unit.kind, model_identifier=unit.identifier)
     draft = unit_file.encode(dict(body, guid=""))
-    md_draft = model_description_fmi2(unit, "{}")
-    guid = content_guid(__version__.encode(), draft, md_draft,
+    guid = content_guid(__version__.encode(), draft, describe(unit, "{}"),
                         *[p.encode() + b"\0" + b for p, b in sorted(libs.items())],
                         *[r.encode() + b"\0" + b for r, b in sources])
-    files = {"modelDescription.xml": (model_description_fmi2(unit, guid), 0o644),
+    files = {"modelDescription.xml": (describe(unit, guid), 0o644),
              "resources/unit.bin": (unit_file.encode(dict(body, guid=guid)), 0o644),
-             "documentation/index.html": (documentation_html(unit), 0o644),
-             "model.png": (model_png(unit), 0o644)}
+             "documentation/index.html": (documentation_html(unit, fmi), 0o644)}
+    if fmi == 2:
+        files["model.png"] = (model_png(unit), 0o644)
+    else:
+        files["terminalsAndIcons/icon.png"] = (model_png(unit), 0o644)
+        files["sources/buildDescription.xml"] = (build_description_fmi3(), 0o644)
+        if unit.terminals:
+            files["terminalsAndIcons/terminalsAndIcons.xml"] = (terminals_fmi3(unit), 0o644)
     for platform, data in libs.items():
         fmi2_dir, suffix = PLATFORMS[platform]
-        if fmi2_dir:
-            files[f"binaries/{fmi2_dir}/{unit.identifier}{suffix}"] = (data, 0o755)
+        folder = fmi2_dir if fmi == 2 else platform
+        if folder:
+            files[f"binaries/{folder}/{unit.identifier}{suffix}"] = (data, 0o755)
     for rel, data in sources:
         files[f"sources/{rel}"] = (data, 0o644)
     out = io.BytesIO()
@@ -302,11 +407,11 @@ def archive(unit: NativeUnit) -> bytes:
     return out.getvalue()
 
 
-def write_native_fmu(unit: NativeUnit, out_path) -> Path:
-    """Write the FMU to out_path: atomically, recorded, never over a file hemo-fmu did not
-    write (hemo_fmu.outputs)."""
+def write_native_fmu(unit: NativeUnit, out_path, fmi: int = 2) -> Path:
+    """Write the FMU (FMI 2.0 or 3.0) to out_path: atomically, recorded, never over a file
+    hemo-fmu did not write (hemo_fmu.outputs)."""
     from ..outputs import check_output_file, write_output_file
     out_path = check_output_file(out_path, ".fmu", option="FMU path").resolve()
-    data = archive(unit)
+    data = archive(unit, fmi)
     write_output_file(out_path, "fmu", data=data)
     return out_path

@@ -18,7 +18,7 @@ from ..network import wall_viscosity_at
 from ..partition import task_groups, vessel_groups
 from ..simulation import MAX_STEPS_PER_CALL, _STATE_ARRAYS
 from .native_vars import NativeVar
-from .tree_unit import TreeUnit, _probe_var
+from .tree_unit import TreeUnit, _probe_var, quote_identifier
 
 MAX_THREADS = 256  # tree_unit's threads range
 
@@ -145,6 +145,36 @@ def tree_sections(unit: TreeUnit) -> dict:
     return sections
 
 
+def tree_fields(unit: TreeUnit) -> list[NativeVar]:
+    """FMI 3.0's whole-vessel fields: area, flow and elastic pressure at every cell."""
+    out = []
+    for v, vessel in enumerate(unit.sim_model.vessels):
+        base = quote_identifier(vessel.name)
+        for what, unit_name, text in (("A", "m2", "cross-sectional area"),
+                                      ("Q", "m3/s", "flow"),
+                                      ("P", "Pa", "elastic pressure P(A) (a viscous wall adds "
+                                                  "its part at the ports and probes)")):
+            out.append(NativeVar(name=f"{base}.{what}_cells", causality="output",
+                                 variability="continuous", type="real", unit=unit_name,
+                                 description=f"{text} at the {vessel.n_cells} cell centres of "
+                                             f"vessel {vessel.name!r}, proximal to distal",
+                                 target=f"field.{what}", index=v, count=vessel.n_cells))
+    return out
+
+
+def tree_terminals(unit: TreeUnit, variables: list[NativeVar]) -> dict:
+    """{port: [its variables' FMI names]} for the ports that have variables."""
+    out = {}
+    names = {v.name for v in variables}
+    for port in unit.base_model.ports:
+        base = quote_identifier(port.name)
+        members = [n for n in sorted(names) if n.startswith(base + ".")
+                   and "." not in n[len(base) + 1:]]
+        if members:
+            out[port.name] = members
+    return out
+
+
 def native_tree_unit(unit: TreeUnit, identifier: str, description: str):
     """The NativeUnit of a tree (native_build writes it as an FMU)."""
     from .native_build import NativeUnit
@@ -152,7 +182,8 @@ def native_tree_unit(unit: TreeUnit, identifier: str, description: str):
     ports = ", ".join(f"{p.name} ({p.mode})" for p in unit.ports) or "none"
     return NativeUnit(
         identifier=identifier, kind="tree", model_name=model.name, description=description,
-        variables=tree_variables(unit), sections=tree_sections(unit),
+        variables=(variables := tree_variables(unit)), sections=tree_sections(unit),
+        fmi3_variables=tree_fields(unit), terminals=tree_terminals(unit, variables),
         default_experiment={"startTime": 0.0, "stopTime": float(model.run.period),
                             "stepSize": 1.0e-3},
         documentation=(f"<p>The 1D arterial network <code>{model.name}</code>: "

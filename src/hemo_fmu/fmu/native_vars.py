@@ -10,7 +10,7 @@ import numpy as np
 
 from ..units import si_unit
 
-CAUSALITIES = ("parameter", "input", "output", "local")
+CAUSALITIES = ("parameter", "input", "output", "local", "independent")
 VARIABILITIES = ("fixed", "tunable", "continuous", "discrete", "constant")
 TYPES = ("real", "int", "bool")
 # a typical magnitude per unit (FMI's nominal): tools scale tolerances and plots by it
@@ -29,6 +29,7 @@ class NativeVar:
     start: float = 0.0
     target: str = ""  # what the unit does with it (native/fmi/tree.c, lumped.c)
     index: int = -1  # the end, probe, vessel, stenosis or inlet it belongs to
+    count: int = 1  # elements: an array variable (FMI 3.0 only) has more than one
     min: float | None = None
     max: float | None = None
     min_exclusive: bool = False
@@ -41,6 +42,9 @@ class NativeVar:
     @property
     def nominal(self) -> float | None:
         return NOMINAL.get(self.si_unit) if self.type == "real" else None
+
+
+TIME = NativeVar("time", "independent", "continuous", "real", "s", "simulation time", target="time")
 
 
 def variable_sections(variables: list[NativeVar]) -> dict:
@@ -60,6 +64,7 @@ def variable_sections(variables: list[NativeVar]) -> dict:
         "var_flags": np.array([int(v.min_exclusive) | 2 * int(v.max_exclusive) for v in variables],
                               dtype=np.int64),
         "var_index": np.array([v.index for v in variables], dtype=np.int64),
+        "var_count": np.array([v.count for v in variables], dtype=np.int64),
         "var_start": np.array([float(v.start) for v in variables], dtype=float),
         "var_min": np.array([nan if v.min is None else float(v.min) for v in variables], dtype=float),
         "var_max": np.array([nan if v.max is None else float(v.max) for v in variables], dtype=float),
