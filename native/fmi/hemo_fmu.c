@@ -6,6 +6,6 @@
 #include "unit_file.c"
 #include "instance.c"
 #include "tree.c"
-#include "lumped.c"
+#include "lumped_units.c"
 #include "fmi2.c"
 #include "fmi3.c"

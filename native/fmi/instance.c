@@ -466,6 +466,8 @@ hemo_status inst_set(hemo_instance *inst, const char *function, int type, const 
     if (inst->mode & (M_INSTANTIATED | M_INITIALIZATION)) {
         hemo_status s = inst->ops->start(inst);
         if (s >= ST_ERROR) return s; /* logged; the values stay for a correction */
+    } else if (inst->ops->inputs_changed) {
+        inst->ops->inputs_changed(inst);
     }
     return ST_OK;
 }

@@ -56,6 +56,9 @@ typedef struct unit_ops {
     void (*get_array)(hemo_instance *inst, int64_t k, double *out);
     /* a value set to variable k passed the generic checks: the unit's own (NULL: none) */
     hemo_status (*check)(hemo_instance *inst, int64_t k, double value);
+    /* an input or parameter was set after initialisation: the outputs that follow it at
+     * once (NULL: none does) */
+    void (*inputs_changed)(hemo_instance *inst);
     /* over [t, t + h] with the inputs held; the outputs into inst->values */
     hemo_status (*step)(hemo_instance *inst, double t, double h);
     /* the unit's evolving state as doubles (its size fixed for the instance) */

@@ -540,5 +540,5 @@ static hemo_status core_failure(hemo_instance *inst, tree_unit *u, int status,
     return ST_ERROR;
 }
 
-const unit_ops tree_ops = {"tree", tree_create, tree_release, tree_start, tree_get_array, tree_check,
+const unit_ops tree_ops = {"tree", tree_create, tree_release, tree_start, tree_get_array, tree_check, NULL,
                            tree_step, tree_state_size, tree_get_state, tree_set_state};

@@ -167,7 +167,8 @@ def cmd_build(args):
         from ..outputs import check_collection_dir
         if args.output:
             check_collection_dir(args.output)
-        for path in build_all(args.output or "fmus", portable=args.portable):
+        for path in build_all(args.output or "fmus", portable=args.portable, python=args.python,
+                              fmi=args.fmi):
             print(path)
         return EXIT_DONE
     if not args.scenario:
@@ -178,7 +179,7 @@ def cmd_build(args):
     check_model_size(model_of(scenario, "build"), scenario)
     out = args.output or str(Path("fmus") / (Path(scenario).stem + ".fmu"))
     check_output_file(out, ".fmu")
-    print(build_fmu(scenario, out, portable=args.portable))
+    print(build_fmu(scenario, out, portable=args.portable, python=args.python, fmi=args.fmi))
     return EXIT_DONE
 
 
@@ -229,15 +230,21 @@ def build_parser():
                      help="advance the vessels on N threads (default: the scenario's [run] "
                           "threads, 1); results are bit-identical for any N")
     run.set_defaults(func=cmd_run)
-    build = _add(sub, "build", "package a scenario (or all bundled models) as FMI 2.0 co-simulation FMUs")
+    build = _add(sub, "build", "package a scenario (or all bundled models) as FMI co-simulation "
+                 "FMUs (native: nothing needed on the host)")
     build.add_argument("scenario", nargs="?", help="scenario file or bundled name")
     build.add_argument("-o", "--output", help="FMU path (or directory with --all, default ./fmus)")
     build.add_argument("--all", action="store_true", help="build the heart, Windkessel, venous "
                        "return and bundled tree FMUs (all of them or none)")
+    build.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                       help="FMI version of the native FMUs (default 2)")
+    build.add_argument("--python", action="store_true",
+                       help="pythonfmu FMUs instead (FMI 2.0; the slave runs this package's code "
+                            "in the host's Python, which needs numpy and scipy)")
     build.add_argument("--portable", action="store_true",
-                       help="leave out the record of this machine's Python (no path of this "
-                            "machine inside the FMU; hosts without Python then need "
-                            "HEMO_FMU_LIBPYTHON and PYTHONPATH)")
+                       help="with --python: leave out the record of this machine's Python (no "
+                            "path of this machine inside the FMU; hosts without Python then "
+                            "need HEMO_FMU_LIBPYTHON and PYTHONPATH)")
     build.set_defaults(func=cmd_build)
     doctor = sub.add_parser("doctor", help="check that a Python (default this one) can host an FMU")
     doctor.add_argument("fmu")

@@ -168,15 +168,20 @@ def bundled_tree_scenarios(scenarios_dir=None) -> list[Path]:
     return found
 
 
-def build_fmu(scenario_path, out_path=None, *, name=None, portable=False) -> Path:
+def build_fmu(scenario_path, out_path=None, *, name=None, portable=False, python=False,
+              fmi=2) -> Path:
     """Package a network scenario as a tree FMU; return the .fmu path.
 
     ``out_path`` defaults to fmus/<scenario stem>.fmu; ``name`` (default: the
     scenario's name) sets the model identifier ``HemoTree_<name>``.  Raises
     ScenarioError for a scenario that cannot be read and ValueError for one
-    that cannot be an FMU (e.g. a reflective port marked external).  ``portable`` leaves
-    out the record of the build machine's Python (see native.install_native_binaries).
+    that cannot be an FMU (e.g. a reflective port marked external).  The FMU is native
+    (the C core and FMI layer as its binaries, FMI 2.0 or, ``fmi=3``, 3.0) unless
+    ``python``: then a pythonfmu FMU (FMI 2.0) whose slave runs this package's code in the
+    host's Python; ``portable`` leaves out the record of the build machine's Python there
+    (see native.install_native_binaries).
     """
+    _check_flavour(python, fmi)
     scenario_path = Path(scenario_path).resolve()
     model = load_scenario(scenario_path)
     try:
@@ -188,6 +193,14 @@ def build_fmu(scenario_path, out_path=None, *, name=None, portable=False) -> Pat
     identifier = "HemoTree_" + _c_identifier(label)
     out_path = Path(out_path) if out_path is not None else DEFAULT_OUT_DIR / f"{scenario_path.stem}.fmu"
     # the scenario's name and content hash, never the build machine's path to it
+    if not python:
+        from .native_build import write_native_fmu
+        from .native_tree import native_tree_unit
+        what = (f"hemo-fmu {__version__}: 1D arterial tree {model.name!r} "
+                f"({unit.sim.layout.n_cells} cells); external ports: "
+                f"{', '.join(f'{p.name} ({p.mode})' for p in unit.ports) or 'none'}; native "
+                "binary: nothing needed on the host")
+        return write_native_fmu(native_tree_unit(unit, identifier, what), out_path, fmi=fmi)
     config = {"kind": "tree", "scenario_name": model.name, "scenario_file": scenario_path.name,
               "scenario_sha256": hashlib.sha256(scenario_path.read_bytes()).hexdigest(),
               "external_ports": [p.name for p in unit.ports]}
@@ -195,25 +208,42 @@ def build_fmu(scenario_path, out_path=None, *, name=None, portable=False) -> Pat
                   model=_portable_model_data(model), portable=portable)
 
 
-def build_heart(out_path=None, portable=False, **params) -> Path:
-    """The heart FMU (LeftHeart); keyword arguments override HeartParameters defaults (SI)."""
+def build_heart(out_path=None, portable=False, python=False, fmi=2, **params) -> Path:
+    """The heart FMU (LeftHeart); keyword arguments override HeartParameters defaults (SI).
+    Native unless ``python`` (see build_fmu)."""
+    _check_flavour(python, fmi)
     HeartParameters(**params).check()
     out_path = Path(out_path) if out_path is not None else DEFAULT_OUT_DIR / "heart.fmu"
+    if not python:
+        from .native_build import write_native_fmu
+        from .native_lumped import heart_unit
+        return write_native_fmu(heart_unit(HeartParameters(**params), HEART_IDENTIFIER),
+                                out_path, fmi=fmi)
     return _build(HEART_IDENTIFIER, "HeartAdapter", "left heart (time-varying elastance)",
                   {"kind": "heart", "params": params}, out_path, portable=portable)
 
 
-def build_windkessel(out_path=None, portable=False, **params) -> Path:
-    """The Windkessel FMU (Windkessel3); keyword arguments override WindkesselParameters (SI)."""
+def build_windkessel(out_path=None, portable=False, python=False, fmi=2, **params) -> Path:
+    """The Windkessel FMU (Windkessel3); keyword arguments override WindkesselParameters (SI).
+    Native unless ``python`` (see build_fmu)."""
+    _check_flavour(python, fmi)
     WindkesselParameters(**params).check()
     out_path = Path(out_path) if out_path is not None else DEFAULT_OUT_DIR / "windkessel.fmu"
+    if not python:
+        from .native_build import write_native_fmu
+        from .native_lumped import windkessel_unit
+        return write_native_fmu(windkessel_unit(WindkesselParameters(**params),
+                                                WINDKESSEL_IDENTIFIER), out_path, fmi=fmi)
     return _build(WINDKESSEL_IDENTIFIER, "WindkesselAdapter", "3-element Windkessel",
                   {"kind": "windkessel", "params": params}, out_path, portable=portable)
 
 
-def build_venous_return(out_path=None, n_inlets=None, portable=False, **params) -> Path:
+def build_venous_return(out_path=None, n_inlets=None, portable=False, python=False, fmi=2,
+                        **params) -> Path:
     """The venous-return FMU (default fmus/venous_return.fmu) with ``n_inlets`` inflows
-    (default 2); keyword arguments override VenousReturnParameters defaults (SI)."""
+    (default 2); keyword arguments override VenousReturnParameters defaults (SI).  Native
+    unless ``python`` (see build_fmu)."""
+    _check_flavour(python, fmi)
     from ..lumped.venous_return import VenousReturnParameters
     from .venous_return_slave import DEFAULT_INLETS, IDENTIFIER
 
@@ -222,12 +252,18 @@ def build_venous_return(out_path=None, n_inlets=None, portable=False, **params) 
     if n_inlets < 1:
         raise ValueError(f"n_inlets = {n_inlets} must be >= 1")
     out_path = Path(out_path) if out_path is not None else DEFAULT_OUT_DIR / "venous_return.fmu"
+    if not python:
+        from .native_build import write_native_fmu
+        from .native_lumped import venous_return_unit
+        return write_native_fmu(venous_return_unit(VenousReturnParameters(**params), IDENTIFIER,
+                                                   n_inlets), out_path, fmi=fmi)
     config = {"kind": "venous_return", "n_inlets": n_inlets, "params": params}
     return _build(IDENTIFIER, "VenousReturnAdapter", f"venous and pulmonary return ({n_inlets} inlets)",
                   config, out_path, adapter_module="fmu.venous_return_slave", portable=portable)
 
 
-def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None, portable=False) -> list[Path]:
+def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None, portable=False, python=False,
+              fmi=2) -> list[Path]:
     """Build heart.fmu, windkessel.fmu, venous_return.fmu and one tree FMU per scenario into out_dir.
 
     ``scenarios`` defaults to ``bundled_tree_scenarios()`` (the bundled scenarios with
@@ -247,11 +283,12 @@ def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None, portable=False) -> list[P
     # the staging folder is in $TMPDIR, removed however this ends: nothing beside out_dir to clean
     with tempfile.TemporaryDirectory(prefix="hemo_fmu_build_all_") as staging:
         staging = Path(staging)
-        build_heart(staging / "heart.fmu", portable=portable)
-        build_windkessel(staging / "windkessel.fmu", portable=portable)
-        build_venous_return(staging / "venous_return.fmu", n_inlets=2, portable=portable)
+        flavour = dict(portable=portable, python=python, fmi=fmi)
+        build_heart(staging / "heart.fmu", **flavour)
+        build_windkessel(staging / "windkessel.fmu", **flavour)
+        build_venous_return(staging / "venous_return.fmu", n_inlets=2, **flavour)
         for scenario in trees:
-            build_fmu(scenario, staging / f"{scenario.stem}.fmu", portable=portable)
+            build_fmu(scenario, staging / f"{scenario.stem}.fmu", **flavour)
         out_dir.mkdir(parents=True, exist_ok=True)
         for name in names:
             write_output_file(out_dir / name, "fmu", source=staging / name)
@@ -259,6 +296,14 @@ def build_all(out_dir=DEFAULT_OUT_DIR, scenarios=None, portable=False) -> list[P
 
 
 # ---------------------------------------------------------------------- internals
+def _check_flavour(python, fmi):
+    if fmi not in (2, 3):
+        raise ValueError(f"fmi = {fmi!r}: give 2 or 3")
+    if python and fmi != 2:
+        raise ValueError("the pythonfmu FMUs (--python) are FMI 2.0 only: build native FMUs "
+                         "for FMI 3.0 (leave out --python)")
+
+
 def _c_identifier(text: str) -> str:
     ident = re.sub(r"\W", "_", text)
     return ident if ident and not ident[0].isdigit() else f"_{ident}"

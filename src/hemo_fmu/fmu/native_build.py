@@ -176,10 +176,16 @@ def model_description_fmi2(unit: NativeUnit, guid: str) -> bytes:
     outputs = [k for k, v in enumerate(unit.variables) if v.causality == "output"]
     if outputs:
         out_el = ET.SubElement(ms, "Outputs")
-        # no output depends on an input within a step (co-simulation: inputs act over the
-        # next step), so none lists a dependency: a master sees no algebraic loop
+        # an output depends on an input within a step only where it follows it at once (the
+        # heart's valve state, the Windkessel's inlet pressure); the rest act over the next
+        # step, so a master sees no algebraic loop that is not there
+        index = {v.name: k for k, v in enumerate(unit.variables)}
         for k in outputs:
-            ET.SubElement(out_el, "Unknown", {"index": str(k + 1), "dependencies": ""})
+            deps = [index[n] + 1 for n in unit.variables[k].depends_on]
+            attrs = {"index": str(k + 1), "dependencies": " ".join(map(str, deps))}
+            if deps:
+                attrs["dependenciesKind"] = " ".join("dependent" for _ in deps)
+            ET.SubElement(out_el, "Unknown", attrs)
         init_el = ET.SubElement(ms, "InitialUnknowns")
         # the initial outputs follow from the parameters (and start values) only
         knowns = [k for k, v in enumerate(unit.variables)
@@ -242,8 +248,13 @@ def model_description_fmi3(unit: NativeUnit, token: str) -> bytes:
     outputs = [k for k, v in enumerate(variables) if v.causality == "output"]
     knowns = [k for k, v in enumerate(variables)
               if v.causality == "parameter" and v.variability in ("fixed", "tunable")]
-    for k in outputs:  # no output depends on an input within a step
-        ET.SubElement(ms, "Output", {"valueReference": str(k), "dependencies": ""})
+    index = {v.name: k for k, v in enumerate(variables)}
+    for k in outputs:  # as in FMI 2.0: only the outputs that follow an input at once
+        deps = [index[n] for n in variables[k].depends_on]
+        attrs = {"valueReference": str(k), "dependencies": " ".join(map(str, deps))}
+        if deps:
+            attrs["dependenciesKind"] = " ".join("dependent" for _ in deps)
+        ET.SubElement(ms, "Output", attrs)
     for k in outputs:
         ET.SubElement(ms, "InitialUnknown", {
             "valueReference": str(k), "dependencies": " ".join(str(j) for j in knowns),

@@ -4,7 +4,7 @@ the FMU's documentation."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,6 +34,7 @@ class NativeVar:
     max: float | None = None
     min_exclusive: bool = False
     max_exclusive: bool = False
+    depends_on: list = field(default_factory=list)  # inputs an output follows at once
 
     @property
     def si_unit(self) -> str:
