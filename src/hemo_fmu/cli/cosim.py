@@ -6,8 +6,9 @@ Wiring (commands.build_parser): ``from .cosim import add_subcommands; add_subcom
 * ``hemo-fmu cosim SYSTEM.ssd --out DIR [--plot] [--quiet]``: run an SSP system;
 * ``hemo-fmu ssp NAME [-o OUT.ssd] [--fmu-dir DIR] [--build] [--cycles N] [--step H]
   [--algorithm jacobi|gauss-seidel] [--iterate] [--extrapolate]``: write the .ssd of a bundled
-  system (``--all``: every bundled system into scenarios/ or ``-o DIR``) and its .ssp archive
-  (the .ssd, the FMUs and one .ssv) beside the FMUs.
+  system and its .ssp archive (the .ssd, the FMUs and one .ssv) beside the FMUs; ``--all``:
+  every bundled system, the .ssd into scenarios/ and the archives beside the FMUs, or both
+  into ``-o DIR``.
 """
 from __future__ import annotations
 
@@ -80,20 +81,23 @@ def cmd_ssp(args):
     from ..outputs import OutputError, check_collection_dir, check_output_file
     from ..paths import systems_dir
 
-    def target(path):  # an existing .ssd (and .ssp beside the FMUs) is replaced only while it is
-        # still what hemo-fmu recorded writing: checked for every file before any is written
-        archive = Path(args.fmu_dir or default_fmu_dir()) / f"{Path(path).stem}.ssp"
-        check_output_file(archive, ".ssp", option="--fmu-dir")
-        return check_output_file(path, ".ssd", option="-o")
+    def target(ssd, archive):  # an existing .ssd or .ssp is replaced only while it is still
+        # what hemo-fmu recorded writing there: checked for every file before any is written
+        check_output_file(archive, ".ssp", option="-o" if args.all and args.output else "--fmu-dir")
+        return check_output_file(ssd, ".ssd", option="-o")
 
     if args.all:
+        # -o DIR: every system's NAME.ssd and its archive NAME.ssp in DIR; without -o the
+        # .ssd go to scenarios/ and the archives beside the FMUs
         out_dir = check_collection_dir(args.output) if args.output else systems_dir()
         if out_dir.exists() and not out_dir.is_dir():
             raise OutputError(out_dir, "is a file, not a directory", "give a directory for --all", "-o")
-        outs = [target(out_dir / f"{name}.ssd") for name in BUNDLED_SYSTEMS]  # (ssd stem = name)
-        for name, out in zip(BUNDLED_SYSTEMS, outs):
+        archive_dir = out_dir if args.output else Path(args.fmu_dir or default_fmu_dir())
+        outs = [(target(out_dir / f"{name}.ssd", archive_dir / f"{name}.ssp"), archive_dir / f"{name}.ssp")
+                for name in BUNDLED_SYSTEMS]  # (ssd stem = name)
+        for name, (out, archive) in zip(BUNDLED_SYSTEMS, outs):
             print(write_ssp(name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles, **master))
-            print(write_ssp_archive(name, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
+            print(write_ssp_archive(name, archive, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
         return EXIT_DONE
     if not args.name:
         raise ScenarioError("hemo-fmu ssp", "NAME", "missing",
@@ -124,7 +128,8 @@ def add_subcommands(sub, add=None):
     co.set_defaults(func=cmd_cosim)
     ssp = add(sub, "ssp", "write the SSP .ssd and .ssp archive of a bundled co-simulation system")
     ssp.add_argument("name", nargs="?", help="heart_aortic_bifurcation | heart_circle_of_willis | closed_loop")
-    ssp.add_argument("-o", "--output", help="the .ssd path (a directory with --all); default scenarios/")
+    ssp.add_argument("-o", "--output", help="the .ssd path (default scenarios/NAME.ssd; the .ssp goes beside "
+                     "the FMUs); with --all a directory that receives every NAME.ssd and NAME.ssp")
     ssp.add_argument("--all", action="store_true", help="every bundled system")
     ssp.add_argument("--fmu-dir", help="folder of the FMUs (default: the repository's fmus/)")
     ssp.add_argument("--build", action="store_true", help="build the FMUs that are missing there")
