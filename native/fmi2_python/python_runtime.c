@@ -8,18 +8,20 @@
 #include <stdlib.h>
 #include <string.h>
 #include <dirent.h>
+#include <sys/stat.h>
 
 /* The oldest versions of glibc's loader functions: the binary then loads on any glibc
  * since 2.14 (the build machine's newer default versions would demand glibc 2.34). */
 __asm__(".symver dlopen,dlopen@GLIBC_2.2.5");
 __asm__(".symver dlsym,dlsym@GLIBC_2.2.5");
 __asm__(".symver dlerror,dlerror@GLIBC_2.2.5");
+__asm__(".symver dladdr,dladdr@GLIBC_2.2.5");
 
 static pthread_mutex_t runtime_lock = PTHREAD_MUTEX_INITIALIZER;
 static PythonApi api;
 static int api_ready;
 static int embedded;
-static int loaded_build_libpython; /* the recorded libpython, so its recorded home fits */
+static char loaded_libpython[4096]; /* the file of the libpython this library loaded, "" if none */
 
 /* ------------------------------------------------------------ the recorded build Python */
 static void strip_line(char *s)
@@ -124,6 +126,7 @@ static int resolve_all(void *handle, const char **missing)
         MAY(IsFinalizing, "_Py_IsFinalizing");
     MAY(SetPythonHome, "Py_SetPythonHome");
     MAY(DecodeLocale, "Py_DecodeLocale");
+    MAY(GetVersion, "Py_GetVersion");
 #undef NEED
 #undef MAY
     return 1;
@@ -169,7 +172,12 @@ static void *load_libpython(const BuildPython *rt, char *why, size_t why_size)
     for (int i = 0; i < n; ++i) {
         void *handle = dlopen(list[i], RTLD_NOW | RTLD_GLOBAL);
         if (handle) {
-            loaded_build_libpython = list[i] == rt->libpython;
+            /* the file really loaded (a soname is found on the loader's path): dladdr of
+             * one of its symbols names it */
+            Dl_info info;
+            void *symbol = dlsym(handle, "Py_IsInitialized");
+            const char *file = symbol && dladdr(symbol, &info) && info.dli_fname ? info.dli_fname : list[i];
+            snprintf(loaded_libpython, sizeof loaded_libpython, "%s", file);
             return handle;
         }
         if (!first_error[0])
@@ -193,17 +201,69 @@ static int is_directory(const char *path)
     return dir != NULL;
 }
 
-/* Points an interpreter we start at the build's installation, unless the user chose one
- * or another libpython was loaded (a wrong home makes Py_InitializeEx abort the process).
- * Python keeps the pointer, so the decoded string lives for the process. */
+/* Whether two paths name one file (a symlink, another spelling): compared as files,
+ * never as pointers or strings. */
+static int same_file(const char *a, const char *b)
+{
+    struct stat sa, sb;
+    return a[0] && b[0] && stat(a, &sa) == 0 && stat(b, &sb) == 0 && sa.st_dev == sb.st_dev
+           && sa.st_ino == sb.st_ino;
+}
+
+/* "3.11" of the loaded libpython (Py_GetVersion may be called before initialisation). */
+static void loaded_version(char *out, size_t size)
+{
+    out[0] = '\0';
+    const char *v = api.GetVersion ? api.GetVersion() : NULL;
+    int major = 0, minor = 0;
+    if (v && sscanf(v, "%d.%d", &major, &minor) == 2)
+        snprintf(out, size, "%d.%d", major, minor);
+}
+
+/* Whether folder is the home of a Python `version`: it holds lib/python<version>/os.py. */
+static int is_home_of(const char *folder, const char *version)
+{
+    char landmark[4200];
+    struct stat st;
+    snprintf(landmark, sizeof landmark, "%s/lib/python%s/os.py", folder, version);
+    return folder[0] && version[0] && stat(landmark, &st) == 0 && S_ISREG(st.st_mode);
+}
+
+/* The installation the loaded libpython belongs to: the nearest folder above the
+ * library's that holds lib/python<version>/os.py (<home>/lib/libpython3.11.so.1.0,
+ * Debian's /usr/lib/x86_64-linux-gnu/libpython3.11.so.1.0 with home /usr). */
+static int home_of_library(const char *library, const char *version, char *home, size_t size)
+{
+    snprintf(home, size, "%s", library);
+    for (char *slash = strrchr(home, '/'); slash; slash = strrchr(home, '/')) {
+        *slash = '\0';
+        if (home[0] && is_home_of(home, version))
+            return 1;
+    }
+    return 0;
+}
+
+/* The home of an interpreter we start, unless the user chose one (PYTHONHOME): the
+ * recorded sys.base_prefix when the loaded libpython is the recorded file (whatever path
+ * named it: HEMO_FMU_LIBPYTHON, a symlink, the soname), else the installation the loaded
+ * libpython sits in.  Without a home CPython derives one from the first `python3` on
+ * PATH, and a wrong one makes Py_InitializeEx abort the process (or find a foreign
+ * standard library).  Python keeps the pointer, so the decoded string lives for the
+ * process. */
 static void set_home(const BuildPython *rt)
 {
-    if (!loaded_build_libpython || getenv("PYTHONHOME") || !is_directory(rt->home) || !api.SetPythonHome
-        || !api.DecodeLocale)
+    if (getenv("PYTHONHOME") || !loaded_libpython[0] || !api.SetPythonHome || !api.DecodeLocale)
         return;
-    wchar_t *home = api.DecodeLocale(rt->home, NULL);
-    if (home)
-        api.SetPythonHome(home);
+    char version[16], derived[4096];
+    loaded_version(version, sizeof version);
+    const char *home = NULL;
+    if (same_file(loaded_libpython, rt->libpython) && is_directory(rt->home))
+        home = rt->home;
+    else if (home_of_library(loaded_libpython, version, derived, sizeof derived))
+        home = derived;
+    wchar_t *wide = home ? api.DecodeLocale(home, NULL) : NULL;
+    if (wide)
+        api.SetPythonHome(wide);
 }
 
 /* Starts CPython without its signal handlers (the host owns SIGINT) and releases the

@@ -58,6 +58,7 @@ typedef struct {
     int (*IsFinalizing)(void);
     void (*SetPythonHome)(const wchar_t *);
     wchar_t *(*DecodeLocale)(const char *, size_t *);
+    const char *(*GetVersion)(void);
 } PythonApi;
 
 /* What the FMU's resources/python_runtime.txt recorded about the Python that built it. */
