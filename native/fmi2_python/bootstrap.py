@@ -11,9 +11,9 @@ import sys
 import traceback
 
 
-def prepare(resources, sites, executable, version, embedded):
-    """Put the FMU's resources (and, in an interpreter an FMU started, the build's
-    site-packages with their .pth files) on sys.path."""
+def prepare(sites, executable, version, embedded):
+    """In an interpreter an FMU started: the build's site-packages (with their .pth
+    files) on sys.path.  The FMU's resources never stay on sys.path (slave_class)."""
     if embedded:
         sys._fmi2_python_embedded = True  # any later FMU copy sees it was not a Python host
     same_python = version == "%d.%d" % sys.version_info[:2]
@@ -23,18 +23,34 @@ def prepare(resources, sites, executable, version, embedded):
                 site.addsitedir(folder)
         if executable and os.path.isfile(executable):
             sys.executable = executable  # the host program is not a Python (multiprocessing)
-    if resources not in sys.path:
-        sys.path.insert(0, resources)
-    importlib.invalidate_caches()
     started = "started by an FMU" if getattr(sys, "_fmi2_python_embedded", False) else "of the host"
     return f"Python {sys.version.split()[0]} at {sys.prefix} ({started}); sys.path: {os.pathsep.join(sys.path)}"
 
 
-def slave_class(module_name):
-    """The Fmi2Slave subclass the FMU's slave module defines (the most derived one)."""
-    from pythonfmu import Fmi2Slave
+def _import_from(folder, name):
+    """Module `name`, found in `folder` if nowhere else, with sys.path as it was after.
 
-    module = importlib.import_module(module_name)
+    The folder is first on sys.path for this import only (a module already imported, the
+    host's pythonfmu say, is taken from sys.modules), and once the call returns no later
+    import of the host finds the FMU's files.  What the FMU's modules import later comes
+    through their packages' __path__ or sys.modules, not sys.path."""
+    added = folder not in sys.path
+    if added:
+        sys.path.insert(0, folder)
+        importlib.invalidate_caches()
+    try:
+        return importlib.import_module(name)
+    finally:
+        if added:
+            while folder in sys.path:
+                sys.path.remove(folder)
+            sys.path_importer_cache.pop(folder, None)
+
+
+def slave_class(module_name, resources):
+    """The Fmi2Slave subclass the FMU's slave module defines (the most derived one)."""
+    Fmi2Slave = _import_from(resources, "pythonfmu").Fmi2Slave
+    module = _import_from(resources, module_name)
     found = [c for c in vars(module).values()
              if isinstance(c, type) and issubclass(c, Fmi2Slave) and c is not Fmi2Slave]
     own = [c for c in found if c.__module__ == module.__name__]
@@ -69,7 +85,25 @@ def describe(exc):
         last = frames[-1]
         text += f" (at {os.path.basename(last.filename)}:{last.lineno} in {last.name})"
     if isinstance(exc, ModuleNotFoundError):
-        package = (exc.name or "").split(".")[0]
-        text += (f". Fix: install it into the Python this FMU runs in: "
-                 f"{sys.executable or 'python3'} -m pip install {package}".rstrip())
+        text += module_fix((exc.name or "").split(".")[0])
     return kind, text
+
+
+# standard-library modules of newer Pythons than the oldest this binary runs in: no pip
+# installs them
+_NEWER_STDLIB = {"tomllib": (3, 11), "zoneinfo": (3, 9), "graphlib": (3, 9)}
+
+
+def module_fix(package, version=None):
+    """The '. Fix: ...' for a module the slave could not import (version: this Python's)."""
+    version = tuple((version or sys.version_info)[:2])
+    here = "%d.%d" % version
+    if package in _NEWER_STDLIB and version < _NEWER_STDLIB[package]:
+        needs = "%d.%d" % _NEWER_STDLIB[package]
+        return (f"; it is in the standard library of Python {needs} or newer, and this Python is "
+                f"{here} ({sys.prefix}). Fix: host the FMU with Python {needs}+")
+    if package in getattr(sys, "stdlib_module_names", ()):
+        return (f"; it is in Python's standard library, which this Python {here} does not find at "
+                f"{sys.prefix}. Fix: set PYTHONHOME to the installation of the libpython loaded")
+    return (f". Fix: install it into the Python this FMU runs in: "
+            f"{sys.executable or 'python3'} -m pip install {package}".rstrip())

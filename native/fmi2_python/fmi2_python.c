@@ -373,29 +373,32 @@ static int new_slave(Instance *c)
     return 1;
 }
 
-/* sys.path, the slave class and the slave (the GIL is held); 0 with the exception set. */
+/* The build's site-packages (an interpreter we started), the slave class and the slave
+ * (the GIL is held); 0 with the exception set.  sys.path is left as it was found, except
+ * for those site-packages in an interpreter this library started. */
 static int create_slave(Instance *c, const BuildPython *rt, const char *module)
 {
     const PythonApi *py = c->py;
     if (!load_helpers(py))
         return 0;
-    PyObject *resources = py->Unicode_DecodeFSDefault(c->resources);
     PyObject *sites = site_list(py, rt);
-    PyObject *done = resources && sites
-                         ? py->Object_CallFunction(helper(c, "prepare"), "(OOssi)", resources, sites,
-                                                   rt->executable, rt->version, python_embedded_by_us())
-                         : NULL;
+    PyObject *done = sites ? py->Object_CallFunction(helper(c, "prepare"), "(Ossi)", sites, rt->executable,
+                                                     rt->version, python_embedded_by_us())
+                           : NULL;
     const char *where = done ? py->Unicode_AsUTF8(done) : NULL;
     if (where)
         emit(c, fmi2OK, "%s", where);
-    PyObject *owned[] = {resources, sites, done};
-    for (int i = 0; i < 3; ++i)
+    PyObject *owned[] = {sites, done};
+    for (int i = 0; i < 2; ++i)
         if (owned[i])
             py->DecRef(owned[i]);
     if (!done)
         return 0;
     py->Err_Clear(); /* a description that was not text is no failure */
-    c->slave_class = py->Object_CallFunction(helper(c, "slave_class"), "(s)", module);
+    PyObject *resources = py->Unicode_DecodeFSDefault(c->resources);
+    c->slave_class = resources ? py->Object_CallFunction(helper(c, "slave_class"), "(sO)", module, resources) : NULL;
+    if (resources)
+        py->DecRef(resources);
     return c->slave_class && new_slave(c);
 }
 

@@ -49,6 +49,11 @@ CODE_PREFIX = "_hemo_fmu_"  # the private package name of the code an FMU carrie
 # Python lacks a package
 MISSING_PACKAGES = ("{fmu}: the host's Python ({python}) lacks {missing}, which this FMU needs. "
                     "Fix: pip install {pip} (with the pip of that Python)")
+# the line for a host Python older than the FMU's code runs in (checked before the packages)
+MIN_PYTHON = (3, 11)
+PYTHON_TOO_OLD = ("{fmu}: runs in Python {needs} or newer; this host's Python is {version} ({python}). "
+                  "Fix: host the FMU with Python {needs}+ (a host without Python: set HEMO_FMU_LIBPYTHON "
+                  "to a libpython{needs} or newer)")
 
 _SCRIPT = '''"""FMU slave of hemo-fmu: {what}.
 
@@ -75,16 +80,43 @@ _ADAPTER_MODULE = _CODE + ".{adapter_module}"
 _IDENTITY = "{identity}"
 _REQUIRES = {requires!r}
 _MISSING = {missing!r}
+_MIN_PYTHON = {min_python!r}
+_TOO_OLD = {too_old!r}
+
+
+def _host_problem(version_info, prefix, importable):
+    """The one line why this host's Python cannot run the FMU, or None: too old a Python
+    first (its missing packages would not be the whole story), then missing packages."""
+    if tuple(version_info[:2]) < _MIN_PYTHON:
+        return _TOO_OLD.format(fmu="{identifier}", needs="%d.%d" % _MIN_PYTHON,
+                               version="%d.%d" % tuple(version_info[:2]), python=prefix)
+    missing = [p for p in _REQUIRES if not importable(p)]
+    if missing:
+        return _MISSING.format(fmu="{identifier}", python=prefix, missing=", ".join(missing),
+                               pip=" ".join(missing))
+    return None
 
 
 def _code(name):
-    """A module of this FMU's hemo_fmu copy; ImportError naming what the host lacks."""
-    missing = [p for p in _REQUIRES if not _importable(p)]
-    if missing:
-        raise ImportError(_MISSING.format(fmu="{identifier}", python=sys.prefix,
-                                          missing=", ".join(missing), pip=" ".join(missing)))
-    if _HERE not in sys.path:
-        sys.path.insert(0, _HERE)
+    """A module of this FMU's hemo_fmu copy; ImportError naming what the host lacks.
+
+    The copy's top package is imported with this folder on sys.path for that import only;
+    its modules then come through the package's __path__, and the host's sys.path is left
+    as it was."""
+    problem = _host_problem(sys.version_info, sys.prefix, _importable)
+    if problem:
+        raise ImportError(problem)
+    if _CODE not in sys.modules:
+        added = _HERE not in sys.path
+        if added:
+            sys.path.insert(0, _HERE)
+        try:
+            importlib.import_module(_CODE)
+        finally:
+            if added:
+                while _HERE in sys.path:
+                    sys.path.remove(_HERE)
+                sys.path_importer_cache.pop(_HERE, None)
     _share_packages()
     module = importlib.import_module(name)
     _share_packages()
@@ -339,7 +371,8 @@ def _build(identifier, adapter, what, config, out_path, model=None,
         script.write_text(_SCRIPT.format(what=what, version=__version__, adapter=adapter,
                                          adapter_module=adapter_module, identifier=identifier,
                                          code=code, identity=module,
-                                         requires=HOST_REQUIREMENTS, missing=MISSING_PACKAGES))
+                                         requires=HOST_REQUIREMENTS, missing=MISSING_PACKAGES,
+                                         min_python=MIN_PYTHON, too_old=PYTHON_TOO_OLD))
         path_before = list(sys.path)
         try:
             # built under a temporary name, then renamed: a kill never leaves a truncated FMU

@@ -14,7 +14,7 @@ import zipfile
 from pathlib import Path
 
 from ..errors import HemoError
-from .build import MISSING_PACKAGES
+from .build import MIN_PYTHON, MISSING_PACKAGES, PYTHON_TOO_OLD
 from .slaves import CONFIG_FILE, HOST_REQUIREMENTS, RESOURCE_DIR
 
 _CHECK = """
@@ -58,14 +58,14 @@ def diagnose(fmu_path, python=None) -> tuple[bool, str]:
     except (OSError, subprocess.SubprocessError, ValueError, IndexError) as exc:
         raise HemoError(f"--python {python}: cannot run it ({exc}). Fix: give the path of the "
                         "host's Python executable") from None
+    version = ".".join(map(str, found["version"]))
+    if tuple(found["version"]) < MIN_PYTHON:  # first: its missing packages are not the whole story
+        return False, PYTHON_TOO_OLD.format(fmu=identifier, needs="%d.%d" % MIN_PYTHON, version=version,
+                                            python=found["prefix"])
     if found["missing"]:
         missing = found["missing"]
         return False, MISSING_PACKAGES.format(fmu=identifier, python=found["prefix"],
                                               missing=", ".join(missing), pip=" ".join(missing))
-    version = ".".join(map(str, found["version"]))
-    if tuple(found["version"]) < (3, 11):
-        return False, (f"{identifier}: the host's Python ({found['prefix']}) is {version}; the FMU "
-                       "needs Python 3.11 or newer. Fix: host it with Python 3.11+")
     return True, (f"{identifier}: the host's Python ({found['prefix']}, {version}) has "
                   f"{', '.join(requires)}: it can run this FMU")
 
