@@ -16,3 +16,7 @@
 #include "team.c"
 #include "api.c"
 #include "formulas.c"
+#include "lumped.c"
+#include "windkessel.c"
+#include "heart.c"
+#include "venous_return.c"

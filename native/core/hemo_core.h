@@ -17,7 +17,7 @@
 #define HEMO_API __attribute__((visibility("default")))
 #endif
 
-#define HEMO_CORE_ABI 6  /* raised whenever hemo_arrays or a signature changes */
+#define HEMO_CORE_ABI 7  /* raised whenever hemo_arrays or a signature changes */
 
 typedef struct hemo_arrays {
     /* sizes */
@@ -78,6 +78,9 @@ HEMO_API int hemo_threads(const hemo_sim *sim);
  * C dP/dt = q - (P - P_out)/R2 solved exactly. */
 HEMO_API double hemo_relaxed_capacitor_pressure(double p_c, double q_in, double h, double R2,
                                                 double C, double p_out);
+
+/* The lumped (0D) models: the left heart, the 3-element Windkessel, the venous return. */
+#include "hemo_lumped.h"
 
 /* The method's pointwise formulas (tube_law.h, ports.c, waveforms.c, fluxes.c), for callers
  * outside the time loop and for tests: the tube law P(A) and its inverse, the wave speed,

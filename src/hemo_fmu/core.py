@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import HemoError
 
-ABI = 6  # native/core/hemo_core.h: HEMO_CORE_ABI
+ABI = 7  # native/core/hemo_core.h: HEMO_CORE_ABI
 
 _SUFFIX = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
 _PREFIX = "" if sys.platform == "win32" else "lib"

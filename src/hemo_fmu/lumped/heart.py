@@ -40,24 +40,23 @@ the tree's step-mean inlet flow and the root pressure at t+h, step the heart.
 
 Units: SI inside (Pa, m^3, s); defaults are written in the literature's units
 (mmHg, mL) and converted once.
+
+Where it runs: the C core (native/core/heart.c, API in native/core/hemo_lumped.h:
+``hemo_heart_check``, ``hemo_heart_init``, ``hemo_heart_step``, ``hemo_heart_outputs``,
+``hemo_lumped_check``) holds every formula, sub-step loop, parameter check and failure of
+this model, so a native FMU runs exactly it.  The classes here are its Python face: the
+dataclasses are packed into the C parameter and state arrays (hemo_fmu.lumped._core) and a
+status code becomes the exception it always was, with the C message.
 """
 from __future__ import annotations
 
-import math
+import ctypes
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from ..checks import implausible
-from ..errors import StepTooLongError
 from ..units import ML, MMHG, MMHG_PER_ML, MMHG_S_PER_ML
-
-
-# The quantity of each parameter (its range: hemo_fmu.checks.RANGES): E_max = 1e300 ran to
-# P_lv = -1.4e285 Pa, a period in ms or an elastance in mmHg/mL is refused by name.  (The
-# valve resistances are not peripheral ones: an ideal open valve is near 0, so they are
-# only required positive.)
-EXPECTED = {"period": "period", "E_max": "elastance", "E_min": "elastance"}
+from . import _core
 
 
 @dataclass
@@ -113,83 +112,54 @@ class HeartParameters:
     dt_max: float = 1.0e-4  # s
 
     def check(self):
-        """Raise ValueError naming the first parameter outside its domain."""
-        positive = ("period", "E_max", "E_min", "m1", "m2", "tau1", "tau2", "R_mv", "R_av",
-                    "V_lv0", "dt_max")
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"heart parameter {name} = {value!r} must be a positive finite number")
-        for name, quantity in EXPECTED.items():  # orders of magnitude off: a unit slip
-            problem = implausible(getattr(self, name), quantity)
-            if problem:
-                raise ValueError(f"heart parameter {name}: {problem}")
-        if self.dt_max < self.period * 1e-6:  # 1e-300 s: a doStep that never returns
-            raise ValueError(f"heart parameter dt_max = {self.dt_max:.3g} s is below period / 1e6 "
-                             f"({self.period * 1e-6:.3g} s): a macro step would take millions of "
-                             "internal steps; give dt_max of about 1e-4 s")
-        if self.E_min >= self.E_max:
-            raise ValueError(f"heart parameter E_min = {self.E_min:.4g} Pa/m^3 must be below "
-                             f"E_max = {self.E_max:.4g} Pa/m^3")
-        if not 0.0 < self.tau1 < 1.0 or not 0.0 < self.tau2 < 1.0:
-            raise ValueError("heart parameters tau1, tau2 are fractions of the period, in (0, 1)")
-        if not math.isfinite(self.V0) or self.V0 < 0.0:
-            raise ValueError(f"heart parameter V0 = {self.V0!r} must be >= 0")
+        """Raise ValueError naming the first parameter outside its domain (hemo_heart_check:
+        positive finite numbers, period and elastances of a plausible order of magnitude
+        (hemo_fmu.checks.RANGES), dt_max >= period / 1e6, E_min < E_max, tau1 and tau2 in
+        (0, 1), V0 >= 0)."""
+        _core.check("heart", _binding(), self)
 
 
 def double_hill(t_frac, m1, m2, tau1, tau2):
-    """Un-normalised double-Hill activation at t_frac = t/T in [0, 1) (tau1, tau2 in units of T)."""
-    t_frac = np.asarray(t_frac, dtype=float)
-    g1 = (t_frac / tau1) ** m1
-    g2 = (t_frac / tau2) ** m2
-    return g1 / (1.0 + g1) / (1.0 + g2)
+    """Un-normalised double-Hill activation at t_frac = t/T in [0, 1) (tau1, tau2 in units of T):
+    hemo_double_hill of the core, elementwise."""
+    x = np.asarray(t_frac, dtype=float)
+    a, ptr = _core.double_array(x.ravel())
+    out = np.empty_like(a)
+    _core.lib().hemo_double_hill_n(a.size, ptr, float(m1), float(m2), float(tau1), float(tau2),
+                                   out.ctypes.data_as(_core._PD))
+    out = out.reshape(x.shape)
+    return out if out.ndim else out[()]
 
 
 def double_hill_peak(m1, m2, tau1, tau2):
-    """Maximum of the un-normalised double-Hill over one period (grid + golden refinement)."""
-    x = np.linspace(0.0, 1.0, 20001)
-    y = double_hill(x, m1, m2, tau1, tau2)
-    k = int(np.argmax(y))
-    lo, hi = x[max(k - 1, 0)], x[min(k + 1, len(x) - 1)]
-    invphi = (math.sqrt(5.0) - 1.0) / 2.0
-    for _ in range(80):
-        a = hi - invphi * (hi - lo)
-        b = lo + invphi * (hi - lo)
-        if double_hill(a, m1, m2, tau1, tau2) > double_hill(b, m1, m2, tau1, tau2):
-            hi = b
-        else:
-            lo = a
-    return float(max(y[k], double_hill(0.5 * (lo + hi), m1, m2, tau1, tau2)))
-
-
-class DoubleHillActivation:
-    """Normalised activation e(t) in [0, 1] of a periodic double-Hill (Stergiopulos et al.
-    1996), for parameters with period, m1, m2, tau1, tau2; the peak is recomputed only
-    when the shape changes."""
-
-    def __init__(self):
-        self._key = None
-        self._peak = 1.0
-
-    def __call__(self, t, p) -> float:
-        key = (p.m1, p.m2, p.tau1, p.tau2)
-        if key != self._key:
-            self._peak = double_hill_peak(*key)
-            self._key = key
-        x = t / p.period
-        x -= math.floor(x)
-        g1 = (x / p.tau1) ** p.m1
-        g2 = (x / p.tau2) ** p.m2
-        return g1 / (1.0 + g1) / (1.0 + g2) / self._peak
+    """Maximum of the un-normalised double-Hill over one period (grid + golden refinement:
+    hemo_double_hill_peak of the core)."""
+    return float(_core.lib().hemo_double_hill_peak(float(m1), float(m2), float(tau1), float(tau2)))
 
 
 @dataclass
 class HeartState:
+    """The evolving entries of the C state (HEMO_HEART_S_*; the activation cache after them
+    stays in the C array)."""
     t: float = 0.0  # s
     V_lv: float = 0.0  # m^3
     V_mv: float = 0.0  # m^3 through the mitral valve since the start
     V_ao: float = 0.0  # m^3 ejected into the aorta since the start
     Q_mv: float = 0.0  # m^3/s, step-mean mitral flow of the last step
+
+
+_BINDING = None
+
+
+def _binding():
+    global _BINDING
+    if _BINDING is None:
+        _BINDING = _core.bind("heart", HeartParameters, HeartState)
+    return _BINDING
+
+
+# hemo_heart_out
+_P_LV, _ELASTANCE, _ACTIVATION, _OPEN, _N_OUT = range(5)
 
 
 class LeftHeart:
@@ -199,7 +169,7 @@ class LeftHeart:
     [m^3/s] step-mean aortic flow of the step about to be taken (heart -> tree),
     ``P_ao`` [Pa] aortic-root pressure.  Outputs: ``P_src`` (= ``P_lv``) [Pa],
     ``R`` (= R_av) [Pa s m^-3], ``open``; ``V_lv``, ``Q_mv`` and the volume
-    integrals ``V_mv``, ``V_ao`` [m^3].
+    integrals ``V_mv``, ``V_ao`` [m^3].  The model is the C core's (hemo_heart_*).
     """
 
     def __init__(self, params: HeartParameters | None = None, **overrides):
@@ -208,7 +178,10 @@ class LeftHeart:
             if key not in {f.name for f in fields(HeartParameters)}:
                 raise TypeError(f"unknown heart parameter {key!r}")
             setattr(self.params, key, value)
-        self._activation = DoubleHillActivation()
+        self._b = _binding()
+        self._c = self._b.new_state()  # the C state (with the activation cache)
+        self._out = (ctypes.c_double * _N_OUT)()
+        self._msg = _core.message_buffer()
         self.P_la = self.params.P_la_default
         self.Q_ao = 0.0
         self.P_ao = 0.0
@@ -216,8 +189,10 @@ class LeftHeart:
 
     # ------------------------------------------------------------------ state
     def reset(self):
-        self.params.check()
-        self.state = HeartState(t=0.0, V_lv=self.params.V_lv0)
+        _core.raise_for(_core.lib().hemo_heart_init(self._b.params(self.params), self._c,
+                                                    self._msg, _core.MSG_LEN), self._msg)
+        self.state = HeartState()
+        self._b.take_state(self._c, self.state)
 
     def get_state(self) -> dict:
         """Everything that evolves plus the inputs and parameters (restoring it is exact)."""
@@ -232,12 +207,17 @@ class LeftHeart:
     # ------------------------------------------------------------------ laws
     def activation(self, t) -> float:
         """Normalised activation e(t) in [0, 1] (periodic)."""
-        return self._activation(t, self.params)
+        return _core.lib().hemo_heart_activation(self._b.params(self.params), self._c, float(t))
 
     def elastance(self, t) -> float:
         """E(t) [Pa/m^3]."""
-        p = self.params
-        return p.E_min + (p.E_max - p.E_min) * self.activation(t)
+        return _core.lib().hemo_heart_elastance(self._b.params(self.params), self._c, float(t))
+
+    def _outputs(self):
+        self._b.put_state(self.state, self._c)
+        _core.lib().hemo_heart_outputs(self._b.params(self.params), self._c, float(self.P_ao),
+                                       self._out)
+        return self._out
 
     @property
     def t(self) -> float:
@@ -250,7 +230,7 @@ class LeftHeart:
     @property
     def P_lv(self) -> float:
         """Ventricular pressure [Pa] at the current time."""
-        return self.elastance(self.state.t) * (self.state.V_lv - self.params.V0)
+        return self._outputs()[_P_LV]
 
     @property
     def P_src(self) -> float:
@@ -262,48 +242,19 @@ class LeftHeart:
 
     @property
     def open(self) -> bool:
-        return self.P_lv > self.P_ao
+        return self._outputs()[_OPEN] == 1.0
 
     # ------------------------------------------------------------------ stepping
     def step(self, h: float):
-        """Advance over [t, t+h]: mitral inflow (implicit), aortic outflow = Q_ao h exactly."""
-        if not (h >= 0.0 and math.isfinite(h)):
-            raise ValueError(f"step size h = {h!r} must be a finite number >= 0")
-        if not (math.isfinite(self.Q_ao) and math.isfinite(self.P_la)):
-            raise ValueError(f"non-finite input: Q_ao = {self.Q_ao!r}, P_la = {self.P_la!r}")
-        if h == 0.0:
-            return
-        p, s = self.params, self.state
-        n = max(1, int(math.ceil(h / p.dt_max - 1e-9)))
-        dt = h / n
-        q_out = self.Q_ao
-        v = s.V_lv
-        v_mv = 0.0
-        t0 = s.t
-        for k in range(1, n + 1):
-            e = self.elastance(t0 + k * dt)
-            v_star = v - dt * q_out
-            # backward Euler with the valve open: v = v* + dt (P_la - e (v - V0)) / R_mv
-            v_open = (v_star + dt * (self.P_la + e * p.V0) / p.R_mv) / (1.0 + dt * e / p.R_mv)
-            if self.P_la - e * (v_open - p.V0) > 0.0:
-                v_mv += v_open - v_star
-                v = v_open
-            else:
-                v = v_star
-        if not math.isfinite(v):
-            raise ValueError(f"left-ventricular volume became {v!r} at t = {t0 + h:.6g} s "
-                             f"(Q_ao = {q_out!r} m^3/s, P_la = {self.P_la!r} Pa)")
-        if v <= 0.0:  # checked before the state changes: a shorter step drains less (Q_ao h)
-            raise StepTooLongError(
-                f"left-ventricular volume became {v * 1e6:.4g} mL at t = {t0 + h:.6g} s: "
-                f"the aortic outflow Q_ao = {q_out:.4g} m^3/s drained the ventricle within the "
-                f"step h = {h:.6g} s. Fix: check the coupling (Q_ao is the tree inlet's step-mean "
-                "flow, m^3/s), or retry with a shorter step", time=t0)
-        s.V_lv = v
-        s.V_mv += v_mv
-        s.V_ao += q_out * h
-        s.Q_mv = v_mv / h
-        s.t = t0 + h
+        """Advance over [t, t+h]: mitral inflow (implicit), aortic outflow = Q_ao h exactly
+        (hemo_heart_step; the state is unchanged when it fails)."""
+        self._b.put_state(self.state, self._c)
+        status = _core.lib().hemo_heart_step(self._b.params(self.params), self._c,
+                                             float(self.P_la), float(self.Q_ao), float(h), 0,
+                                             self._msg, _core.MSG_LEN)
+        if status != _core.OK:
+            _core.raise_for(status, self._msg, time=self.state.t)
+        self._b.take_state(self._c, self.state)
 
 
 def lumped_check(heart: LeftHeart | None = None, R1=None, R2=None, C=None, P_out=0.0,
@@ -312,12 +263,13 @@ def lumped_check(heart: LeftHeart | None = None, R1=None, R2=None, C=None, P_out
 
     The load defaults to ``WindkesselParameters.systemic()``.  The aortic flow
     is the diode law through the two series resistances,
-    Q = max(0, (P_lv - P_C) / (R_av + R1)); aortic pressure P_ao = P_C + R1 Q.
+    Q = max(0, (P_lv - P_C) / (R_av + R1)); aortic pressure P_ao = P_C + R1 Q
+    (hemo_lumped_check of the core).
     Returns the last cycle's systolic/diastolic/mean aortic pressure [mmHg],
     cardiac output [L/min], stroke volume, end-diastolic and end-systolic
     volumes [mL].
     """
-    from .windkessel import Windkessel3, WindkesselParameters
+    from .windkessel import WindkesselParameters, _binding as _wk_binding
 
     heart = heart or LeftHeart()
     wkp = WindkesselParameters.systemic()
@@ -325,24 +277,19 @@ def lumped_check(heart: LeftHeart | None = None, R1=None, R2=None, C=None, P_out
         if value is not None:
             setattr(wkp, name, value)
     wkp.P_C0 = 80.0 * MMHG
-    wk = Windkessel3(wkp)
-    wk.P_out = P_out
     T = heart.params.period
     n_per = int(round(T / dt))
     P_ao = np.empty(n_per)
     V = np.empty(n_per)
-    for cycle in range(cycles):
-        v_ao0 = heart.state.V_ao
-        for k in range(n_per):
-            q = max(0.0, (heart.P_lv - wk.P_C) / (heart.R + wkp.R1))
-            P_ao[k] = wk.P_C + wkp.R1 * q
-            V[k] = heart.V_lv
-            heart.Q_ao = q
-            heart.P_ao = P_ao[k]
-            heart.step(dt)
-            wk.Q = q
-            wk.step(dt)
-        sv = heart.state.V_ao - v_ao0
+    sv = ctypes.c_double(0.0)
+    heart._b.put_state(heart.state, heart._c)
+    status = _core.lib().hemo_lumped_check(
+        heart._b.params(heart.params), heart._c, float(heart.P_la), _wk_binding().params(wkp),
+        float(P_out), int(cycles), n_per, float(dt), P_ao.ctypes.data_as(_core._PD),
+        V.ctypes.data_as(_core._PD), ctypes.byref(sv), heart._msg, _core.MSG_LEN)
+    heart._b.take_state(heart._c, heart.state)
+    _core.raise_for(status, heart._msg, time=heart.state.t)
+    sv = sv.value
     return {"systolic_mmHg": float(P_ao.max() / MMHG), "diastolic_mmHg": float(P_ao.min() / MMHG),
             "mean_mmHg": float(P_ao.mean() / MMHG), "cardiac_output_L_min": float(sv / T * 6e4),
             "stroke_volume_mL": float(sv / ML), "EDV_mL": float(V.max() / ML),

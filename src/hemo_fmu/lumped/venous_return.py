@@ -53,14 +53,19 @@ left-atrial pressure ``P_la`` (the heart's ``P_la``).  The chambers are
 integrated with Heun's method on sub-steps of at most ``dt_max`` with the
 inputs held; every flow moves volume from one chamber to the next, so the
 unit's volume changes by exactly (sum Q_in - Q_mv) h up to round-off.
+
+Where it runs: the C core (native/core/venous_return.c, API in native/core/hemo_lumped.h:
+``hemo_venous_return_check``, ``hemo_venous_return_init``, ``hemo_venous_return_step``,
+``hemo_venous_return_outputs``; the activation is the heart's ``hemo_double_hill``).
+``VenousReturn`` is its Python face.
 """
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass, fields
+import ctypes
+from dataclasses import asdict, dataclass
 
-from ..errors import StepTooLongError
-from .heart import DoubleHillActivation, HeartParameters
+from . import _core
+from .heart import HeartParameters
 from ..units import MMHG, MMHG_PER_ML, MMHG_S_PER_ML
 
 ML = 1.0e-6
@@ -93,22 +98,15 @@ class VenousReturnParameters:
     dt_max: float = 1.0e-4  # s
 
     def check(self):
-        for f in fields(self):  # (not asdict: it deep-copies, and this runs every step)
-            name, value = f.name, getattr(self, f.name)
-            if not math.isfinite(value):
-                raise ValueError(f"venous-return parameter {name} = {value!r} must be finite")
-        for name in ("E_sv", "R_tc", "E_es_rv", "P0_rv", "lambda_rv", "R_pv", "E_pa", "R_pul", "E_pu",
-                     "period", "m1", "m2", "tau1", "tau2", "dt_max"):
-            if getattr(self, name) <= 0.0:
-                raise ValueError(f"venous-return parameter {name} = {getattr(self, name)!r} must be > 0")
-        for name in ("P_sv0", "P_rv0", "P_pa0", "P_pu0"):
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"venous-return parameter {name} = {getattr(self, name)!r} must be >= 0")
+        """Raise ValueError naming the first parameter outside its domain
+        (hemo_venous_return_check: all finite, the initial pressures >= 0, the rest > 0)."""
+        _core.check("venous_return", _binding(), self)
 
     def initial_volumes(self):
         """(V_sv, V_rv, V_pa, V_pu) [m^3] at the initial pressures (RV relaxed: e = 0)."""
-        V_rv = math.log1p(self.P_rv0 / self.P0_rv) / self.lambda_rv
-        return self.P_sv0 / self.E_sv, V_rv, self.P_pa0 / self.E_pa, self.P_pu0 / self.E_pu
+        out = (ctypes.c_double * 4)()
+        _core.lib().hemo_venous_return_initial_volumes(_binding().params(self), out)
+        return tuple(out)
 
 
 @dataclass
@@ -125,8 +123,23 @@ class VenousReturnState:
     Q_pul: float = 0.0
 
 
+_BINDING = None
+
+
+def _binding():
+    global _BINDING
+    if _BINDING is None:
+        _BINDING = _core.bind("venous_return", VenousReturnParameters, VenousReturnState)
+    return _BINDING
+
+
+# hemo_venous_return_out
+_P_SV, _P_LA, _P_PA, _P_RV, _TOTAL_VOLUME, _ACTIVATION, _N_OUT = range(7)
+
+
 class VenousReturn:
-    """See the module docstring.  ``Q_in`` (list, m^3/s) and ``Q_mv`` (m^3/s) are the inputs."""
+    """See the module docstring.  ``Q_in`` (list, m^3/s) and ``Q_mv`` (m^3/s) are the inputs.
+    The model is the C core's (hemo_venous_return_*)."""
 
     def __init__(self, params: VenousReturnParameters | None = None, n_inlets=1, **overrides):
         self.params = params if params is not None else VenousReturnParameters()
@@ -138,14 +151,18 @@ class VenousReturn:
             raise ValueError(f"n_inlets = {n_inlets!r} must be >= 1")
         self.Q_in = [0.0] * int(n_inlets)
         self.Q_mv = 0.0
-        self._activation = DoubleHillActivation()
+        self._b = _binding()
+        self._c = self._b.new_state()
+        self._out = (ctypes.c_double * _N_OUT)()
+        self._msg = _core.message_buffer()
         self.reset()
 
     # ------------------------------------------------------------------ state
     def reset(self):
-        self.params.check()
-        V_sv, V_rv, V_pa, V_pu = self.params.initial_volumes()
-        self.state = VenousReturnState(V_sv=V_sv, V_rv=V_rv, V_pa=V_pa, V_pu=V_pu)
+        _core.raise_for(_core.lib().hemo_venous_return_init(self._b.params(self.params), self._c,
+                                                            self._msg, _core.MSG_LEN), self._msg)
+        self.state = VenousReturnState()
+        self._b.take_state(self._c, self.state)
 
     def get_state(self) -> dict:
         return {"state": asdict(self.state), "params": asdict(self.params),
@@ -164,22 +181,17 @@ class VenousReturn:
 
     # ------------------------------------------------------------------ laws
     def activation(self, t) -> float:
-        return self._activation(t, self.params)
+        return _core.lib().hemo_venous_return_activation(self._b.params(self.params), self._c,
+                                                         float(t))
 
     def rv_pressure(self, V, e) -> float:
-        p = self.params
-        passive = p.P0_rv * math.expm1(min(p.lambda_rv * V, 700.0))
-        return e * p.E_es_rv * V + (1.0 - e) * passive
+        return _core.lib().hemo_venous_return_rv_pressure(self._b.params(self.params), float(V),
+                                                          float(e))
 
-    def _flows(self, V_sv, V_rv, V_pa, V_pu, e):
-        p = self.params
-        P_sv = p.E_sv * V_sv
-        P_rv = self.rv_pressure(V_rv, e)
-        P_pa = p.E_pa * V_pa
-        P_pu = p.E_pu * V_pu
-        q_tc = (P_sv - P_rv) / p.R_tc
-        q_pv = (P_rv - P_pa) / p.R_pv
-        return (q_tc if q_tc > 0.0 else 0.0, q_pv if q_pv > 0.0 else 0.0, (P_pa - P_pu) / p.R_pul)
+    def _outputs(self):
+        self._b.put_state(self.state, self._c)
+        _core.lib().hemo_venous_return_outputs(self._b.params(self.params), self._c, self._out)
+        return self._out
 
     @property
     def t(self):
@@ -187,73 +199,36 @@ class VenousReturn:
 
     @property
     def P_sv(self) -> float:
-        return self.params.E_sv * self.state.V_sv
+        return self._outputs()[_P_SV]
 
     @property
     def P_la(self) -> float:
-        return self.params.E_pu * self.state.V_pu
+        return self._outputs()[_P_LA]
 
     @property
     def P_pa(self) -> float:
-        return self.params.E_pa * self.state.V_pa
+        return self._outputs()[_P_PA]
 
     @property
     def P_rv(self) -> float:
-        return self.rv_pressure(self.state.V_rv, self.activation(self.state.t))
+        return self._outputs()[_P_RV]
 
     @property
     def total_volume(self) -> float:
-        s = self.state
-        return s.V_sv + s.V_rv + s.V_pa + s.V_pu
+        return self._outputs()[_TOTAL_VOLUME]
 
     # ------------------------------------------------------------------ stepping
     def step(self, h: float):
-        """Advance over [t, t+h] with Q_in and Q_mv held (Heun on sub-steps <= dt_max)."""
-        if not (h >= 0.0 and math.isfinite(h)):
-            raise ValueError(f"step size h = {h!r} must be a finite number >= 0")
-        q_in = math.fsum(self.Q_in)
-        q_mv = self.Q_mv
-        if not (math.isfinite(q_in) and math.isfinite(q_mv)):
-            raise ValueError(f"non-finite input: sum Q_in = {q_in!r}, Q_mv = {q_mv!r}")
-        if h == 0.0:
-            return
-        p, s = self.params, self.state
-        n = max(1, int(math.ceil(h / p.dt_max - 1e-9)))
-        dt = h / n
-        V_sv, V_rv, V_pa, V_pu = s.V_sv, s.V_rv, s.V_pa, s.V_pu
-        t0 = s.t
-        v_tc = v_pv = v_pul = 0.0
-        for k in range(n):
-            ta = t0 + k * dt
-            a1, b1, c1 = self._flows(V_sv, V_rv, V_pa, V_pu, self.activation(ta))
-            # predictor (Euler), corrector (trapezoid): the same flows move volume between
-            # neighbours in both stages, so the sum changes by (q_in - q_mv) dt exactly
-            Ps = (V_sv + dt * (q_in - a1), V_rv + dt * (a1 - b1), V_pa + dt * (b1 - c1),
-                  V_pu + dt * (c1 - q_mv))
-            a2, b2, c2 = self._flows(*Ps, self.activation(ta + dt))
-            qa, qb, qc = 0.5 * (a1 + a2), 0.5 * (b1 + b2), 0.5 * (c1 + c2)
-            V_sv += dt * (q_in - qa)
-            V_rv += dt * (qa - qb)
-            V_pa += dt * (qb - qc)
-            V_pu += dt * (qc - q_mv)
-            v_tc += dt * qa
-            v_pv += dt * qb
-            v_pul += dt * qc
-        t1 = t0 + h
-        for name, v in (("systemic veins", V_sv), ("right ventricle", V_rv),
-                        ("pulmonary arteries", V_pa), ("pulmonary veins", V_pu)):
-            if not (math.isfinite(v) and v >= 0.0):
-                # a finite negative volume: the held flows moved more than the compartment
-                # holds, and a shorter step moves less; a non-finite one is no step's fault
-                error = StepTooLongError if math.isfinite(v) else ValueError
-                raise error(f"the {name}' volume became {v * 1e6:.4g} mL at t = {t1:.6g} s "
-                            f"(sum Q_in = {q_in:.4g}, Q_mv = {q_mv:.4g} m^3/s). Fix: check the "
-                            "coupling (step-mean flows in m^3/s) and the initial pressures")
-        s.V_sv, s.V_rv, s.V_pa, s.V_pu = V_sv, V_rv, V_pa, V_pu
-        s.V_in += q_in * h
-        s.V_out += q_mv * h
-        s.Q_tc, s.Q_pv, s.Q_pul = v_tc / h, v_pv / h, v_pul / h
-        s.t = t1
+        """Advance over [t, t+h] with Q_in and Q_mv held (Heun on sub-steps <= dt_max:
+        hemo_venous_return_step; the state is unchanged when it fails)."""
+        q_in = (ctypes.c_double * len(self.Q_in))(*self.Q_in)
+        self._b.put_state(self.state, self._c)
+        status = _core.lib().hemo_venous_return_step(
+            self._b.params(self.params), self._c, q_in, len(self.Q_in), float(self.Q_mv),
+            float(h), 0, self._msg, _core.MSG_LEN)
+        if status != _core.OK:
+            _core.raise_for(status, self._msg, time=self.state.t)
+        self._b.take_state(self._c, self.state)
 
 
 __all__ = ["VenousReturn", "VenousReturnParameters", "VenousReturnState"]

@@ -15,13 +15,19 @@ and the venous outflow volume is the exact balance
 V_ven += Q h - C (P_C(t+h) - P_C(t)), so tree + Windkessel + venous side
 conserve volume to round-off.  The step response to a constant Q is the
 analytic one at any step size.
+
+Where it runs: the C core (native/core/windkessel.c, API in native/core/hemo_lumped.h:
+``hemo_windkessel_check``, ``hemo_windkessel_init``, ``hemo_windkessel_step``,
+``hemo_windkessel_outputs``; the capacitor update is the tree ports' own
+``relaxed_capacitor_pressure``).  ``Windkessel3`` is its Python face.
 """
 from __future__ import annotations
 
-import math
+import ctypes
 from dataclasses import asdict, dataclass
 
 from ..units import MMHG, MMHG_S_PER_ML, ML_PER_MMHG
+from . import _core
 
 
 @dataclass
@@ -63,14 +69,9 @@ class WindkesselParameters:
                    P_C0=80.0 * MMHG)
 
     def check(self):
-        for name in ("R2", "C"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"Windkessel parameter {name} = {value!r} must be a positive finite number")
-        if not (math.isfinite(self.R1) and self.R1 >= 0.0):
-            raise ValueError(f"Windkessel parameter R1 = {self.R1!r} must be >= 0")
-        if not math.isfinite(self.P_C0):
-            raise ValueError(f"Windkessel parameter P_C0 = {self.P_C0!r} must be finite")
+        """Raise ValueError naming the first parameter outside its domain
+        (hemo_windkessel_check: R2, C positive finite, R1 >= 0, P_C0 finite)."""
+        _core.check("windkessel", _binding(), self)
 
 
 @dataclass
@@ -82,11 +83,25 @@ class WindkesselState:
     Q_ven: float = 0.0  # m^3/s, step-mean venous outflow of the last step
 
 
+_BINDING = None
+
+
+def _binding():
+    global _BINDING
+    if _BINDING is None:
+        _BINDING = _core.bind("windkessel", WindkesselParameters, WindkesselState)
+    return _BINDING
+
+
+_P_IN, _STORED_VOLUME, _N_OUT = range(3)  # hemo_windkessel_out
+
+
 class Windkessel3:
     """RCR Windkessel.  Inputs ``Q`` [m^3/s] (step-mean inflow), ``P_out`` [Pa] (venous pressure).
 
     Outputs: ``P_src`` = ``P_C`` [Pa], ``R`` = R1 [Pa s m^-3], ``Q_ven`` [m^3/s]
     (step-mean venous outflow), ``V_ven`` [m^3] and ``P_in`` = P_C + R1 Q [Pa].
+    The model is the C core's (hemo_windkessel_*).
     """
 
     def __init__(self, params: WindkesselParameters | None = None, **overrides):
@@ -95,13 +110,19 @@ class Windkessel3:
             if not hasattr(self.params, key):
                 raise TypeError(f"unknown Windkessel parameter {key!r}")
             setattr(self.params, key, value)
+        self._b = _binding()
+        self._c = self._b.new_state()
+        self._out = (ctypes.c_double * _N_OUT)()
+        self._msg = _core.message_buffer()
         self.Q = 0.0
         self.P_out = 0.0
         self.reset()
 
     def reset(self):
-        self.params.check()
-        self.state = WindkesselState(P_C=self.params.P_C0)
+        _core.raise_for(_core.lib().hemo_windkessel_init(self._b.params(self.params), self._c,
+                                                         self._msg, _core.MSG_LEN), self._msg)
+        self.state = WindkesselState()
+        self._b.take_state(self._c, self.state)
 
     def get_state(self) -> dict:
         return {"state": asdict(self.state), "params": asdict(self.params),
@@ -111,6 +132,12 @@ class Windkessel3:
         self.state = WindkesselState(**snapshot["state"])
         self.params = WindkesselParameters(**snapshot["params"])
         self.Q, self.P_out = snapshot["inputs"]
+
+    def _outputs(self):
+        self._b.put_state(self.state, self._c)
+        _core.lib().hemo_windkessel_outputs(self._b.params(self.params), self._c, float(self.Q),
+                                            float(self.P_out), self._out)
+        return self._out
 
     @property
     def t(self) -> float:
@@ -130,31 +157,22 @@ class Windkessel3:
 
     @property
     def P_in(self) -> float:
-        return self.state.P_C + self.params.R1 * self.Q
+        return self._outputs()[_P_IN]
 
     @property
     def stored_volume(self) -> float:
         """C (P_C - P_out) [m^3]: the volume the capacitor holds above its venous level."""
-        return self.params.C * (self.state.P_C - self.P_out)
+        return self._outputs()[_STORED_VOLUME]
 
     def step(self, h: float):
-        """Exact update over [t, t+h] with Q and P_out held constant."""
-        if not (h >= 0.0 and math.isfinite(h)):
-            raise ValueError(f"step size h = {h!r} must be a finite number >= 0")
-        if not (math.isfinite(self.Q) and math.isfinite(self.P_out)):
-            raise ValueError(f"non-finite input: Q = {self.Q!r}, P_out = {self.P_out!r}")
-        if h == 0.0:
-            return
-        p, s = self.params, self.state
-        self.params.check()
-        p_inf = self.P_out + p.R2 * self.Q
-        p_new = s.P_C + (p_inf - s.P_C) * (-math.expm1(-h / (p.R2 * p.C)))
-        v_ven = self.Q * h - p.C * (p_new - s.P_C)
-        s.P_C = p_new
-        s.V_in += self.Q * h
-        s.V_ven += v_ven
-        s.Q_ven = v_ven / h
-        s.t += h
+        """Exact update over [t, t+h] with Q and P_out held constant (hemo_windkessel_step)."""
+        self._b.put_state(self.state, self._c)
+        status = _core.lib().hemo_windkessel_step(self._b.params(self.params), self._c,
+                                                  float(self.Q), float(self.P_out), float(h),
+                                                  self._msg, _core.MSG_LEN)
+        if status != _core.OK:
+            _core.raise_for(status, self._msg, time=self.state.t)
+        self._b.take_state(self._c, self.state)
 
 
 __all__ = ["MMHG", "Windkessel3", "WindkesselParameters", "WindkesselState"]
