@@ -21,8 +21,9 @@ FLAGS = ["-std=c11", "-O2", "-ffp-contract=off", "-fno-math-errno", "-Wall", "-W
 
 
 def _api():
-    """The functions hemo_core.h declares (HEMO_API)."""
-    return set(re.findall(r"HEMO_API [^;(]*?\b(hemo_\w+)\(", (CORE / "hemo_core.h").read_text()))
+    """The functions hemo_core.h and the lumped models' hemo_lumped.h declare (HEMO_API)."""
+    text = "".join((CORE / name).read_text() for name in ("hemo_core.h", "hemo_lumped.h"))
+    return set(re.findall(r"HEMO_API [^;(]*?\b(hemo_\w+)\(", text))
 
 
 def _macho_exports(data: bytes) -> set:
