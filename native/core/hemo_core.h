@@ -21,7 +21,7 @@
 #endif
 #endif
 
-#define HEMO_CORE_ABI 6  /* raised whenever hemo_arrays or a signature changes */
+#define HEMO_CORE_ABI 7  /* raised whenever hemo_arrays or a signature changes */
 
 typedef struct hemo_arrays {
     /* sizes */
@@ -85,6 +85,9 @@ HEMO_API double hemo_relaxed_capacitor_pressure(double p_c, double q_in, double 
 
 /* The blood in the vessels [m^3]: the sum over the n cells of A dz. */
 HEMO_API double hemo_vessel_volume(int64_t n, const double *A, const double *dz);
+
+/* The lumped (0D) models: the left heart, the 3-element Windkessel, the venous return. */
+#include "hemo_lumped.h"
 
 /* The method's pointwise formulas (tube_law.h, ports.c, waveforms.c, fluxes.c), for callers
  * outside the time loop and for tests: the tube law P(A) and its inverse, the wave speed,
