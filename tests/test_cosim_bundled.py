@@ -364,6 +364,8 @@ def test_a_failing_tree_stops_the_run_with_its_message(fmu_dir, work):
     assert summary["complete"] is False and summary["error"]["component"] == "tree"
     rows = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1)
     assert math.isclose(rows[-1, 0], e.time, abs_tol=1e-9) and rows.shape[0] == round(e.time / 5e-3) + 1
-    assert "SimulationError" in (out / "fmu_logs" / "tree.log").read_text()
+    # the tree's log holds the solver's reason, at error status
+    log = (out / "fmu_logs" / "tree.log").read_text()
+    assert "supersonic" in log or "no subsonic solution" in log, log
     # the .ssd of the bundled system reads back as it was written
     assert [p.name for p in read_ssd(work / "stiff_heart.ssd").component("heart").parameter_values()][-2:] == ["E_max", "V0"]

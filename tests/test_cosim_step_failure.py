@@ -71,7 +71,7 @@ def test_cosim_stops_at_a_failed_step_with_exit_1_and_keeps_the_results(fmus, tm
     assert 0.003 < t_fail < 0.4
     reason = [line for line in error["fmu_log"] if line.startswith("[error] fmi2DoStep failed")]
     assert len(reason) == 1, error["fmu_log"]
-    assert "StepFailed" in reason[0] and f"t = {t_fail:.9g} s" in reason[0] and "supersonic" in reason[0]
+    assert "'tree'" in reason[0] and f"t = {t_fail:.9g} s" in reason[0] and "supersonic" in reason[0]
     assert "'tree'" in run.stderr and "fmi2DoStep" in run.stderr and "status error" in run.stderr
     assert reason[0][len("[error] "):] in run.stderr  # the FMU's reason on the console
     assert reason[0][len("[error] "):] in (out / "fmu_logs" / "tree.log").read_text()

@@ -108,6 +108,8 @@ def test_fmu_equals_the_model_and_rolls_back_exactly(venous_fmu):
         # a step that drains the lungs fails with its message in the log, the host survives
         fmu.set(Q_mv=10.0)
         assert fmu.step(t + h, 0.1) in ("discard", "error")
-        assert any("volume became" in m[2] and "Q_mv = 10" in m[2] for m in fmu.errors()), fmu.messages
+        # logged at the step's status (discard: a shorter step can succeed)
+        assert any("volume became" in m[2] and "Q_mv = 10" in m[2] for m in fmu.messages
+                   if m[0] in ("discard", "error")), fmu.messages
     finally:
         fmu.free()

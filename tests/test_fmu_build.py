@@ -12,6 +12,10 @@ import pytest
 
 from support.fmus import WK, fmus, write_scenario  # noqa: F401
 
+# these tests are of the pythonfmu FMUs (hemo-fmu build --python): their code copy, their
+# Python runtime and wrapper; the native FMUs have their own (tests/test_native_fmus.py)
+FMU_FLAVOUR = "python"
+
 
 def _module_name(path):
     with zipfile.ZipFile(path) as zf:
@@ -74,7 +78,7 @@ type = "thevenin"
 R = 1.0e8
 external = true
 """)
-    fmu = build_fmu(scenario, tmp_path / "out" / "flow_in.fmu")
+    fmu = build_fmu(scenario, tmp_path / "out" / "flow_in.fmu", python=True)
     with zipfile.ZipFile(fmu) as zf:
         names = zf.namelist()
     assert "resources/hemo_fmu/model.json" in names
@@ -105,7 +109,7 @@ def test_module_names_are_unique_per_fmu(tmp_path, fmus):
 
     stiff = tmp_path / "aorta_test.toml"
     stiff.write_text(fmus["scenario"].read_text().replace("E = 400.0e3", "E = 800.0e3"))
-    other = build_fmu(stiff, tmp_path / "aorta_stiff.fmu")
+    other = build_fmu(stiff, tmp_path / "aorta_stiff.fmu", python=True)
     names = [_module_name(p) for p in (fmus["heart"], fmus["windkessel"], fmus["aorta_test"], other)]
     assert len(set(names)) == 4, names
     # same scenario name, different content: same model identifier, different module
@@ -123,7 +127,7 @@ def test_two_fmus_and_two_instances_stay_independent(tmp_path, fmus):
 
     stiff_toml = tmp_path / "aorta_test.toml"
     stiff_toml.write_text(fmus["scenario"].read_text().replace("E = 400.0e3", "E = 800.0e3"))
-    stiff_fmu = build_fmu(stiff_toml, tmp_path / "aorta_stiff.fmu")
+    stiff_fmu = build_fmu(stiff_toml, tmp_path / "aorta_stiff.fmu", python=True)
     a1 = FmuInstance(fmus["aorta_test"], "a1").initialize(**{"root.P_src": 1.2e4})
     a2 = FmuInstance(fmus["aorta_test"], "a2").initialize(**{"root.P_src": 1.6e4})
     b = FmuInstance(stiff_fmu, "b").initialize(**{"root.P_src": 1.2e4})
@@ -156,7 +160,7 @@ def test_quoted_names_validate(tmp_path):
     from hemo_fmu.fmu import build_fmu
 
     toml = write_scenario(tmp_path, name="odd names", vessel="1-ascending aorta")
-    fmu = build_fmu(toml, tmp_path / "odd.fmu")
+    fmu = build_fmu(toml, tmp_path / "odd.fmu", python=True)
     assert validate_fmu(str(fmu)) == []
     names = {v.name for v in read_model_description(fmu).modelVariables}
     assert "'1-ascending aorta'.beta_scale" in names
@@ -171,4 +175,4 @@ def test_reflective_external_port_is_refused(tmp_path):
         'type = "windkessel"', 'type = "reflective"\nRt = 0.0').replace("R1 =", "#R1 =")
         .replace("R2 =", "#R2 =").replace("C =", "#C =").replace("P_C0 =", "#P_C0 ="))
     with pytest.raises(ScenarioError, match="reflective"):
-        build_fmu(toml, tmp_path / "refl.fmu")
+        build_fmu(toml, tmp_path / "refl.fmu", python=True)

@@ -20,6 +20,14 @@ from fmpy.fmi1 import FMICallException
 from hemo_fmu.units import MMHG
 from support.fmus import WK, fmus  # noqa: F401
 
+# these tests are of the pythonfmu FMUs (hemo-fmu build --python): the native FMUs' errors
+# are tests/test_native_fmus.py's
+FMU_FLAVOUR = "python"
+
+# these tests are of the pythonfmu FMUs (hemo-fmu build --python): their code copy, their
+# Python runtime and wrapper; the native FMUs have their own (tests/test_native_fmus.py)
+FMU_FLAVOUR = "python"
+
 REFUSED = "fmi2DoStep refused: an earlier call returned fmi2Error"
 
 

@@ -51,8 +51,8 @@ def windkessel(tmp_path_factory):
     from hemo_fmu.fmu import build_windkessel
 
     root = tmp_path_factory.mktemp("python_hosts")
-    recorded = _extract(build_windkessel(root / "wk.fmu"), root / "recorded")
-    portable = _extract(build_windkessel(root / "wk_portable.fmu", portable=True), root / "portable")
+    recorded = _extract(build_windkessel(root / "wk.fmu", python=True), root / "recorded")
+    portable = _extract(build_windkessel(root / "wk_portable.fmu", portable=True, python=True), root / "portable")
     return {"recorded": recorded, "portable": portable, "fmu": root / "wk.fmu"}
 
 

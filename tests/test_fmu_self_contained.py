@@ -24,6 +24,10 @@ import pytest
 
 from support.fmus import fmus  # noqa: F401
 
+# these tests are of the pythonfmu FMUs (hemo-fmu build --python): their code copy, their
+# Python runtime and wrapper; the native FMUs have their own (tests/test_native_fmus.py)
+FMU_FLAVOUR = "python"
+
 
 def _config(path):
     with zipfile.ZipFile(path) as zf:
@@ -138,7 +142,7 @@ _HOST = textwrap.dedent("""
 def bundled(tmp_path_factory):
     from hemo_fmu.fmu import build_all
 
-    return build_all(tmp_path_factory.mktemp("bundled_fmus"))
+    return build_all(tmp_path_factory.mktemp("bundled_fmus"), python=True)
 
 
 @pytest.fixture(scope="module")

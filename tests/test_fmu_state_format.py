@@ -18,6 +18,10 @@ from hemo_fmu.fmu.state_format import (MAGIC, StateFormatError, check_layout, de
                                        encode_state)
 from support.fmus import fmus, write_scenario  # noqa: F401
 
+# these tests are of the pythonfmu FMUs (hemo-fmu build --python): their code copy, their
+# Python runtime and wrapper; the native FMUs have their own (tests/test_native_fmus.py)
+FMU_FLAVOUR = "python"
+
 IDENT = "hemotree_test_0123456789ab"
 
 

@@ -42,7 +42,7 @@ def test_shipped_library_needs_only_libc_not_libpython():
 def test_install_puts_the_library_under_the_model_identifier_and_records_the_python(tmp_path):
     from hemo_fmu.fmu import build_windkessel
 
-    fmu = build_windkessel(tmp_path / "wk.fmu")
+    fmu = build_windkessel(tmp_path / "wk.fmu", python=True)
     with zipfile.ZipFile(fmu) as z:
         names = z.namelist()
         linux = [n for n in names if n.startswith("binaries/linux64/")]

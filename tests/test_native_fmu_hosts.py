@@ -65,7 +65,7 @@ def system_folder(tmp_path_factory):
     from hemo_fmu.systems.bundled import build_fmus, bundled_system, write_ssp
 
     root = tmp_path_factory.mktemp("ecos_system") / "system"
-    build_fmus(bundled_system(SYSTEM), root / "resources")
+    build_fmus(bundled_system(SYSTEM), root / "resources", python=True)
     ssd = write_ssp(SYSTEM, root / "SystemStructure.ssd", fmu_dir=root / "resources",
                     cycles=STOP / 0.8, algorithm="jacobi", step_size=STEP)
     return root, ssd

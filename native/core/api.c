@@ -1,4 +1,5 @@
 /* The core's API: create a simulation over the caller's arrays, advance it, free it. */
+#include <math.h>
 #include <stdlib.h>
 
 #include "internal.h"
@@ -10,10 +11,16 @@ double hemo_relaxed_capacitor_pressure(double p_c, double q_in, double h, double
     return relaxed_capacitor_pressure(p_c, q_in, h, R2, C, p_out);
 }
 
+/* compensated (Neumaier) summation: the volume balance of a run is checked to 1e-10 of the
+ * inflow, which a plain running sum over 1e5 cells would not hold */
 double hemo_vessel_volume(int64_t n, const double *A, const double *dz) {
-    double v = 0.0;
-    for (int64_t i = 0; i < n; i++) v += A[i] * dz[i];
-    return v;
+    double sum = 0.0, c = 0.0;
+    for (int64_t i = 0; i < n; i++) {
+        double x = A[i] * dz[i], t = sum + x;
+        c += fabs(sum) >= fabs(x) ? (sum - t) + x : (x - t) + sum;
+        sum = t;
+    }
+    return sum + c;
 }
 
 static double *zeros(int64_t n) { return calloc((size_t)(n > 0 ? n : 1), sizeof(double)); }

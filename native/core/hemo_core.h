@@ -83,7 +83,7 @@ HEMO_API int hemo_threads(const hemo_sim *sim);
 HEMO_API double hemo_relaxed_capacitor_pressure(double p_c, double q_in, double h, double R2,
                                                 double C, double p_out);
 
-/* The blood in the vessels [m^3]: the sum over the n cells of A dz. */
+/* The blood in the vessels [m^3]: the sum over the n cells of A dz (compensated). */
 HEMO_API double hemo_vessel_volume(int64_t n, const double *A, const double *dz);
 
 /* The lumped (0D) models: the left heart, the 3-element Windkessel, the venous return. */

@@ -28,12 +28,22 @@ typedef struct fmi2_host {
     fmi2CallbackFunctions callbacks;
 } fmi2_host;
 
+/* FMI 2.0's logger takes a printf format: the message goes as the format with every '%'
+ * doubled and no arguments, so a host that formats it (as FMI says) and one that prints it
+ * as it is (fmpy: a ctypes callback sees no variadic arguments) both show the text */
 static void logger2(hemo_instance *inst, hemo_status status, const char *category, const char *msg)
 {
     fmi2_host *h = inst->host;
-    if (h && h->callbacks.logger)
-        h->callbacks.logger(h->callbacks.componentEnvironment, inst->name, (fmi2Status)status,
-                            category, "%s", msg);
+    if (!h || !h->callbacks.logger) return;
+    char text[2048];
+    size_t n = 0;
+    for (const char *p = msg; *p && n + 2 < sizeof text; p++) {
+        if (*p == '%') text[n++] = '%';
+        text[n++] = *p;
+    }
+    text[n] = '\0';
+    h->callbacks.logger(h->callbacks.componentEnvironment, inst->name, (fmi2Status)status,
+                        category, text);
 }
 
 #define INSTANCE(c, fn, mask)                                           \
@@ -75,7 +85,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
         free(host);
         return NULL;
     }
-    hemo_instance *inst = inst_create(name, guid, path, logger2, host, logging_on);
+    hemo_instance *inst = inst_create(name, guid, path, logger2, host, logging_on, "fmi2");
     if (!inst) free(host);
     return inst;
 }
@@ -366,3 +376,28 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     INSTANCE(c, "fmi2GetStringStatus", MASK_STATUS);
     return (fmi2Status)inst_error(inst, "fmi2GetStringStatus: no String status is provided");
 }
+
+/* ------------------------------------------------------------------ model exchange: not provided */
+#define NO_MODEL_EXCHANGE(c, fn)                                                               \
+    return (c) ? (fmi2Status)inst_error((hemo_instance *)(c), fn ": this FMU is for "           \
+                                        "co-simulation only (no ModelExchange element)")       \
+               : fmi2Error
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) { NO_MODEL_EXCHANGE(c, "fmi2EnterEventMode"); }
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
+{ (void)info; NO_MODEL_EXCHANGE(c, "fmi2NewDiscreteStates"); }
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { NO_MODEL_EXCHANGE(c, "fmi2EnterContinuousTimeMode"); }
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean no_set, fmi2Boolean *enter,
+                                       fmi2Boolean *terminate)
+{ (void)no_set; (void)enter; (void)terminate; NO_MODEL_EXCHANGE(c, "fmi2CompletedIntegratorStep"); }
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { (void)t; NO_MODEL_EXCHANGE(c, "fmi2SetTime"); }
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n)
+{ (void)x; (void)n; NO_MODEL_EXCHANGE(c, "fmi2SetContinuousStates"); }
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real d[], size_t n)
+{ (void)d; (void)n; NO_MODEL_EXCHANGE(c, "fmi2GetDerivatives"); }
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real e[], size_t n)
+{ (void)e; (void)n; NO_MODEL_EXCHANGE(c, "fmi2GetEventIndicators"); }
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t n)
+{ (void)x; (void)n; NO_MODEL_EXCHANGE(c, "fmi2GetContinuousStates"); }
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t n)
+{ (void)x; (void)n; NO_MODEL_EXCHANGE(c, "fmi2GetNominalsOfContinuousStates"); }

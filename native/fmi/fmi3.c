@@ -117,7 +117,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     }
     memcpy(dir, path, n + 1);
     while (n > 1 && (dir[n - 1] == '/' || dir[n - 1] == '\\')) dir[--n] = '\0';
-    hemo_instance *inst = inst_create(name, token, dir, logger3, host, logging_on);
+    hemo_instance *inst = inst_create(name, token, dir, logger3, host, logging_on, "fmi3");
     if (!inst) free(host);
     return inst;
 }

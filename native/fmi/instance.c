@@ -167,6 +167,16 @@ static size_t text_length(const char *s, size_t n)
     return k;
 }
 
+static char *copy_bytes(const char *s, size_t n)
+{
+    char *c = malloc(n + 1);
+    if (c) {
+        memcpy(c, s, n);
+        c[n] = '\0';
+    }
+    return c;
+}
+
 static char *copy_text(const char *s)
 {
     size_t n = strlen(s);
@@ -176,10 +186,11 @@ static char *copy_text(const char *s)
 }
 
 hemo_instance *inst_create(const char *name, const char *guid, const char *resources,
-                           hemo_log_fn log, void *host, int logging_on)
+                           hemo_log_fn log, void *host, int logging_on, const char *api)
 {
     hemo_instance *inst = calloc(1, sizeof *inst);
     if (!inst) return NULL;
+    inst->api = api;
     inst->log = log;
     inst->host = host;
     inst->logging_on = logging_on;
@@ -206,9 +217,16 @@ hemo_instance *inst_create(const char *name, const char *guid, const char *resou
         inst_free(inst);
         return NULL;
     }
-    inst->guid = g->data;
+    /* text sections are NUL-padded to 8 bytes, so not always NUL-ended: copies */
     inst->guid_len = (int64_t)text_length(g->data, (size_t)g->count);
-    inst->model_identifier = ident->data;
+    inst->guid = inst->guid_copy = copy_bytes(g->data, (size_t)inst->guid_len);
+    inst->model_identifier = inst->identifier_copy =
+        copy_bytes(ident->data, text_length(ident->data, (size_t)ident->count));
+    if (!inst->guid_copy || !inst->identifier_copy) {
+        inst_error(inst, "out of memory");
+        inst_free(inst);
+        return NULL;
+    }
     if (!guid || strlen(guid) != (size_t)inst->guid_len ||
         memcmp(guid, inst->guid, (size_t)inst->guid_len) != 0) {
         inst_error(inst, "the GUID (instantiation token) '%s' is not this FMU's '%.*s': the "
@@ -256,6 +274,8 @@ void inst_free(hemo_instance *inst)
     uf_free(&inst->file);
     free(inst->name);
     free(inst->resources);
+    free(inst->guid_copy);
+    free(inst->identifier_copy);
     free(inst);
 }
 

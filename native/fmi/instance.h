@@ -76,6 +76,7 @@ struct fmu_state {
 
 struct hemo_instance {
     char *name;
+    const char *api; /* "fmi2" or "fmi3": the prefix of the functions messages name */
     char *resources; /* the resources folder, a plain path */
     hemo_log_fn log;
     void *host; /* the FMI layer's (callbacks, environment) */
@@ -86,6 +87,7 @@ struct hemo_instance {
     const char *guid;
     int64_t guid_len;
     const char *model_identifier;
+    char *guid_copy, *identifier_copy; /* owned, NUL-ended */
     /* variables: n_vars, each of the sections var_* (k = value reference) */
     int64_t n_vars;
     const int64_t *vtype, *causality, *variability, *vflags;
@@ -121,7 +123,7 @@ hemo_status inst_error(hemo_instance *inst, const char *fmt, ...) HEMO_PRINTF(2,
 
 /* lifecycle */
 hemo_instance *inst_create(const char *name, const char *guid, const char *resources,
-                           hemo_log_fn log, void *host, int logging_on);
+                           hemo_log_fn log, void *host, int logging_on, const char *api);
 void inst_free(hemo_instance *inst);
 hemo_status inst_reset(hemo_instance *inst);
 hemo_status inst_set_debug_logging(hemo_instance *inst, int on, size_t n,

@@ -142,20 +142,24 @@ static hemo_status lu_failure(hemo_instance *inst, int status, const char *msg, 
                                   double h)
 {
     if (status == HEMO_LUMPED_TOO_MANY_SUBSTEPS) {
-        inst_error(inst, "%s instance '%s': step t = %.9g s refused: %s. Fix: take shorter "
-                         "communication steps; nothing was changed", inst->model_identifier,
-                   inst->name, t, msg);
+        inst_error(inst, "%sDoStep refused: %s instance '%s': step t = %.9g s: %s. Fix: take "
+                         "shorter communication steps; nothing was changed", inst->api,
+                   inst->model_identifier, inst->name, t, msg);
         return ST_REFUSED;
     }
     if (status == HEMO_LUMPED_STEP_TOO_LONG) {
         inst_log(inst, ST_DISCARD, "logStatusDiscard",
-                 "%s instance '%s': step t = %.9g s, h = %g s discarded: %s (the state is "
-                 "unchanged: restore a state and retry with a shorter step)",
-                 inst->model_identifier, inst->name, t, h, msg);
+                 "%sDoStep discarded: %s instance '%s': step t = %.9g s, h = %g s: %s (the "
+                 "state is unchanged: restore a state and retry with a shorter step)",
+                 inst->api, inst->model_identifier, inst->name, t, h, msg);
         return ST_DISCARD;
     }
-    inst_error(inst, "%s instance '%s': %s t = %.9g s%s: %s", inst->model_identifier, inst->name,
-               h >= 0 ? "step" : "initialisation at", t, h >= 0 ? " failed" : "", msg);
+    if (h >= 0)
+        inst_error(inst, "%sDoStep failed: %s instance '%s': step t = %.9g s, h = %g s: %s",
+                   inst->api, inst->model_identifier, inst->name, t, h, msg);
+    else
+        inst_error(inst, "%sExitInitializationMode failed: %s instance '%s': %s", inst->api,
+                   inst->model_identifier, inst->name, msg);
     return ST_ERROR;
 }
 

@@ -458,10 +458,11 @@ static hemo_status tree_step(hemo_instance *inst, double t, double h)
     double steps = dt > 0.0 ? h / dt : INFINITY;
     double seconds = (double)u->a.n_cells * steps * u->controls[CT_SECONDS_PER_CELL_STEP];
     if (!(seconds <= u->controls[CT_MAX_STEP_SECONDS])) {
-        inst_error(inst, "%s instance '%s': step t = %.9g s refused: the step h = %g s would "
+        inst_error(inst, "%sDoStep refused: %s instance '%s': step t = %.9g s: the step h = %g s would "
                          "take about %.3g s of CPU (%lld cells x %.3g time steps of %.2g s), "
                          "above the limit of %g s per DoStep. Fix: take shorter communication "
-                         "steps; nothing was changed", inst->model_identifier, inst->name, t, h,
+                         "steps; nothing was changed", inst->api, inst->model_identifier,
+                   inst->name, t, h,
                    seconds, (long long)u->a.n_cells, steps, dt, u->controls[CT_MAX_STEP_SECONDS]);
         return ST_REFUSED;
     }
@@ -533,10 +534,10 @@ static hemo_status core_failure(hemo_instance *inst, tree_unit *u, int status,
         "lower the prescribed flow, raise the prescribed pressure, or stiffen the vessel",
         "take shorter communication steps", "report it"};
     int s = status >= 1 && status <= ERR_ARGUMENT ? status : ERR_ARGUMENT;
-    inst_error(inst, "%s instance '%s': step t = %.9g s, h = %g s failed at t = %.6g s: %s in "
+    inst_error(inst, "%sDoStep failed: %s instance '%s': step t = %.9g s, h = %g s failed at t = %.6g s: %s in "
                      "%s. Fix: %s. The instance takes no step until a state is restored "
                      "(SetFMUState) or it is reset",
-               inst->model_identifier, inst->name, t, h, now, WHAT[s], where, FIX[s]);
+               inst->api, inst->model_identifier, inst->name, t, h, now, WHAT[s], where, FIX[s]);
     return ST_ERROR;
 }
 

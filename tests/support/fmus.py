@@ -72,15 +72,34 @@ def write_scenario(folder, name="aorta_test", vessel="aorta", outlet_external=Tr
     return path
 
 
-@pytest.fixture(scope="session")
-def fmus(tmp_path_factory):
-    """heart.fmu, windkessel.fmu and aorta_test.fmu built once from scratch (build_all)."""
+def _build(tmp_path_factory, python):
     from hemo_fmu.fmu import build_all
 
-    folder = tmp_path_factory.mktemp("fmus")
+    folder = tmp_path_factory.mktemp("python_fmus" if python else "fmus")
     scenario = write_scenario(folder)
-    paths = build_all(folder, scenarios=[scenario])
+    paths = build_all(folder, scenarios=[scenario], python=python)
     return {p.stem: p for p in paths} | {"scenario": scenario, "dir": folder}
+
+
+@pytest.fixture(scope="session")
+def native_fmus(tmp_path_factory):
+    """heart.fmu, windkessel.fmu, venous_return.fmu and aorta_test.fmu, native, built once."""
+    return _build(tmp_path_factory, python=False)
+
+
+@pytest.fixture(scope="session")
+def python_fmus(tmp_path_factory):
+    """The same FMUs as pythonfmu ones (hemo-fmu build --python), built once."""
+    return _build(tmp_path_factory, python=True)
+
+
+@pytest.fixture
+def fmus(request):
+    """The FMUs of the test module's flavour: native, or pythonfmu where the module sets
+    FMU_FLAVOUR = "python" (the tests of what only those FMUs have: the code copy, the
+    Python runtime, pythonfmu's wrapper)."""
+    flavour = getattr(request.module, "FMU_FLAVOUR", "native")
+    return request.getfixturevalue(f"{flavour}_fmus")
 
 
 def run_fmu_system(fmus, T=1.6, h=1.0e-3):

@@ -22,6 +22,7 @@ from .slaves import CONFIG_FILE, RESOURCE_DIR, START_VALUES_KEY
 
 MODEL_DESCRIPTION = "modelDescription.xml"
 CONFIG_ENTRY = f"resources/{RESOURCE_DIR}/{CONFIG_FILE}"
+UNIT_ENTRY = "resources/unit.bin"  # a native FMU's unit file (hemo_fmu.fmu.unit_file)
 _SETTABLE = ("parameter", "input")
 
 
@@ -33,6 +34,8 @@ def with_start_values(fmu_path, values: dict, out_path) -> Path:
     fmu_path, out_path = Path(fmu_path), Path(out_path)
     with zipfile.ZipFile(fmu_path) as old:
         names = old.namelist()
+        if UNIT_ENTRY in names:
+            return _native_with_start_values(old, fmu_path, values, out_path)
         if CONFIG_ENTRY not in names:
             raise ValueError(f"{fmu_path}: no {CONFIG_ENTRY}: not an FMU hemo-fmu built. Fix: "
                              "build it with hemo-fmu build")
@@ -54,6 +57,58 @@ def with_start_values(fmu_path, values: dict, out_path) -> Path:
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
+    return out_path
+
+
+def _native_with_start_values(old: zipfile.ZipFile, fmu_path, values: dict, out_path) -> Path:
+    """A native FMU's copy: the start values in its unit file (what the binary starts from)
+    and its model description, under a new content GUID (the copy is another FMU)."""
+    from . import unit_file
+    from .native_build import content_guid
+    from .native_vars import CAUSALITIES, TYPES
+    sections = unit_file.decode(old.read(UNIT_ENTRY))
+    index = {n: k for k, n in enumerate(sections["var_names"].split("\n"))}
+    tags = {"real": "Real", "int": "Integer", "bool": "Boolean"}
+    start = sections["var_start"]
+    for name, value in values.items():
+        k = index.get(name)
+        causality = None if k is None else CAUSALITIES[sections["var_causality"][k]]
+        if k is None or causality not in _SETTABLE:
+            what = "has no variable" if k is None else f"has {name!r} as {causality}, not"
+            raise ValueError(f"{fmu_path}: {MODEL_DESCRIPTION} {what} {name!r} as a parameter or "
+                             "input. Fix: give start values only for its parameters and inputs")
+        tag = tags[TYPES[sections["var_type"][k]]]
+        _start_text(tag, value, fmu_path, name)  # the type check
+        lo, hi = sections["var_min"][k], sections["var_max"][k]
+        if (not math.isnan(lo) and value < lo) or (not math.isnan(hi) and value > hi):
+            raise ValueError(f"{fmu_path}: {name} = {value!r} is outside its range [{lo:g}, "
+                             f"{hi:g}]. Fix: give a start value in the range")
+        start[k] = float(value)
+    guid = content_guid(sections["guid"].encode(), json.dumps(values, sort_keys=True).encode())
+    sections["guid"] = guid
+    root = ET.fromstring(old.read(MODEL_DESCRIPTION))
+    root.set("guid" if root.get("fmiVersion", "").startswith("2") else "instantiationToken", guid)
+    for el in root.iter():
+        if el.get("name") in values and el.get("valueReference") is not None:
+            typed = next(iter(el)) if el.tag == "ScalarVariable" else el
+            typed.set("start", _start_text(tags[TYPES[sections["var_type"][index[el.get("name")]]]],
+                                           values[el.get("name")], fmu_path, el.get("name")))
+    description = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    fd, tmp = tempfile.mkstemp(suffix=".fmu.tmp", dir=out_path.parent)
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as new:
+            for info in old.infolist():
+                if info.filename == MODEL_DESCRIPTION:
+                    new.writestr(info, description)
+                elif info.filename == UNIT_ENTRY:
+                    new.writestr(info, unit_file.encode(sections))
+                else:
+                    new.writestr(info, old.read(info))
+        os.replace(tmp, out_path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return out_path
 
 

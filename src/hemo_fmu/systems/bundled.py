@@ -117,8 +117,9 @@ def wk_component_name(port_name: str) -> str:
     return "wk_" + (port_name[len("outlet_"):] if port_name.startswith("outlet_") else port_name)
 
 
-def build_fmus(bs: BundledSystem, fmu_dir, force=False) -> dict:
-    """Build the FMUs a bundled system needs into fmu_dir (only the missing ones unless force)."""
+def build_fmus(bs: BundledSystem, fmu_dir, force=False, python=False) -> dict:
+    """Build the FMUs a bundled system needs into fmu_dir (only the missing ones unless force);
+    native ones unless ``python``."""
     from ..fmu import build_fmu, build_heart, build_venous_return, build_windkessel
 
     fmu_dir = Path(fmu_dir)
@@ -130,13 +131,13 @@ def build_fmus(bs: BundledSystem, fmu_dir, force=False) -> dict:
             out[role] = path
             continue
         if role == "tree":
-            out[role] = build_fmu(scenarios_dir() / bs.tree_scenario, path)
+            out[role] = build_fmu(scenarios_dir() / bs.tree_scenario, path, python=python)
         elif role == "heart":
-            out[role] = build_heart(path)
+            out[role] = build_heart(path, python=python)
         elif role == "windkessel":
-            out[role] = build_windkessel(path)
+            out[role] = build_windkessel(path, python=python)
         else:
-            out[role] = build_venous_return(path, n_inlets=_n_windkessels(bs))
+            out[role] = build_venous_return(path, n_inlets=_n_windkessels(bs), python=python)
     return out
 
 
