@@ -56,11 +56,16 @@ def _tapered_gamma():
     uniform openBF Gamma on another."""
     from hemo_fmu.profiles import Linear
     m = _load(ADAN)
-    tapered = [v for v in m.vessels if v.is_tapered()]
+    tapered = _tapered(m)
     tapered[0].Gamma = Linear(2000.0, 4500.0)
     tapered[0].viscous_term = "kelvin_voigt"
     m.vessels[0].Gamma = Linear.uniform(1234.5)
     return m
+
+
+def _tapered(model):
+    """The tapered vessels but the first vessel."""
+    return [v for v in model.vessels[1:] if v.is_tapered()]
 
 
 def model_cases():
@@ -97,13 +102,12 @@ def tree_cases():
 
 
 def _resolve(model, key):
-    """'#k.x' -> the k-th vessel's x, '@k.x' the k-th tapered vessel's, '$k.x' the k-th
-    stenosis's."""
+    """'#k.x' -> the k-th vessel's x, '@k.x' the k-th tapered vessel's, """
     head, _, what = key.partition(".")
     if head[0] == "#":
         return f"{model.vessels[int(head[1:])].name}.{what}"
     if head[0] == "@":
-        return f"{[v for v in model.vessels if v.is_tapered()][int(head[1:])].name}.{what}"
+        return f"{_tapered(model)[int(head[1:])].name}.{what}"
     if head[0] == "$":
         return f"{model.stenoses[int(head[1:])].name}.{what}"
     return key
