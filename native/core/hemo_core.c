@@ -16,3 +16,4 @@
 #include "team.c"
 #include "api.c"
 #include "formulas.c"
+#include "layout_rows.c"

@@ -17,7 +17,10 @@
 #define HEMO_API __attribute__((visibility("default")))
 #endif
 
-#define HEMO_CORE_ABI 6  /* raised whenever hemo_arrays or a signature changes */
+/* the layout fill: the arrays' derived rows from a network's primary description */
+#include "hemo_layout.h"
+
+#define HEMO_CORE_ABI 8  /* raised whenever hemo_arrays or a signature changes */
 
 typedef struct hemo_arrays {
     /* sizes */

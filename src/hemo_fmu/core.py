@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import HemoError
 
-ABI = 6  # native/core/hemo_core.h: HEMO_CORE_ABI
+ABI = 8  # native/core/hemo_core.h: HEMO_CORE_ABI
 
 _SUFFIX = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
 _PREFIX = "" if sys.platform == "win32" else "lib"
@@ -94,6 +94,7 @@ def library():
     lib.hemo_faces_health.argtypes = [_I64, _I64, _PD, _PD]
     lib.hemo_openbf_viscous_step.restype = None
     lib.hemo_openbf_viscous_step.argtypes = [_I64, _PD, _F64, _F64, _PD, _PD]
+    _setup_layout(lib)
     _lib = lib
     return lib
 
@@ -229,3 +230,156 @@ def openbf_viscous_step(Cv, dt, dz, Q) -> np.ndarray:
                                        float(dz), _pointer(out, _PD, "Q"),
                                        _pointer(scratch, _PD, "scratch"))
     return out
+
+
+# ---------------------------------------------------------------- the layout fill
+# native/core/hemo_layout.h: a network's derived rows from its primary description
+# (network.PrimaryLayout) and the parameters rho, mu, beta scales, Gamma values, area ratios.
+_PRIMARY_SIZES = ("n_vessels", "n_cells", "n_stenoses", "n_probes")
+_PRIMARY_POINTERS = (
+    ("vstart", _PI), ("vn", _PI), ("law", _PI), ("tapered", _PI), ("visc_term", _PI),
+    ("p0", _PD), ("k1", _PD), ("k2", _PD), ("k3", _PD), ("p_collapse", _PD), ("profile", _PD),
+    ("dz", _PD), ("gamma_mid", _PD),
+    ("cell_A0", _PD), ("cell_beta", _PD), ("cell_Gamma", _PD), ("cell_A0_15", _PD),
+    ("face_A0", _PD), ("face_beta", _PD), ("face_Gamma", _PD), ("face_A0_15", _PD),
+    ("sten_end", _PI), ("sten_A0", _PD), ("sten_length", _PD), ("sten_Kv", _PD), ("sten_Kt", _PD),
+    ("sten_Ku", _PD),
+    ("probe_vessel", _PI), ("probe_A0", _PD), ("probe_beta", _PD), ("probe_Gamma", _PD),
+)
+#: the arrays of hemo_primary, by name (what network.PrimaryLayout.fill_arrays gives)
+PRIMARY_FIELDS = tuple(name for name, _ in _PRIMARY_POINTERS)
+_MSG_LEN = 512
+
+
+class HemoPrimary(ctypes.Structure):
+    _fields_ = [(name, _I64) for name in _PRIMARY_SIZES] + list(_PRIMARY_POINTERS)
+
+
+class HemoLayoutParams(ctypes.Structure):
+    _fields_ = [("rho", _F64), ("mu", _F64), ("beta_scale", _PD), ("Gamma", _PD),
+                ("area_ratio", _PD)]
+
+
+class LayoutInvalid(ValueError):
+    """The layout fill refused its inputs; the message is the core's one line."""
+
+
+def _setup_layout(lib):
+    """The layout functions' signatures."""
+    c_char_p, size_t = ctypes.c_char_p, ctypes.c_size_t
+    pp, pl = ctypes.POINTER(HemoPrimary), ctypes.POINTER(HemoLayoutParams)
+    lib.hemo_layout_fill.restype = ctypes.c_int
+    lib.hemo_layout_fill.argtypes = [pp, pl, _PD, _PD, _PD, _PD, _PD, c_char_p, size_t]
+    lib.hemo_layout_probe_rows.restype = ctypes.c_int
+    lib.hemo_layout_probe_rows.argtypes = [pp, pl, _I64, _PI, _PD, _PD, _PD, _PD, c_char_p, size_t]
+    lib.hemo_law_parameters.restype = ctypes.c_int
+    lib.hemo_law_parameters.argtypes = [_I64, _I64, _PD, _PD] + [_F64] * 6 + [_PD] * 4 + [c_char_p, size_t]
+    lib.hemo_friction_coefficient.restype = _F64
+    lib.hemo_friction_coefficient.argtypes = [_F64] * 3
+    lib.hemo_young_tsai_coefficients.restype = None
+    lib.hemo_young_tsai_coefficients.argtypes = [_F64] * 7 + [_PD, _PD]
+    lib.hemo_young_tsai_inertance.restype = _F64
+    lib.hemo_young_tsai_inertance.argtypes = [_F64] * 4
+
+
+def _null(ctype):
+    return ctypes.cast(None, ctype)
+
+
+def _opt_pointer(array, ctype, name):
+    """A pointer to a non-empty array, NULL for an empty one (a count of 0)."""
+    return _null(ctype) if array.size == 0 else _pointer(array, ctype, name)
+
+
+def _primary_struct(primary: dict):
+    """(HemoPrimary over the arrays of ``primary``, the arrays kept alive)."""
+    kept = {}
+    fields = {"n_vessels": primary["vn"].shape[0], "n_cells": primary["cell_A0"].shape[0],
+              "n_stenoses": primary["sten_end"].shape[0],
+              "n_probes": primary["probe_vessel"].shape[0]}
+    for name, ctype in _PRIMARY_POINTERS:
+        kept[name] = primary[name]
+        fields[name] = _opt_pointer(primary[name], ctype, name)
+    return HemoPrimary(**fields), kept
+
+
+def _params_struct(rho, mu, beta_scale, Gamma, area_ratio):
+    arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (beta_scale, Gamma, area_ratio)]
+    ptrs = [_opt_pointer(a, _PD, n) for a, n in zip(arrays, ("beta_scale", "Gamma", "area_ratio"))]
+    return HemoLayoutParams(float(rho), float(mu), *ptrs), arrays
+
+
+def _check(status, msg):
+    if status != 0:
+        raise LayoutInvalid(msg.value.decode("utf-8", "replace"))
+
+
+def layout_fill(primary: dict, params: dict, cp, fp, ep, probe_par, end_visc):
+    """hemo_layout_fill into the arrays cp, fp, ep, probe_par, end_visc (in place; see
+    native/core/hemo_layout.h).  ``params``: rho, mu, beta_scale, Gamma, area_ratio.
+    LayoutInvalid carries the core's message."""
+    lib = library()
+    p, kept = _primary_struct(primary)
+    par, kept_par = _params_struct(**params)
+    msg = ctypes.create_string_buffer(_MSG_LEN)
+    status = lib.hemo_layout_fill(
+        ctypes.byref(p), ctypes.byref(par), _pointer(cp, _PD, "cp"), _pointer(fp, _PD, "fp"),
+        _pointer(ep, _PD, "ep"), _opt_pointer(probe_par, _PD, "probe_par"),
+        _pointer(end_visc, _PD, "end_visc"), msg, _MSG_LEN)
+    del kept, kept_par
+    _check(status, msg)
+
+
+def layout_probe_rows(primary: dict, params: dict, vessel, A0, beta, Gamma):
+    """hemo_layout_probe_rows: the probe rows [n, N_PROBE_PAR] of the points (vessel, A0,
+    beta before its scale, Gamma) of a primary description's vessels."""
+    lib = library()
+    p, kept = _primary_struct(primary)
+    par, kept_par = _params_struct(**params)
+    vessel = np.ascontiguousarray(vessel, dtype=np.int64)
+    pts = [np.ascontiguousarray(a, dtype=np.float64) for a in (A0, beta, Gamma)]
+    from .rows import N_PROBE_PAR
+    out = np.zeros((vessel.shape[0], N_PROBE_PAR))
+    msg = ctypes.create_string_buffer(_MSG_LEN)
+    status = lib.hemo_layout_probe_rows(
+        ctypes.byref(p), ctypes.byref(par), vessel.shape[0], _opt_pointer(vessel, _PI, "vessel"),
+        *[_opt_pointer(a, _PD, "point") for a in pts], _opt_pointer(out, _PD, "probe_par"),
+        msg, _MSG_LEN)
+    del kept, kept_par
+    _check(status, msg)
+    return out
+
+
+def law_parameters(law_code, A0, beta, rho, p0, k1, k2, k3, p_collapse):
+    """hemo_law_parameters over flat float64 arrays A0, beta: (m, G, A0^m, c0)."""
+    lib = library()
+    A0 = np.ascontiguousarray(A0, dtype=np.float64)
+    beta = np.ascontiguousarray(beta, dtype=np.float64)
+    out = [np.empty(A0.shape[0]) for _ in range(4)]
+    msg = ctypes.create_string_buffer(_MSG_LEN)
+    status = lib.hemo_law_parameters(
+        int(law_code), A0.shape[0], _opt_pointer(A0, _PD, "A0"), _opt_pointer(beta, _PD, "beta"),
+        float(rho), float(p0), float(k1), float(k2), float(k3), float(p_collapse),
+        *[_opt_pointer(a, _PD, "out") for a in out], msg, _MSG_LEN)
+    _check(status, msg)
+    return tuple(out)
+
+
+def friction_coefficient(gamma, mu, rho) -> float:
+    """hemo_friction_coefficient: K_R [m^2/s]."""
+    return library().hemo_friction_coefficient(float(gamma), float(mu), float(rho))
+
+
+def young_tsai_coefficients(A0, A_s, length, mu, rho, Kv, Kt):
+    """hemo_young_tsai_coefficients: (R_v, R_t); Kv None or NaN: Young-Tsai's default."""
+    Rv, Rt = _F64(), _F64()
+    library().hemo_young_tsai_coefficients(
+        float(A0), float(A_s), float(length), float(mu), float(rho),
+        float("nan") if Kv is None else float(Kv), float(Kt), ctypes.byref(Rv), ctypes.byref(Rt))
+    return Rv.value, Rt.value
+
+
+def young_tsai_inertance(A0, length, rho, Ku) -> float:
+    """hemo_young_tsai_inertance: L [Pa s^2 m^-3]."""
+    return library().hemo_young_tsai_inertance(float(A0), float(length),
+                                                              float(rho), float(Ku))

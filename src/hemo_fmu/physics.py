@@ -2,9 +2,11 @@
 
 The solver core (native/core/tube_law.h) evaluates the tube law point by point inside
 the time loop; hemo_fmu.core calls those same functions from Python.  This module holds
-what the Python side computes itself: the laws' parameters from a vessel's description,
-the wall formulas, and the tube law on numpy arrays for the steady mean state, the
-layout's rows and the recorded fields.
+what the Python side computes itself: the wall formulas of the profiles and the tube law on
+numpy arrays for the steady mean state and the recorded fields.  The laws' parameters
+and the friction coefficient (what the layout's rows hold) are the core's
+(native/core/layout_rows.c, hemo_layout.h): ``law_parameters`` and
+``friction_coefficient`` call them.
 
 Units are SI throughout: A [m^2], Q [m^3/s], P [Pa], beta [Pa/m], rho [kg/m^3].
 
@@ -42,6 +44,7 @@ import math
 
 import numpy as np
 
+from . import core
 from .units import MMHG  # noqa: F401  (the unit constants live in units.py)
 
 #: Exponent m of the elastic law (P linear in sqrt(A)).
@@ -101,27 +104,20 @@ def olufsen_stiffness(r0, k1=OLUFSEN_K1, k2=OLUFSEN_K2, k3=OLUFSEN_K3):
 
 def law_parameters(law, A0, beta, rho, p0=0.0, k1=OLUFSEN_K1, k2=OLUFSEN_K2, k3=OLUFSEN_K3,
                    P_collapse=POWER_P_COLLAPSE):
-    """(m, G, A0^m, c0) of a tube law at rest areas A0 [m^2] (numpy arrays like A0).
+    """(m, G, A0^m, c0) of a tube law at rest areas A0 [m^2] (numpy arrays like A0 and beta
+    broadcast together): the core's hemo_law_parameters (native/core/layout_rows.c), the
+    one implementation of the formulas above that the layout's rows are filled with.
 
     ``beta`` [Pa/m] is the elastic stiffness (elastic and power laws; unused by olufsen),
     k1, k2, k3 Olufsen's constants, P_collapse [Pa] the power law's collapse pressure."""
+    if law not in TUBE_LAWS:
+        raise ValueError(f"unknown tube law {law!r}: use one of {', '.join(TUBE_LAWS)}")
     A0 = np.asarray(A0, dtype=float)
-    if law == "elastic":
-        beta = np.broadcast_to(np.asarray(beta, dtype=float), A0.shape)
-        m = np.full(A0.shape, ELASTIC_M)
-        c0 = np.sqrt(beta * np.sqrt(A0) / (2.0 * rho))
-        return m, np.array(beta, dtype=float), np.sqrt(A0), c0
-    if law == "olufsen":
-        eh_r0 = olufsen_stiffness(np.sqrt(A0 / math.pi), k1, k2, k3)
-        m = np.full(A0.shape, OLUFSEN_M)
-        c0 = np.sqrt(2.0 / 3.0 * eh_r0 / rho)
-        return m, 4.0 / 3.0 * eh_r0 * np.sqrt(A0), 1.0 / np.sqrt(A0), c0
-    if law == "power":
-        c0 = np.sqrt(np.asarray(beta, dtype=float) * np.sqrt(A0) / (2.0 * rho))
-        m = rho * c0 * c0 / (p0 - P_collapse)
-        A0m = A0 ** m
-        return m, 2.0 * rho * c0 * c0 / A0m, A0m, c0
-    raise ValueError(f"unknown tube law {law!r}: use one of {', '.join(TUBE_LAWS)}")
+    beta = np.zeros(()) if beta is None else np.asarray(beta, dtype=float)
+    A0, beta = np.broadcast_arrays(A0, beta)
+    out = core.law_parameters(TUBE_LAWS.index(law), A0.ravel(), beta.ravel(), rho, p0, k1, k2,
+                              k3, P_collapse)
+    return tuple(x.reshape(A0.shape) for x in out)
 
 
 def characteristic_impedance(A0, beta, rho):
@@ -143,5 +139,6 @@ def gamma_from_wall_viscosity(phi, h):
 
 
 def friction_coefficient(gamma, mu, rho):
-    """K_R = 2 pi (gamma + 2) mu / rho [m^2/s] for the profile gamma (8 pi mu / rho at gamma = 2)."""
-    return 2.0 * math.pi * (gamma + 2.0) * mu / rho
+    """K_R = 2 pi (gamma + 2) mu / rho [m^2/s] for the profile gamma (8 pi mu / rho at gamma = 2):
+    the core's hemo_friction_coefficient."""
+    return core.friction_coefficient(gamma, mu, rho)

@@ -15,7 +15,7 @@ from . import ports as P
 from . import rows as K  # the rows and status codes of the core's arrays
 from .errors import SimulationError
 from .model import DISTAL, Model
-from .network import build_layout, probe_arrays, wall_viscosity_at
+from .network import build_layout
 from .partition import task_groups, vessel_groups  # noqa: F401  (vessel_groups: the tests')
 from .integrators import cfl_fix, cfl_problem, integrator as _integrator
 from .core import CoreSimulation, pressure, viscous_pressure, wave_speed
@@ -73,13 +73,17 @@ class RunResult:
 class Simulation:
     """A network's state and the means to advance it (the core's hemo_advance)."""
 
-    def __init__(self, model: Model, record_vessel: str | None = None):
+    def __init__(self, model: Model, record_vessel: str | None = None, parameters=None,
+                 primary=None):
+        """``parameters`` (network.LayoutParameters) and ``primary`` (network.PrimaryLayout),
+        when given, make the layout instead of the model's own (a tree unit's rebuild)."""
         self.model = model
-        self.layout = build_layout(model)
+        self.layout = build_layout(model, parameters, primary)
         self.check_controls()
-        mids = [(v.name, 0.5 * v.length) for v in model.vessels]
         self.probe_names = [p.name for p in model.probes]
-        self._pr_i, self._pr_w, self._pr_par = probe_arrays(self.layout, model, mids)
+        # the probe points: the model's probes, then each vessel's midpoint (the layout's)
+        lay = self.layout
+        self._pr_i, self._pr_w, self._pr_par = lay.probe_cells, lay.probe_weights, lay.probe_par
         self.record_vessel = record_vessel
         self._field_cells = (self.layout.cells_of(record_vessel) if record_vessel
                              else np.zeros(0, dtype=np.int64))
@@ -233,8 +237,7 @@ class Simulation:
         wall, the wall's viscous part with the boundary state's dA/dt over the last step."""
         e = self._end(port_name)
         P_e = self.port_pressure_elastic(port_name)
-        vessel = self.model.vessels[e // 2]
-        term, k = wall_viscosity_at(vessel, vessel.length if e % 2 else 0.0)
+        term, k = self.layout.end_visc[:, e]
         if k == 0.0:
             return P_e
         return P_e + viscous_pressure(term, k, self.UbA[e], self.pstate[K.S_DADT, e])
@@ -351,14 +354,16 @@ class Simulation:
         lay = self.layout
         return bool(lay.ep[P.E_STEN, lay.node_end[lay.node_ptr[nd]]] != 0.0)
 
+    def _vessel(self, vessel_name) -> int:
+        try:
+            return self.layout.vessel_index[vessel_name]
+        except KeyError:
+            raise SimulationError(f"no vessel named {vessel_name!r}") from None
+
     def set_wall_viscosity(self, vessel_name, Gamma):
         """Give a vessel the Kelvin-Voigt coefficient Gamma: a number [Pa s m] (uniform;
         0 = elastic) or a Profile (profiles.py); acts from the next step on."""
-        from .network import wall_viscosity_rows
-        try:
-            v = self.layout.vessel_index[vessel_name]
-        except KeyError:
-            raise SimulationError(f"no vessel named {vessel_name!r}") from None
+        v = self._vessel(vessel_name)
         if not isinstance(Gamma, Profile):
             if not (np.isfinite(Gamma) and Gamma >= 0.0):
                 raise SimulationError(f"vessel {vessel_name!r}: Gamma = {Gamma!r} must be >= 0 Pa s m")
@@ -366,27 +371,32 @@ class Simulation:
         vessel = self.model.vessel(vessel_name)
         vessel.Gamma = Gamma
         lay = self.layout
-        s, n = lay.vstart[v], lay.vn[v]
-        term, visc_f, cv = wall_viscosity_rows(vessel, self.model.blood.rho)
-        lay.cp[K.C_VISC, s:s + n] = term
-        lay.cp[K.C_CV, s:s + n] = cv
-        lay.fp[K.F_VISC, s + v:s + v + n + 1] = visc_f
+        lay.primary = lay.primary.with_wall(v, vessel)  # a copy: a tree unit's stays its own
+        lay.params.Gamma[v] = lay.primary.gamma_mid[v]
+        lay.refill()
+
+    def set_wall_gamma(self, vessel_name, Gamma):
+        """Set a vessel's Gamma parameter [Pa s m] (>= 0; 0 = elastic): its Gamma(z) of the
+        layout's primary description scaled to have Gamma at its midpoint, or Gamma uniform
+        if it has none (a tree unit's <vessel>.Gamma; the rows are the core's fill)."""
+        v = self._vessel(vessel_name)
+        if not (np.isfinite(Gamma) and Gamma >= 0.0):
+            raise SimulationError(f"vessel {vessel_name!r}: Gamma = {Gamma!r} must be >= 0 Pa s m")
+        self.layout.params.Gamma[v] = float(Gamma)
+        self.layout.refill()
 
     def set_stenosis(self, name, area_ratio):
         """Change a stenosis's throat area to area_ratio x its A0 (Young-Tsai coefficients
-        recomputed; Kv keeps the scenario's value if it gave one)."""
-        from .network import set_stenosis_coefficients
+        recomputed by the core's fill; Kv keeps the scenario's value if it gave one)."""
         st = next((s for s in self.model.stenoses if s.name == name), None)
         if st is None:
             raise SimulationError(f"no stenosis named {name!r}; stenoses: "
                                   f"{sorted(s.name for s in self.model.stenoses)}")
         if not (np.isfinite(area_ratio) and 0.0 < area_ratio <= 1.0):
             raise SimulationError(f"stenosis {name!r}: area_ratio {area_ratio!r} is outside (0, 1]")
-        st.A_s = float(area_ratio) * st.A0
-        k = self.model.stenoses.index(st)
-        lay = self.layout
-        e_up = lay.node_end[lay.node_ptr[len(self.model.junctions) + k]]
-        set_stenosis_coefficients(lay.ep, e_up, st, self.model.blood)
+        st.A_s = float(area_ratio) * st.A0  # the model says what the rows hold
+        self.layout.params.area_ratio[self.model.stenoses.index(st)] = float(area_ratio)
+        self.layout.refill()
 
     # ------------------------------------------------------------------ runs
     def run(self, max_cycles=None, progress=None) -> RunResult:

@@ -17,29 +17,29 @@ the stenosis (length L_s, throat area A_s):
 and the inertance of the flow through it, L = K_u rho L_s / A0 (K_u = 1.2 by default;
 0 makes the element quasi-steady).  Like a junction, it is solved by Newton on the two ends' areas with the
 outgoing invariants w_1, w_2 fixed, the 2 x 2 Jacobian solved exactly: the solver core's
-solve_stenosis (native/core/stenosis.c).  This module computes the coefficients.
+solve_stenosis (native/core/stenosis.c).  The coefficients are the core's too
+(native/core/layout_rows.c); this module calls them.
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
+from . import core
 KT_DEFAULT = 1.52
 KU_DEFAULT = 1.2  # Young and Tsai's inertance coefficient
 
 
 def young_tsai_coefficients(A0, A_s, length, mu, rho, Kv=None, Kt=KT_DEFAULT):
-    """(R_v [Pa s m^-3], R_t [Pa s^2 m^-6]) of the Young-Tsai drop R_v Q + R_t |Q| Q."""
-    r0 = math.sqrt(A0 / math.pi)
-    if Kv is None:
-        Kv = 32.0 * length / (2.0 * r0) * (A0 / A_s) ** 2
-    return Kv * mu / (2.0 * math.pi * r0 ** 3), Kt * rho / (2.0 * A0 * A0) * (A0 / A_s - 1.0) ** 2
+    """(R_v [Pa s m^-3], R_t [Pa s^2 m^-6]) of the Young-Tsai drop R_v Q + R_t |Q| Q: the
+    core's hemo_young_tsai_coefficients (native/core/layout_rows.c)."""
+    return core.young_tsai_coefficients(A0, A_s, length, mu, rho, Kv, Kt)
 
 
 def young_tsai_inertance(A0, length, rho, Ku=KU_DEFAULT):
-    """L [Pa s^2 m^-3] of the drop's unsteady part L dQ/dt: K_u rho L_s / A0."""
-    return Ku * rho * length / A0
+    """L [Pa s^2 m^-3] of the drop's unsteady part L dQ/dt: K_u rho L_s / A0 (the core's
+    hemo_young_tsai_inertance)."""
+    return core.young_tsai_inertance(A0, length, rho, Ku)
 
 
 def young_tsai_drop(Q, Rv, Rt):

@@ -78,7 +78,7 @@ def model_cases():
 
 def tree_cases():
     """[(case name, model maker, structural values, tunable values)]: tree units.  The
-    vessel and stenosis names are resolved by index ("#k" = the k-th vessel's name)."""
+    vessel and stenosis names are resolved by index (_resolve)."""
     return [
         ("tree_cca_stenosis", lambda: _load("cca_stenosis"),
          {"blood.rho": 1050.0, "blood.mu": 3.5e-3, "#0.beta_scale": 1.3},
@@ -102,7 +102,8 @@ def tree_cases():
 
 
 def _resolve(model, key):
-    """'#k.x' -> the k-th vessel's x, '@k.x' the k-th tapered vessel's, """
+    """'#k.x' -> the k-th vessel's x, '@k.x' the k-th tapered vessel's (but the first
+    vessel), '$k.x' the k-th stenosis's."""
     head, _, what = key.partition(".")
     if head[0] == "#":
         return f"{model.vessels[int(head[1:])].name}.{what}"
@@ -127,9 +128,12 @@ def midpoints(model):
     return [(v.name, 0.5 * v.length) for v in model.vessels]
 
 
-def end_viscosity(model):
+def end_viscosity(layout, model):
     """(term, coefficient) of each end's wall viscous part (2, n_ends): what
-    Simulation.port_pressure adds to a port's elastic pressure."""
+    Simulation.port_pressure adds to a port's elastic pressure (the layout's end_visc since
+    the fill; network.wall_viscosity_at before)."""
+    if getattr(layout, "end_visc", None) is not None:
+        return layout.end_visc
     from hemo_fmu.network import wall_viscosity_at
     out = np.zeros((2, 2 * len(model.vessels)))
     for v, vessel in enumerate(model.vessels):
@@ -143,7 +147,7 @@ def arrays_of(layout, model):
     from hemo_fmu.network import probe_arrays
     out = {name: np.asarray(getattr(layout, name)) for name in LAYOUT_ARRAYS}
     idx, w, par = probe_arrays(layout, model, midpoints(model))
-    out.update(probe_idx=idx, probe_w=w, probe_par=par, end_visc=end_viscosity(model))
+    out.update(probe_idx=idx, probe_w=w, probe_par=par, end_visc=end_viscosity(layout, model))
     return out
 
 

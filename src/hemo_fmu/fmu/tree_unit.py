@@ -45,6 +45,8 @@ import numpy as np
 from ..cost import rest_time_step, tree_step_problem
 from ..errors import SimulationError
 from ..model import Model
+from ..network import LayoutParameters, PrimaryLayout
+from ..profiles import Linear
 from ..integrators import cfl_problem
 from ..simulation import Simulation
 
@@ -115,19 +117,25 @@ class TreeUnit:
                              f"{sorted(self._defaults_fixed)}")
         self.values = {v.name: v.start for v in self.variables}
         self.values.update(self.fixed)
+        self._primary = None
         self._build()
 
     # ------------------------------------------------------------------ building
     def _build(self):
         """(Re)build the Simulation from the base model, the port conversions and the fixed values."""
         model = _prepared_model(self.base_model, self.ports)
-        model.blood.rho = float(self.values["blood.rho"])
-        model.blood.mu = float(self.values["blood.mu"])
-        for v in model.vessels:
+        if self._primary is None:  # the layout's primary description: the same every rebuild
+            self._primary = PrimaryLayout.from_model(model)
+            self._base_parameters = LayoutParameters.of_model(model)
+        params = self._base_parameters.copy()
+        params.rho = model.blood.rho = float(self.values["blood.rho"])
+        params.mu = model.blood.mu = float(self.values["blood.mu"])
+        for k, v in enumerate(model.vessels):
             scale = float(self.values[f"{v.name}.beta_scale"])
             if not (math.isfinite(scale) and scale > 0.0):
                 raise ValueError(f"{v.name}.beta_scale = {scale!r} must be a positive number")
-            if scale != 1.0:
+            params.beta_scale[k] = scale
+            if scale != 1.0:  # the model says what the rows hold (rest_time_step, steady.py)
                 v.beta = v.beta.scaled(scale)
         if not (model.blood.rho > 0.0 and model.blood.mu >= 0.0):
             raise ValueError(f"blood.rho = {model.blood.rho!r} must be > 0 and blood.mu = "
@@ -135,7 +143,9 @@ class TreeUnit:
         self.sim_model = model
         # the CFL step at rest per unit of cfl (cfl is tunable): what a step costs
         self._dt_per_cfl = rest_time_step(model)[0] / model.run.cfl
-        self.sim = Simulation(model)
+        # the rows: the core's fill of the primary description with these parameters (the
+        # tunable Gamma and area_ratio values follow below, as they do between steps)
+        self.sim = Simulation(model, parameters=params, primary=self._primary)
         self._built_fixed = self._fixed_now()
         self._pending = set()
         for name in (v.name for v in self.variables if v.variability == "tunable"):
@@ -224,12 +234,16 @@ class TreeUnit:
     def _apply_wall_viscosity(self, vessel_name, value):
         if value < 0.0:
             raise ValueError(f"{vessel_name}.Gamma = {value!r} must be >= 0 Pa s m")
+        # the rows: the core's fill (the base Gamma(z) scaled to value at its midpoint, or
+        # value uniform when it has none); the model's description follows
+        self.sim.set_wall_gamma(vessel_name, value)
         base = self.base_model.vessel(vessel_name).Gamma
         mid = _midpoint_gamma(self.base_model.vessel(vessel_name))
+        vessel = self.sim.model.vessel(vessel_name)
         if base is not None and mid > 0.0 and value > 0.0:
-            self.sim.set_wall_viscosity(vessel_name, base.scaled(value / mid))
+            vessel.Gamma = base.scaled(value / mid)
         else:
-            self.sim.set_wall_viscosity(vessel_name, value)
+            vessel.Gamma = Linear.uniform(value) if value > 0.0 else None
 
     def set_start_time(self, t0):
         """Start the run at t0 (only before the first step)."""
