@@ -119,6 +119,10 @@ HEMO_API int hemo_law_parameters(int64_t law, int64_t n, const double *A0, const
                                  double p_collapse, double *m, double *G, double *A0m,
                                  double *c0, char *msg, size_t len);
 
+/* Olufsen's Eh/r0 = k1 exp(k2 r0) + k3 [Pa] of a lumen radius r0 [m] (k1 [Pa], k2 [1/m],
+ * k3 [Pa]): the stiffness the olufsen law's rows take. */
+HEMO_API double hemo_olufsen_stiffness(double r0, double k1, double k2, double k3);
+
 /* K_R = 2 pi (gamma + 2) mu / rho [m^2/s] of the velocity profile gamma. */
 HEMO_API double hemo_friction_coefficient(double gamma, double mu, double rho);
 

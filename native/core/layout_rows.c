@@ -36,6 +36,11 @@ typedef struct law_values {
     double m, G, A0m, c0;
 } law_values;
 
+/* Olufsen's empirical wall stiffness Eh/r0 = k1 exp(k2 r0) + k3 [Pa] of a lumen radius r0 */
+static double olufsen_stiffness(double r0, double k1, double k2, double k3) {
+    return k1 * exp(k2 * r0) + k3;
+}
+
 /* (m, G, A0^m, c0) of a tube law at rest area A0 and elastic stiffness beta
  * (physics.law_parameters' formulas, docs/method.md "Tube laws"):
  *   elastic  m = 1/2, G = beta, c0^2 = beta sqrt(A0) / (2 rho)
@@ -46,7 +51,7 @@ static law_values tube_law_at(const law_constants *k, double A0, double beta, do
     law_values r;
     if (k->law == LAW_OLUFSEN) {
         double r0 = sqrt(A0 / HEMO_PI);
-        double eh_r0 = k->k1 * exp(k->k2 * r0) + k->k3;
+        double eh_r0 = olufsen_stiffness(r0, k->k1, k->k2, k->k3);
         r.m = -0.5;
         r.c0 = sqrt(2.0 / 3.0 * eh_r0 / rho);
         r.G = 4.0 / 3.0 * eh_r0 * sqrt(A0);
@@ -342,6 +347,10 @@ HEMO_API int hemo_law_parameters(int64_t law, int64_t n, const double *A0, const
         c0[i] = l.c0;
     }
     return HEMO_LAYOUT_OK;
+}
+
+HEMO_API double hemo_olufsen_stiffness(double r0, double k1, double k2, double k3) {
+    return olufsen_stiffness(r0, k1, k2, k3);
 }
 
 HEMO_API double hemo_friction_coefficient(double gamma, double mu, double rho) {

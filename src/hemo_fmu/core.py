@@ -274,6 +274,8 @@ def _setup_layout(lib):
     lib.hemo_layout_probe_rows.argtypes = [pp, pl, _I64, _PI, _PD, _PD, _PD, _PD, c_char_p, size_t]
     lib.hemo_law_parameters.restype = ctypes.c_int
     lib.hemo_law_parameters.argtypes = [_I64, _I64, _PD, _PD] + [_F64] * 6 + [_PD] * 4 + [c_char_p, size_t]
+    lib.hemo_olufsen_stiffness.restype = _F64
+    lib.hemo_olufsen_stiffness.argtypes = [_F64] * 4
     lib.hemo_friction_coefficient.restype = _F64
     lib.hemo_friction_coefficient.argtypes = [_F64] * 3
     lib.hemo_young_tsai_coefficients.restype = None
@@ -363,6 +365,11 @@ def law_parameters(law_code, A0, beta, rho, p0, k1, k2, k3, p_collapse):
         *[_opt_pointer(a, _PD, "out") for a in out], msg, _MSG_LEN)
     _check(status, msg)
     return tuple(out)
+
+
+def olufsen_stiffness(r0, k1, k2, k3) -> float:
+    """hemo_olufsen_stiffness: Eh/r0 [Pa] of a lumen radius r0 [m]."""
+    return library().hemo_olufsen_stiffness(float(r0), float(k1), float(k2), float(k3))
 
 
 def friction_coefficient(gamma, mu, rho) -> float:

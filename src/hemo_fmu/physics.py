@@ -98,8 +98,11 @@ def wave_speeds_squared(A, G, m, rho):
 
 
 def olufsen_stiffness(r0, k1=OLUFSEN_K1, k2=OLUFSEN_K2, k3=OLUFSEN_K3):
-    """Olufsen's empirical wall stiffness Eh/r0 = k1 exp(k2 r0) + k3 [Pa] (r0 [m])."""
-    return k1 * np.exp(k2 * np.asarray(r0, dtype=float)) + k3
+    """Olufsen's empirical wall stiffness Eh/r0 = k1 exp(k2 r0) + k3 [Pa] (r0 [m]), on arrays
+    like r0: the core's hemo_olufsen_stiffness, the one the olufsen law's rows take."""
+    r0 = np.asarray(r0, dtype=float)
+    return np.array([core.olufsen_stiffness(x, k1, k2, k3) for x in r0.ravel()],
+                    dtype=float).reshape(r0.shape)
 
 
 def law_parameters(law, A0, beta, rho, p0=0.0, k1=OLUFSEN_K1, k2=OLUFSEN_K2, k3=OLUFSEN_K3,
@@ -123,8 +126,9 @@ def law_parameters(law, A0, beta, rho, p0=0.0, k1=OLUFSEN_K1, k2=OLUFSEN_K2, k3=
 def characteristic_impedance(A0, beta, rho):
     """rho c0 / A0 [Pa s m^-3]: the resistance that absorbs an incident wave (c0 from beta:
     the elastic and power laws' rest wave speed, and an olufsen vessel's beta is the elastic
-    one of its rest wave speed)."""
-    return rho * math.sqrt(beta * math.sqrt(A0) / (2.0 * rho)) / A0
+    one of its rest wave speed; c0 the elastic law's of law_parameters)."""
+    c0 = float(law_parameters("elastic", A0, beta, rho)[3])
+    return rho * c0 / A0
 
 
 def beta_from_wall(E, h, A0, nu=0.5):
