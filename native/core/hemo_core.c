@@ -20,3 +20,4 @@
 #include "windkessel.c"
 #include "heart.c"
 #include "venous_return.c"
+#include "layout_rows.c"

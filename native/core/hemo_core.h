@@ -21,7 +21,10 @@
 #endif
 #endif
 
-#define HEMO_CORE_ABI 7  /* raised whenever hemo_arrays or a signature changes */
+/* the layout fill: the arrays' derived rows from a network's primary description */
+#include "hemo_layout.h"
+
+#define HEMO_CORE_ABI 9  /* raised whenever hemo_arrays or a signature changes */
 
 typedef struct hemo_arrays {
     /* sizes */
