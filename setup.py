@@ -9,6 +9,8 @@
   ``-ffp-contract=off`` and no fast-math: the order of operations is the reference's, and
   results are the same to the bit on every build.  HEMO_FMU_PORTABLE=1 builds the portable
   library only (a wheel for other machines).
+* The native FMUs carry the C sources they are built from (native/core, native/fmi): they
+  are copied into the package (hemo_fmu/fmu/sources) for an installed hemo-fmu.
 * The scenarios stay at the top of the checkout, where the README and the .ssd files refer
   to them; they are copied into the package so that an installed hemo-fmu can run
   ``hemo-fmu run cca`` from any directory.
@@ -95,9 +97,21 @@ class build_core_ext(build_ext):
         build_core(target)
 
 
+# the C sources a native FMU carries in its sources/ (hemo_fmu.fmu.native_build.source_files)
+FMU_SOURCES = ("core/*.c", "core/*.h", "fmi/*.c", "fmi/*.h", "fmi/headers/*.h",
+               "fmi2_python/resource_uri.c", "fmi2_python/resource_uri.h")
+
+
 class build_py_with_scenarios(build_py):
     def run(self):
         super().run()
+        native = ROOT / "native"
+        sources = Path(self.build_lib) / "hemo_fmu" / "fmu" / "sources"
+        for pattern in FMU_SOURCES:
+            for f in native.glob(pattern):
+                dest = sources / f.relative_to(native)
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(f, dest)
         source = ROOT / "scenarios"
         target = Path(self.build_lib) / "hemo_fmu" / "scenarios"
         for pattern in SCENARIO_FILES:

@@ -37,12 +37,13 @@ PLATFORMS = {
                                "-Wl,-z,now"], ["-lm", "-lpthread"], ".so"),
     "x86_64-windows": (["x86_64-w64-mingw32-gcc"], ["-fno-ident", "-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1",
                                                      "-Wl,--no-insert-timestamp"], [], ".dll"),
-    "x86_64-darwin": (ZIG + ["-target", "x86_64-macos"], ["-fPIC", "-Wl,-install_name,hemo_fmu.dylib"],
-                      ["-lm"], ".dylib"),
-    "aarch64-darwin": (ZIG + ["-target", "aarch64-macos"], ["-fPIC", "-Wl,-install_name,hemo_fmu.dylib"],
-                       ["-lm"], ".dylib"),
-    "aarch64-linux": (ZIG + ["-target", "aarch64-linux-gnu.2.17"], ["-fPIC"], ["-lm", "-lpthread"],
-                      ".so"),
+    # -s: no debug map (zig's would name the object in its cache, a path of this machine)
+    "x86_64-darwin": (ZIG + ["-target", "x86_64-macos"],
+                      ["-fPIC", "-s", "-Wl,-install_name,hemo_fmu.dylib"], ["-lm"], ".dylib"),
+    "aarch64-darwin": (ZIG + ["-target", "aarch64-macos"],
+                       ["-fPIC", "-s", "-Wl,-install_name,hemo_fmu.dylib"], ["-lm"], ".dylib"),
+    "aarch64-linux": (ZIG + ["-target", "aarch64-linux-gnu.2.17"], ["-fPIC", "-s"],
+                      ["-lm", "-lpthread"], ".so"),
 }
 
 

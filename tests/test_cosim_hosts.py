@@ -188,3 +188,36 @@ def test_the_zero_start_transient_decays_to_the_designed_run(fmu_dir, work, name
     print(f"\n{name}: zero-start vs designed, max |dP| per beat [mmHg]: " + " ".join(f"{x:.1e}" for x in d))
     assert d[0] > 1.0 and d[-1] < 1e-6
     assert np.all(d[8:] < d[7:-1])  # decaying, beat after beat
+
+
+def _container(fmu_dir, work, name, beats):
+    """fmu-manipulation-toolbox's fmucontainer makes one FMU of the archive (its embedded
+    FMUs, our native ones, stepped in its parallel mode: Jacobi); fmpy runs it.  Its first
+    row is t = 0 (ours: after the first step)."""
+    import shutil
+    import subprocess
+
+    import fmpy
+    tool = shutil.which("fmucontainer") or str(Path(sys.executable).parent / "fmucontainer")
+    archive = _archive(fmu_dir, work, name, beats)
+    done = subprocess.run([tool, "-container", f"{archive.name}:{H}", "-fmu-directory", str(work)],
+                          capture_output=True, text=True, cwd=work)
+    container = work / f"{archive.stem}.fmu"
+    assert container.is_file(), done.stdout[-2000:] + done.stderr[-2000:]
+    n = beats * PER_BEAT
+    r = fmpy.simulate_fmu(str(container), stop_time=n * H, output_interval=H,
+                          output=[".".join(SIGNAL)])
+    return np.asarray(r[".".join(SIGNAL)])[1:n + 1]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(BEATS))
+def test_fmucontainer_runs_the_archive_as_our_jacobi(fmu_dir, work, name):
+    """Measured: equal to our Jacobi run to the bit on every system (the bound: 1e-9 mmHg).
+    fmucontainer 2.0 still warns of a "Loop of links through the embedded FMU 'tree.fmu'":
+    its initialisation order is a graph of FMUs (builder.initialization_order), not of
+    variables, so it does not read the model descriptions' dependencies."""
+    pytest.importorskip("fmu_manipulation_toolbox", reason="fmu-manipulation-toolbox (the test extra)")
+    beats = 1
+    got = _container(fmu_dir, work, name, beats)
+    assert _max_mmhg(got, _ours(fmu_dir, work, name, beats)) <= 1e-9

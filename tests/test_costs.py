@@ -199,7 +199,8 @@ def test_an_fmu_step_within_the_limit_still_runs(fmus):
 
 
 def _tampered(fmus, tmp_path, change):
-    """A copy of the tree FMU whose model.json ``change(data)`` rewrote."""
+    """A copy of the (pythonfmu) tree FMU whose model.json ``change(data)`` rewrote (a
+    native FMU's unit file: tests/test_native_fmus.py)."""
     src = fmus["aorta_test"]
     out = tmp_path / "tampered.fmu"
     with zipfile.ZipFile(src) as old, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as new:
@@ -218,9 +219,9 @@ def _tampered(fmus, tmp_path, change):
     (lambda m: m["vessels"][0].update(length=-0.2), ["positive length"]),
     (lambda m: m.update(format="something else"), ["is not a model hemo-fmu wrote"]),
 ])
-def test_a_tampered_model_json_is_refused_at_instantiate(fmus, tmp_path, change, words):
+def test_a_tampered_model_json_is_refused_at_instantiate(python_fmus, tmp_path, change, words):
     from support.fmu_host import FmuInstance
-    path = _tampered(fmus, tmp_path, change)
+    path = _tampered(python_fmus, tmp_path, change)
     with pytest.raises(RuntimeError) as info:
         FmuInstance(path, "tampered")
     message = str(info.value)

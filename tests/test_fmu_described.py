@@ -95,7 +95,14 @@ def test_schema_valid_described_and_with_a_default_experiment(fmus, which):
     ex = md.defaultExperiment
     assert ex is not None and float(ex.stopTime) > float(ex.startTime) and float(ex.stepSize) > 0
     # the model description says what the host needs
-    assert "pip install numpy scipy" in md.description
+    assert "nothing needed on the host" in md.description  # a native FMU
+
+
+@pytest.mark.parametrize("which", WHICH)
+def test_a_python_fmu_says_what_its_host_needs(python_fmus, which):
+    from fmpy import read_model_description
+
+    assert "pip install numpy scipy" in read_model_description(python_fmus[which]).description
 
 
 def test_parameters_are_listed_with_units(fmus):
@@ -117,8 +124,11 @@ def _build_machine_paths(fmus):
     return {n.encode() for n in needles if len(n) > 1}
 
 
-def test_no_build_machine_path_inside_the_fmu(fmus):
-    """Only the record of the build Python (for hosts without Python) names this machine."""
+@pytest.mark.parametrize("flavour", ["native", "python"])
+def test_no_build_machine_path_inside_the_fmu(request, flavour):
+    """Only the record of the build Python (for hosts without Python, pythonfmu FMUs) names
+    this machine; nothing in a native FMU does (its binaries included)."""
+    fmus = request.getfixturevalue(f"{flavour}_fmus")
     needles = _build_machine_paths(fmus)
     for which in WHICH:
         with zipfile.ZipFile(fmus[which]) as zf:
@@ -128,6 +138,8 @@ def test_no_build_machine_path_inside_the_fmu(fmus):
                 data = zf.read(item)
                 found = [n for n in needles if n in data]
                 assert not found, f"{which}: {item.filename} holds {found}"
+    if flavour == "native":
+        return
     with zipfile.ZipFile(fmus["aorta_test"]) as zf:
         unit = json.loads(zf.read("resources/hemo_fmu/unit.json"))
         assert b"libpython=" in zf.read("resources/python_runtime.txt")

@@ -345,3 +345,82 @@ def test_every_platform_binary_exports_every_fmi_function_and_nothing_else(platf
     assert len(declared) > 100
     exported = {name for name in _exports(path) if name.startswith(("fmi2", "fmi3", "hemo_"))}
     assert exported == declared, sorted(exported ^ declared)
+
+
+def test_blood_stiffness_walls_and_throats_changed_in_the_fmu_are_tree_units(tmp_path):
+    """The parameters that change the layout's numbers: blood.rho, blood.mu and a vessel's
+    beta_scale before the run (TreeUnit rebuilds its network), a vessel's Gamma mid-run; the
+    native FMU refills its rows with the core's fill and stays TreeUnit's to the bit."""
+    scenario = write_scenario(tmp_path)
+    fixed = {"blood.rho": 1100.0, "blood.mu": 3.5e-3, "aorta.beta_scale": 1.3}
+    fmu = FmuInstance(build_fmu(scenario, tmp_path / "t.fmu"), "tree").initialize(**fixed)
+    unit = TreeUnit(load_scenario(scenario), fixed=fixed)
+    plain = TreeUnit(load_scenario(scenario))  # the same run with the built values
+    outputs = [v for v in unit.variables if v.kind == "output"]
+    t, h = 0.0, 1.0e-3
+    try:
+        for k in range(80):
+            p = _inlet_pressure(t)
+            fmu.set(**{"root.P_src": p})
+            unit.set("root.P_src", p)
+            if k == 40:
+                fmu.set(**{"aorta.Gamma": 2.0e3})
+                unit.set("aorta.Gamma", 2.0e3)
+            plain.set("root.P_src", p)
+            assert fmu.step(t, h) == "ok", fmu.messages
+            unit.step(t, h)
+            plain.step(t, h)
+            t += h
+            assert fmu.get_list([v.fmi_name for v in outputs]) == [unit.values[v.name] for v in outputs]
+        # the parameters acted: a stiffer, denser run is another run
+        assert abs(unit.values["mid.P"] - plain.values["mid.P"]) > 10.0
+    finally:
+        fmu.free()
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmutool_finds_every_native_fmu_compliant(fmi, tmp_path):
+    """fmu-manipulation-toolbox's checker (the XSD and its semantic checks) on each kind."""
+    tool = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
+    if not Path(tool).is_file():
+        pytest.skip("fmutool (fmu-manipulation-toolbox, the test extra) is not installed")
+    paths = [build_heart(tmp_path / "heart.fmu", fmi=fmi),
+             build_venous_return(tmp_path / "vr.fmu", fmi=fmi),
+             build_fmu(REPO / "scenarios" / "fmu_aortic_bifurcation.toml", tmp_path / "t.fmu", fmi=fmi)]
+    for path in paths:
+        out = subprocess.run([tool, "-input", str(path), "-check"], capture_output=True, text=True)
+        text = out.stdout + out.stderr
+        assert f"seems to be compliant with FMI-{fmi}.0" in text, text
+        assert f"No semantic error against the FMI-{fmi} standard" in text, text
+
+
+def test_a_tampered_unit_file_is_refused_at_instantiate(tmp_path):
+    """A damaged unit file fails its checksum; a crafted one (valid checksum, an index outside
+    the network) fails the layout's checks: fmi2Instantiate returns NULL with the reason."""
+    from hemo_fmu.fmu import unit_file
+
+    path = build_fmu(REPO / "scenarios" / "fmu_aortic_bifurcation.toml", tmp_path / "t.fmu")
+
+    def tampered(change, name):
+        out = tmp_path / name
+        with zipfile.ZipFile(path) as old, zipfile.ZipFile(out, "w") as new:
+            for info in old.infolist():
+                data = old.read(info)
+                if info.filename == "resources/unit.bin":
+                    data = change(data)
+                new.writestr(info, data)
+        return out
+
+    def flip(data):
+        return data[:200] + bytes([data[200] ^ 1]) + data[201:]
+
+    def crafted(data):
+        sections = unit_file.decode(data)
+        sections["node_end"] = sections["node_end"] + 1000
+        return unit_file.encode(sections)
+
+    for change, words in ((flip, "checksum"), (crafted, "an index outside its array")):
+        with pytest.raises(RuntimeError) as info:
+            FmuInstance(tampered(change, f"{change.__name__}.fmu"), "tampered")
+        assert "fmi2Instantiate failed" in str(info.value) and words in str(info.value)
+        assert "Fix: rebuild the FMU" in str(info.value)

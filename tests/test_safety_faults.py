@@ -28,10 +28,29 @@ REPO = Path(__file__).resolve().parents[1]
 SINGLE = REPO / "scenarios" / "single_vessel.toml"
 
 
+def test_an_interrupted_native_build_keeps_the_fmu_that_was_there(tmp_path, monkeypatch):
+    from hemo_fmu.fmu import build_windkessel
+    target = build_windkessel(tmp_path / "windkessel.fmu")
+    before = target.read_bytes()
+    real = Path.write_bytes
+
+    def killed_while_writing(self, data):
+        real(self, data[: len(data) // 2])  # half the archive is on disk when the kill comes
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Path, "write_bytes", killed_while_writing)
+    with pytest.raises(KeyboardInterrupt):
+        build_windkessel(target, R1=1e8)
+    monkeypatch.undo()
+    assert target.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".windkessel.fmu.hemo-fmu", "windkessel.fmu"]
+    assert mf.file_is_ours(target) is None
+
+
 def test_an_interrupted_build_keeps_the_fmu_that_was_there(tmp_path, monkeypatch):
     from pythonfmu import FmuBuilder
     from hemo_fmu.fmu import build_windkessel
-    target = build_windkessel(tmp_path / "windkessel.fmu")
+    target = build_windkessel(tmp_path / "windkessel.fmu", python=True)
     before = target.read_bytes()
     real = FmuBuilder.build_FMU
 
@@ -42,7 +61,7 @@ def test_an_interrupted_build_keeps_the_fmu_that_was_there(tmp_path, monkeypatch
 
     monkeypatch.setattr(FmuBuilder, "build_FMU", staticmethod(killed_while_zipping))
     with pytest.raises(KeyboardInterrupt):
-        build_windkessel(target, R1=1e8)
+        build_windkessel(target, R1=1e8, python=True)
     assert target.read_bytes() == before
     # the FMU and its record (still matching it), no staging file
     assert sorted(p.name for p in tmp_path.iterdir()) == [".windkessel.fmu.hemo-fmu", "windkessel.fmu"]

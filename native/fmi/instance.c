@@ -78,6 +78,30 @@ hemo_status inst_error(hemo_instance *inst, const char *fmt, ...)
 }
 
 
+/* a duration as hemo_fmu.cost words it */
+static void duration(double seconds, char *buf, size_t len)
+{
+    if (seconds >= 86400) snprintf(buf, len, "%.3g days", seconds / 86400);
+    else if (seconds >= 3600) snprintf(buf, len, "%.3g h", seconds / 3600);
+    else if (seconds >= 60) snprintf(buf, len, "%.3g min", seconds / 60);
+    else snprintf(buf, len, "%.2g s", seconds);
+}
+
+hemo_status inst_step_cost(hemo_instance *inst, double t, double h, double seconds,
+                           double limit, const char *what)
+{
+    if (isfinite(seconds) && seconds <= limit) return ST_OK;
+    char cost[64], lim[64];
+    duration(seconds, cost, sizeof cost);
+    duration(limit, lim, sizeof lim);
+    inst_error(inst, "%sDoStep: %s instance '%s': step t = %.9g s refused: the step h = %.6g s "
+                     "would take about %s of CPU (%s), above the limit of %s per %sDoStep. Fix: "
+                     "take shorter communication steps; nothing was changed", inst->api,
+               inst->model_identifier, inst->name, t, h, isfinite(seconds) ? cost : "forever",
+               what, lim, inst->api);
+    return ST_REFUSED;
+}
+
 /* ------------------------------------------------------------------ the unit file */
 const uf_section *inst_section(hemo_instance *inst, const char *name, int type,
                                int64_t min_count)

@@ -159,6 +159,10 @@ hemo_status inst_serialize(hemo_instance *inst, const fmu_state *state, unsigned
 hemo_status inst_deserialize(hemo_instance *inst, const unsigned char *in, size_t size,
                              fmu_state **state);
 
+/* for the units: ST_OK when a step estimated at `seconds` of CPU is within `limit`, else
+ * ST_REFUSED with the estimate logged (hemo_fmu.cost's words; `what` the estimate's parts) */
+hemo_status inst_step_cost(hemo_instance *inst, double t, double h, double seconds,
+                           double limit, const char *what);
 /* for the units: a section of the instance's unit file (NULL: logged) */
 const uf_section *inst_section(hemo_instance *inst, const char *name, int type,
                                int64_t min_count);

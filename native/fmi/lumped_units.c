@@ -24,6 +24,7 @@ typedef struct lu_unit {
     int n_params, n_state, n_out;
     double *params, *state, *out, *inflows;
     const double *built; /* the unit file's params */
+    double seconds_per_substep, max_step_seconds; /* the cost bound of a step ("cost") */
     int64_t max_substeps, n_inlets;
     int *what, *which; /* per variable: L_*, and its index */
 } lu_unit;
@@ -42,7 +43,10 @@ static hemo_status lu_create(hemo_instance *inst, int kind, int n_params, int n_
     u->n_out = n_out;
     const uf_section *p = inst_section(inst, "params", UF_F64, n_params),
                      *c = inst_section(inst, "controls", UF_I64, 2);
-    if (!p || !c) return ST_ERROR;
+    const uf_section *cost = inst_section(inst, "cost", UF_F64, 2);
+    if (!p || !c || !cost) return ST_ERROR;
+    u->seconds_per_substep = ((const double *)cost->data)[0];
+    u->max_step_seconds = ((const double *)cost->data)[1];
     u->built = p->data;
     u->max_substeps = ((const int64_t *)c->data)[0];
     u->n_inlets = ((const int64_t *)c->data)[1];
@@ -183,6 +187,15 @@ static hemo_status lu_step(hemo_instance *inst, double t, double h)
     lu_unit *u = lu_of(inst);
     char msg[HEMO_LUMPED_MSG_LEN];
     current_params(inst, u);
+    if (u->seconds_per_substep > 0.0 && h > 0.0) { /* hemo_fmu.cost.lumped_step_problem */
+        int dt_max = u->kind == KIND_HEART ? HEMO_HEART_P_DT_MAX : HEMO_VR_P_DT_MAX;
+        double n = u->params[dt_max] > 0.0 ? h / u->params[dt_max] : INFINITY;
+        char what[120];
+        snprintf(what, sizeof what, "%.3g sub-steps of dt_max = %.3g s", n, u->params[dt_max]);
+        hemo_status s = inst_step_cost(inst, t, h, n * u->seconds_per_substep,
+                                       u->max_step_seconds, what);
+        if (s != ST_OK) return s;
+    }
     int s;
     if (u->kind == KIND_HEART) {
         s = hemo_heart_check(u->params, msg, sizeof msg);

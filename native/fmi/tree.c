@@ -20,7 +20,8 @@ enum { CT_RHO, CT_DT_PER_CFL, CT_SECONDS_PER_CELL_STEP, CT_MAX_STEP_SECONDS, CT_
 /* where a variable acts: the end-parameter row it is written to, or what it reads */
 typedef enum {
     T_NONE, T_EP, T_CFL, T_THREADS, T_PORT_Q, T_PORT_P, T_WK_PC, T_WK_QVEN, T_PROBE_P,
-    T_PROBE_Q, T_VOLUME, T_STRUCTURAL, T_FIELD_A, T_FIELD_Q, T_FIELD_P
+    T_PROBE_Q, T_VOLUME, T_RHO, T_MU, T_BETA_SCALE, T_GAMMA, T_AREA_RATIO, T_FIELD_A, T_FIELD_Q,
+    T_FIELD_P
 } target_kind;
 
 typedef struct target {
@@ -43,7 +44,15 @@ typedef struct tree_unit {
     hemo_sim *sim;
     int64_t sim_option; /* the thread option the simulation was made for */
     target *targets;
-    int64_t k_cfl, k_threads;
+    int64_t k_cfl, k_threads, k_rho, k_mu;
+    /* the layout fill (hemo_layout.h): the primary description (the unit file's pr_*), the
+     * variables of its parameters, the rows it writes (owned) */
+    hemo_primary primary;
+    int64_t n_stenoses, *k_beta, *k_gamma, *k_area;
+    double *beta_scale, *gamma, *area_ratio;
+    double *cp, *fp, *probe_par, *end_visc_rows;
+    double rest_dt_built; /* min dz / c0 of the built rows: the cost estimate's reference */
+    int fill_needed;
     const double *end_visc, *z_cells;
     const char **vessel_names, **node_names, **port_names;
     char *vessel_text, *node_text, *port_text;
@@ -145,6 +154,123 @@ static hemo_status check_layout(hemo_instance *inst, tree_unit *u, const int64_t
     return ST_OK;
 }
 
+static double rest_time_step(const tree_unit *u, const double *cp)
+{
+    int64_t nc = u->a.n_cells;
+    double dt = INFINITY;
+    for (int64_t i = 0; i < nc; i++) dt = fmin(dt, cp[C_DZ * nc + i] / cp[C_C0 * nc + i]);
+    return dt;
+}
+
+/* the primary description (the unit file's pr_* sections, network.PrimaryLayout) and the
+ * rows the fill writes, owned by the unit (the file's cp, fp, probe_par, end_visc are the
+ * rows as built) */
+static hemo_status read_primary(hemo_instance *inst, tree_unit *u)
+{
+    hemo_primary *p = &u->primary;
+    int64_t nv = u->a.n_vessels, nc = u->a.n_cells, nf = u->a.n_faces;
+    const uf_section *sa = inst_section(inst, "pr_sten_A0", UF_F64, 0),
+                     *pv = inst_section(inst, "pr_probe_vessel", UF_I64, 0);
+    if (!sa || !pv) return ST_ERROR;
+    int64_t ns = sa->count, np = pv->count;
+    if (np != u->a.n_probes)
+        return inst_error(inst, "unit file: the primary's probes are not the network's. Fix: rebuild");
+    p->n_vessels = nv;
+    p->n_cells = nc;
+    p->n_stenoses = u->n_stenoses = ns;
+    p->n_probes = np;
+    p->vstart = need(inst, "pr_vstart", UF_I64, nv);
+    p->vn = need(inst, "pr_vn", UF_I64, nv);
+    p->law = need(inst, "pr_law", UF_I64, nv);
+    p->tapered = need(inst, "pr_tapered", UF_I64, nv);
+    p->visc_term = need(inst, "pr_visc_term", UF_I64, nv);
+    p->p0 = need(inst, "pr_p0", UF_F64, nv);
+    p->k1 = need(inst, "pr_k1", UF_F64, nv);
+    p->k2 = need(inst, "pr_k2", UF_F64, nv);
+    p->k3 = need(inst, "pr_k3", UF_F64, nv);
+    p->p_collapse = need(inst, "pr_p_collapse", UF_F64, nv);
+    p->profile = need(inst, "pr_profile", UF_F64, nv);
+    p->dz = need(inst, "pr_dz", UF_F64, nv);
+    p->gamma_mid = need(inst, "pr_gamma_mid", UF_F64, nv);
+    p->cell_A0 = need(inst, "pr_cell_A0", UF_F64, nc);
+    p->cell_beta = need(inst, "pr_cell_beta", UF_F64, nc);
+    p->cell_Gamma = need(inst, "pr_cell_Gamma", UF_F64, nc);
+    p->cell_A0_15 = need(inst, "pr_cell_A0_15", UF_F64, nc);
+    p->face_A0 = need(inst, "pr_face_A0", UF_F64, nf);
+    p->face_beta = need(inst, "pr_face_beta", UF_F64, nf);
+    p->face_Gamma = need(inst, "pr_face_Gamma", UF_F64, nf);
+    p->face_A0_15 = need(inst, "pr_face_A0_15", UF_F64, nf);
+    p->sten_end = need(inst, "pr_sten_end", UF_I64, ns);
+    p->sten_A0 = sa->data;
+    p->sten_length = need(inst, "pr_sten_length", UF_F64, ns);
+    p->sten_Kv = need(inst, "pr_sten_Kv", UF_F64, ns);
+    p->sten_Kt = need(inst, "pr_sten_Kt", UF_F64, ns);
+    p->sten_Ku = need(inst, "pr_sten_Ku", UF_F64, ns);
+    p->probe_vessel = pv->data;
+    p->probe_A0 = need(inst, "pr_probe_A0", UF_F64, np);
+    p->probe_beta = need(inst, "pr_probe_beta", UF_F64, np);
+    p->probe_Gamma = need(inst, "pr_probe_Gamma", UF_F64, np);
+    if (!p->vstart || !p->vn || !p->law || !p->tapered || !p->visc_term || !p->p0 || !p->k1 ||
+        !p->k2 || !p->k3 || !p->p_collapse || !p->profile || !p->dz || !p->gamma_mid ||
+        !p->cell_A0 || !p->cell_beta || !p->cell_Gamma || !p->cell_A0_15 || !p->face_A0 ||
+        !p->face_beta || !p->face_Gamma || !p->face_A0_15 || !p->sten_end || !p->sten_length ||
+        !p->sten_Kv || !p->sten_Kt || !p->sten_Ku || !p->probe_A0 || !p->probe_beta ||
+        !p->probe_Gamma)
+        return ST_ERROR;
+    for (int64_t v = 0; v < nv; v++)
+        if (p->vstart[v] != u->a.vstart[v] || p->vn[v] != u->a.vn[v])
+            return inst_error(inst, "unit file: the primary's vessels are not the network's. Fix: rebuild");
+    if (!in_range(p->sten_end, ns, 0, u->a.n_ends - 1) || !in_range(p->probe_vessel, np, 0, nv - 1))
+        return inst_error(inst, "unit file: the primary points outside the network. Fix: rebuild");
+    u->cp = malloc((size_t)N_CELL_PARAMS * (size_t)nc * sizeof(double));
+    u->fp = malloc((size_t)N_FACE_PARAMS * (size_t)nf * sizeof(double));
+    u->probe_par = malloc((size_t)(np > 0 ? np : 1) * N_PROBE_PAR * sizeof(double));
+    u->end_visc_rows = malloc((size_t)2 * (size_t)u->a.n_ends * sizeof(double));
+    u->k_beta = malloc((size_t)nv * sizeof(int64_t));
+    u->k_gamma = malloc((size_t)nv * sizeof(int64_t));
+    u->k_area = malloc((size_t)(ns > 0 ? ns : 1) * sizeof(int64_t));
+    u->beta_scale = malloc((size_t)nv * sizeof(double));
+    u->gamma = malloc((size_t)nv * sizeof(double));
+    u->area_ratio = malloc((size_t)(ns > 0 ? ns : 1) * sizeof(double));
+    if (!u->cp || !u->fp || !u->probe_par || !u->end_visc_rows || !u->k_beta || !u->k_gamma ||
+        !u->k_area || !u->beta_scale || !u->gamma || !u->area_ratio)
+        return inst_error(inst, "out of memory");
+    for (int64_t v = 0; v < nv; v++) u->k_beta[v] = u->k_gamma[v] = -1;
+    for (int64_t j = 0; j < ns; j++) u->k_area[j] = -1;
+    u->rest_dt_built = rest_time_step(u, u->a.cp);
+    memcpy(u->cp, u->a.cp, (size_t)N_CELL_PARAMS * (size_t)nc * sizeof(double));
+    memcpy(u->fp, u->a.fp, (size_t)N_FACE_PARAMS * (size_t)nf * sizeof(double));
+    memcpy(u->probe_par, u->a.probe_par, (size_t)np * N_PROBE_PAR * sizeof(double));
+    memcpy(u->end_visc_rows, u->end_visc, (size_t)2 * (size_t)u->a.n_ends * sizeof(double));
+    u->a.cp = u->cp;
+    u->a.fp = u->fp;
+    u->a.probe_par = u->probe_par;
+    u->end_visc = u->end_visc_rows;
+    u->fill_needed = 1;
+    return ST_OK;
+}
+
+/* the derived rows from the primary and the parameters now (blood, beta scales, walls,
+ * throats): what TreeUnit's rebuild and its tunable walls and stenoses do */
+static hemo_status fill_layout(hemo_instance *inst, tree_unit *u)
+{
+    if (!u->fill_needed) return ST_OK;
+    for (int64_t v = 0; v < u->a.n_vessels; v++) {
+        u->beta_scale[v] = inst->values[u->k_beta[v]];
+        u->gamma[v] = inst->values[u->k_gamma[v]];
+    }
+    for (int64_t j = 0; j < u->n_stenoses; j++) u->area_ratio[j] = inst->values[u->k_area[j]];
+    hemo_layout_params par = {inst->values[u->k_rho], inst->values[u->k_mu], u->beta_scale,
+                              u->gamma, u->area_ratio};
+    char msg[512];
+    if (hemo_layout_fill(&u->primary, &par, u->cp, u->fp, u->a.ep, u->probe_par,
+                         u->end_visc_rows, msg, sizeof msg) != HEMO_LAYOUT_OK)
+        return inst_error(inst, "%s instance '%s': the network's parameters are refused: %s",
+                          inst->model_identifier, inst->name, msg);
+    u->fill_needed = 0;
+    return ST_OK;
+}
+
 static hemo_status parse_targets(hemo_instance *inst, tree_unit *u)
 {
     static const struct { const char *name; target_kind kind; int row; } TABLE[] = {
@@ -154,13 +280,13 @@ static hemo_status parse_targets(hemo_instance *inst, tree_unit *u)
         {"wk.P_out", T_EP, E_POUT}, {"cfl", T_CFL, 0}, {"threads", T_THREADS, 0},
         {"port.Q", T_PORT_Q, 0}, {"port.P", T_PORT_P, 0}, {"wk.P_C", T_WK_PC, 0},
         {"wk.Q_ven", T_WK_QVEN, 0}, {"probe.P", T_PROBE_P, 0}, {"probe.Q", T_PROBE_Q, 0},
-        {"V_vessels", T_VOLUME, 0}, {"blood.rho", T_STRUCTURAL, 0},
-        {"blood.mu", T_STRUCTURAL, 0}, {"vessel.beta_scale", T_STRUCTURAL, 0},
-        {"vessel.Gamma", T_STRUCTURAL, 0}, {"stenosis.area_ratio", T_STRUCTURAL, 0},
+        {"V_vessels", T_VOLUME, 0}, {"blood.rho", T_RHO, 0}, {"blood.mu", T_MU, 0},
+        {"vessel.beta_scale", T_BETA_SCALE, 0}, {"vessel.Gamma", T_GAMMA, 0},
+        {"stenosis.area_ratio", T_AREA_RATIO, 0},
         {"time", T_NONE, 0}, {"field.A", T_FIELD_A, 0}, {"field.Q", T_FIELD_Q, 0}, {"field.P", T_FIELD_P, 0}};
     u->targets = calloc((size_t)(inst->n_vars > 0 ? inst->n_vars : 1), sizeof *u->targets);
     if (!u->targets) return inst_error(inst, "out of memory");
-    u->k_cfl = u->k_threads = -1;
+    u->k_cfl = u->k_threads = u->k_rho = u->k_mu = -1;
     int64_t ne = u->size[SZ_ENDS];
     for (int64_t k = 0; k < inst->n_vars; k++) {
         size_t t;
@@ -188,9 +314,24 @@ static hemo_status parse_targets(hemo_instance *inst, tree_unit *u)
                                     "Fix: rebuild the FMU with hemo-fmu build", inst->vnames[k]);
         if (g->kind == T_CFL) u->k_cfl = k;
         if (g->kind == T_THREADS) u->k_threads = k;
+        if (g->kind == T_RHO) u->k_rho = k;
+        if (g->kind == T_MU) u->k_mu = k;
+        int64_t *slot = g->kind == T_BETA_SCALE ? u->k_beta : g->kind == T_GAMMA ? u->k_gamma
+                        : g->kind == T_AREA_RATIO ? u->k_area : NULL;
+        int64_t n = g->kind == T_AREA_RATIO ? u->n_stenoses : u->a.n_vessels;
+        if (slot) {
+            if (g->index < 0 || g->index >= n)
+                return inst_error(inst, "unit file: variable '%s' points outside the network. "
+                                        "Fix: rebuild the FMU", inst->vnames[k]);
+            slot[g->index] = k;
+        }
     }
-    if (u->k_cfl < 0 || u->k_threads < 0)
-        return inst_error(inst, "unit file: no cfl or threads parameter. Fix: rebuild the FMU");
+    int complete = u->k_cfl >= 0 && u->k_threads >= 0 && u->k_rho >= 0 && u->k_mu >= 0;
+    for (int64_t v = 0; v < u->a.n_vessels; v++) complete &= u->k_beta[v] >= 0 && u->k_gamma[v] >= 0;
+    for (int64_t j = 0; j < u->n_stenoses; j++) complete &= u->k_area[j] >= 0;
+    if (!complete)
+        return inst_error(inst, "unit file: a parameter of the network is missing (cfl, "
+                                "threads, blood, a vessel's or stenosis's). Fix: rebuild the FMU");
     return ST_OK;
 }
 
@@ -282,6 +423,7 @@ static hemo_status tree_create(hemo_instance *inst)
         lines(inst, "port_names", ne, &u->port_text, &u->port_names) != 0)
         return inst_error(inst, "unit file: the names do not match the network. Fix: rebuild");
     u->sim_option = -1;
+    if (read_primary(inst, u) != ST_OK) return ST_ERROR;
     return parse_targets(inst, u);
 }
 
@@ -295,6 +437,16 @@ static void tree_release(hemo_instance *inst)
     free(u->vol0);
     free(u->ven0);
     free(u->targets);
+    free(u->cp);
+    free(u->fp);
+    free(u->probe_par);
+    free(u->end_visc_rows);
+    free(u->k_beta);
+    free(u->k_gamma);
+    free(u->k_area);
+    free(u->beta_scale);
+    free(u->gamma);
+    free(u->area_ratio);
     free(u->vessel_names);
     free(u->vessel_text);
     free(u->node_names);
@@ -394,7 +546,7 @@ static int advance(hemo_instance *inst, tree_unit *u, double t_end, int64_t *inf
     int64_t n = has_probe_outputs(inst, u) ? 1 : 0;
     for (int64_t i = 0; i < u->a.n_probes * N_SAMPLE_VALUES; i++) u->samples[i] = NAN;
     return hemo_advance(u->sim, t_end, t_end, 1.0, n, (int64_t)u->controls[CT_MAX_STEPS],
-                        inst->values[u->k_cfl], u->controls[CT_RHO],
+                        inst->values[u->k_cfl], inst->values[u->k_rho],
                         (int)u->controls[CT_INTEGRATOR], u->samples, NULL, NULL, 0, info,
                         residual);
 }
@@ -408,6 +560,8 @@ static hemo_status tree_start(hemo_instance *inst)
         p += state_count(u, k);
     }
     u->a.clock[CLK_T] = inst->start_time;
+    u->fill_needed = 1;
+    if (fill_layout(inst, u) != ST_OK) return ST_ERROR;
     apply_values(inst, u);
     if (simulation(inst, u) != ST_OK) return ST_ERROR;
     int64_t info[4] = {0, 0, 0, 0};
@@ -422,6 +576,7 @@ static hemo_status tree_start(hemo_instance *inst)
 static void tree_get_array(hemo_instance *inst, int64_t k, double *out)
 {
     tree_unit *u = unit_of(inst);
+    fill_layout(inst, u); /* the rows of the values now (after a restored state) */
     const target *g = &u->targets[k];
     int64_t s = u->a.vstart[g->index], n = u->a.vn[g->index], nc = u->a.n_cells;
     const double *cp = u->a.cp;
@@ -440,12 +595,7 @@ static hemo_status tree_check(hemo_instance *inst, int64_t k, double value)
     const target *g = &u->targets[k];
     if (g->kind == T_THREADS && value != floor(value))
         return inst_error(inst, "'threads' = %g: give an integer in 1..256", value);
-    if (g->kind == T_STRUCTURAL && value != inst->vstart[k])
-        return inst_error(inst, "'%s' = %.9g: this native FMU runs the network built with "
-                                "%.9g; a changed value needs the layout rebuilt, which this "
-                                "binary cannot yet do. Fix: build the FMU with --python, or "
-                                "change the scenario and rebuild", inst->vnames[k], value,
-                          inst->vstart[k]);
+    if (g->kind >= T_RHO && g->kind <= T_AREA_RATIO) u->fill_needed = 1;
     return ST_OK;
 }
 
@@ -453,19 +603,16 @@ static hemo_status tree_step(hemo_instance *inst, double t, double h)
 {
     tree_unit *u = unit_of(inst);
     int64_t ne = u->size[SZ_ENDS];
+    if (fill_layout(inst, u) != ST_OK) return ST_ERROR;
     double cfl = inst->values[u->k_cfl];
-    double dt = u->controls[CT_DT_PER_CFL] * cfl;
+    double dt = u->controls[CT_DT_PER_CFL] * cfl * rest_time_step(u, u->cp) / u->rest_dt_built;
     double steps = dt > 0.0 ? h / dt : INFINITY;
     double seconds = (double)u->a.n_cells * steps * u->controls[CT_SECONDS_PER_CELL_STEP];
-    if (!(seconds <= u->controls[CT_MAX_STEP_SECONDS])) {
-        inst_error(inst, "%sDoStep refused: %s instance '%s': step t = %.9g s: the step h = %g s would "
-                         "take about %.3g s of CPU (%lld cells x %.3g time steps of %.2g s), "
-                         "above the limit of %g s per DoStep. Fix: take shorter communication "
-                         "steps; nothing was changed", inst->api, inst->model_identifier,
-                   inst->name, t, h,
-                   seconds, (long long)u->a.n_cells, steps, dt, u->controls[CT_MAX_STEP_SECONDS]);
-        return ST_REFUSED;
-    }
+    char what[160];
+    snprintf(what, sizeof what, "%lld cells x %.3g time steps of %.2g s", (long long)u->a.n_cells,
+             steps, dt);
+    hemo_status cost = inst_step_cost(inst, t, h, seconds, u->controls[CT_MAX_STEP_SECONDS], what);
+    if (cost != ST_OK) return cost;
     apply_values(inst, u);
     if (simulation(inst, u) != ST_OK) return ST_ERROR;
     memcpy(u->vol0, u->a.vol, (size_t)ne * sizeof(double));
@@ -490,6 +637,7 @@ static hemo_status tree_set_state(hemo_instance *inst, const double *in)
 {
     tree_unit *u = unit_of(inst);
     memcpy(u->state, in, (size_t)u->state_n * sizeof(double));
+    u->fill_needed = 1; /* the values it was taken with are restored after this */
     return ST_OK;
 }
 

@@ -56,13 +56,16 @@ def _input(name, target, unit, text, start=0.0, index=-1):
                      unit=unit, description=text, start=start, target=target, index=index)
 
 
-def _sections(params, max_substeps, n_inlets=0):
+def _sections(params, kind=None, n_inlets=0):
+    """The unit's sections: its parameters as built, the step's bounds (hemo_fmu.cost: the
+    CPU a sub-step costs and the limit of one step; the Windkessel's step costs the same for
+    any h)."""
     values = [float(getattr(params, f.name)) for f in dataclasses.fields(params)]
-    return {"params": np.array(values), "controls": np.array([max_substeps, n_inlets], dtype=np.int64)}
-
-
-def _max_substeps(kind):
-    return int(MAX_STEP_SECONDS / SECONDS_PER_LUMPED_SUBSTEP[kind])
+    per_substep = SECONDS_PER_LUMPED_SUBSTEP[kind] if kind else 0.0
+    max_substeps = int(2 * MAX_STEP_SECONDS / per_substep) if kind else 0  # a backstop
+    return {"params": np.array(values),
+            "controls": np.array([max_substeps, n_inlets], dtype=np.int64),
+            "cost": np.array([per_substep, MAX_STEP_SECONDS])}
 
 
 def heart_unit(params: HeartParameters, identifier: str) -> NativeUnit:
@@ -91,7 +94,7 @@ def heart_unit(params: HeartParameters, identifier: str) -> NativeUnit:
         identifier=identifier, kind="heart", model_name="heart",
         description="hemo-fmu left heart (time-varying elastance, double-Hill activation); "
                     "native binary: nothing needed on the host",
-        variables=v, sections=_sections(params, _max_substeps("heart")),
+        variables=v, sections=_sections(params, "heart"),
         default_experiment={"startTime": 0.0, "stopTime": 10 * params.period, "stepSize": 1.0e-3},
         terminals={"aorta": ["aorta.P", "aorta.P_src", "aorta.Q", "aorta.R", "aorta.open"]},
         documentation="<p>Time-varying elastance left ventricle, double-Hill activation, "
@@ -123,7 +126,7 @@ def windkessel_unit(params: WindkesselParameters, identifier: str) -> NativeUnit
     return NativeUnit(
         identifier=identifier, kind="windkessel", model_name="windkessel",
         description="hemo-fmu 3-element (RCR) Windkessel; native binary: nothing needed on the host",
-        variables=v, sections=_sections(params, 0),
+        variables=v, sections=_sections(params),
         default_experiment={"startTime": 0.0, "stopTime": 1.0, "stepSize": 1.0e-3},
         terminals={"inlet": ["inlet.P_src", "inlet.Q", "inlet.R"]},
         documentation="<p>C dP_C/dt = Q - (P_C - P_out)/R2, integrated exactly over a step with "
@@ -157,7 +160,7 @@ def venous_return_unit(params: VenousReturnParameters, identifier: str, n_inlets
         identifier=identifier, kind="venous_return", model_name="venous_return",
         description=f"hemo-fmu venous and pulmonary return ({n_inlets} inlets); native binary: "
                     "nothing needed on the host",
-        variables=v, sections=_sections(params, _max_substeps("venous return"), n_inlets),
+        variables=v, sections=_sections(params, "venous return", n_inlets),
         default_experiment={"startTime": 0.0, "stopTime": 10 * params.period, "stepSize": 1.0e-3},
         documentation="<p>Systemic veins, right ventricle, pulmonary circulation: closes the "
                       "loop to the heart's left atrium (hemo_venous_return_step of the core).</p>")

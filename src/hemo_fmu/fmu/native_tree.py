@@ -14,7 +14,6 @@ import numpy as np
 from .. import rows as K
 from ..cost import MAX_STEP_SECONDS, SECONDS_PER_CELL_STEP
 from ..integrators import integrator
-from ..network import wall_viscosity_at
 from ..partition import task_groups, vessel_groups
 from ..simulation import MAX_STEPS_PER_CALL, _STATE_ARRAYS
 from .native_vars import NativeVar
@@ -103,7 +102,7 @@ def tree_sections(unit: TreeUnit) -> dict:
     sim.reset()
     n_ends = lay.ep.shape[1]
     sizes = [lay.n_cells, lay.fp.shape[1], n_ends, lay.vn.shape[0], lay.node_ptr.shape[0] - 1,
-             lay.task_node.shape[0], lay.wf_kind.shape[0], sim._pr_i.shape[0]]
+             lay.task_node.shape[0], lay.wf_kind.shape[0], lay.probe_cells.shape[0]]
     controls = [model.blood.rho, unit._dt_per_cfl, SECONDS_PER_CELL_STEP, MAX_STEP_SECONDS,
                 MAX_STEPS_PER_CALL, sim._method.code]
     # the vessel groups and boundary-task groups of every thread count (partition.py)
@@ -113,11 +112,6 @@ def tree_sections(unit: TreeUnit) -> dict:
         groups_flat += list(groups)
         tasks_flat += list(task_groups(lay.task_ptr, lay.task_end, groups))
         group_ptr.append(len(groups_flat))
-    # the wall's viscous part of each end's pressure (Simulation.port_pressure)
-    end_visc = np.zeros((2, n_ends))
-    for e in range(n_ends):
-        vessel = model.vessels[e // 2]
-        end_visc[:, e] = wall_viscosity_at(vessel, vessel.length if e % 2 else 0.0)
     names = list(lay.vessel_index)
     port_of_end = [""] * n_ends
     for name, e in lay.port_end.items():
@@ -130,8 +124,8 @@ def tree_sections(unit: TreeUnit) -> dict:
         "task_ptr": lay.task_ptr, "task_end": lay.task_end, "task_node": lay.task_node,
         "wf_kind": lay.wf_kind, "wf_ptr": lay.wf_ptr, "wf_t": lay.wf_t, "wf_v": lay.wf_v,
         "wf_par": lay.wf_par,
-        "probe_cells": sim._pr_i, "probe_weights": sim._pr_w, "probe_par": sim._pr_par,
-        "end_visc": end_visc, "z_cells": lay.z_cells,
+        "probe_cells": lay.probe_cells, "probe_weights": lay.probe_weights,
+        "probe_par": lay.probe_par, "end_visc": lay.end_visc, "z_cells": lay.z_cells,
         "group_ptr": np.array(group_ptr, dtype=np.int64),
         "group_flat": np.array(groups_flat, dtype=np.int64),
         "task_group_flat": np.array(tasks_flat, dtype=np.int64),
@@ -139,6 +133,10 @@ def tree_sections(unit: TreeUnit) -> dict:
         "node_names": "\n".join(lay.node_names),
         "port_names": "\n".join(port_of_end),
     }
+    # the primary description: a changed blood, beta scale, wall or throat is filled from it
+    # by the core (hemo_layout_fill), as TreeUnit's rebuild and tunable parameters do
+    for name, value in lay.primary.arrays().items():
+        sections[f"pr_{name}"] = value
     for name in _STATE_ARRAYS:
         sections[name] = np.array(getattr(sim, name), dtype=float)
     sections["ep"] = np.array(lay.ep, dtype=float)
