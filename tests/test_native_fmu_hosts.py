@@ -59,13 +59,14 @@ def ecos(tmp_path_factory):
     return run
 
 
-@pytest.fixture(scope="module")
-def system_folder(tmp_path_factory):
-    """An SSP folder (SystemStructure.ssd + resources/*.fmu) of the bundled system, Jacobi."""
+@pytest.fixture(scope="module", params=["python", "native"])
+def system_folder(tmp_path_factory, request):
+    """An SSP folder (SystemStructure.ssd + resources/*.fmu) of the bundled system, Jacobi,
+    with pythonfmu FMUs or native ones."""
     from hemo_fmu.systems.bundled import build_fmus, bundled_system, write_ssp
 
-    root = tmp_path_factory.mktemp("ecos_system") / "system"
-    build_fmus(bundled_system(SYSTEM), root / "resources", python=True)
+    root = tmp_path_factory.mktemp(f"ecos_system_{request.param}") / "system"
+    build_fmus(bundled_system(SYSTEM), root / "resources", python=request.param == "python")
     ssd = write_ssp(SYSTEM, root / "SystemStructure.ssd", fmu_dir=root / "resources",
                     cycles=STOP / 0.8, algorithm="jacobi", step_size=STEP)
     return root, ssd
@@ -102,6 +103,8 @@ def test_ecos_command_line_runs_a_bundled_system_like_hemo_cosim(ecos, system_fo
 
 
 def test_ecos_survives_an_fmu_whose_python_packages_are_missing(ecos, system_folder, tmp_path):
+    if "native" in str(system_folder[0]):
+        pytest.skip("a native FMU needs no Python packages")
     """The FMU records no site-packages and a libpython that does not exist, and its own copy
     of hemo_fmu is taken out: whatever Python the binary then finds (none, or one of this
     machine's), the slave cannot be imported; fmi2Instantiate fails with a message and the

@@ -424,3 +424,40 @@ def test_a_tampered_unit_file_is_refused_at_instantiate(tmp_path):
             FmuInstance(tampered(change, f"{change.__name__}.fmu"), "tampered")
         assert "fmi2Instantiate failed" in str(info.value) and words in str(info.value)
         assert "Fix: rebuild the FMU" in str(info.value)
+
+
+def test_instances_stepping_in_parallel_threads_give_the_serial_results(tmp_path):
+    """No global state in the binary: two instances of one FMU and one of another, stepped
+    at once from three threads (ctypes releases the GIL in the calls), end where each ends
+    alone."""
+    import threading
+
+    tree_path = build_fmu(REPO / "scenarios" / "fmu_aortic_bifurcation.toml", tmp_path / "t.fmu")
+    heart_path = build_heart(tmp_path / "h.fmu")
+
+    def run(fmu, inputs, names, out, key):
+        t = 0.0
+        for _ in range(150):
+            fmu.set(**inputs)
+            assert fmu.step(t, 1e-3) == "ok"
+            t += 1e-3
+        out[key] = fmu.get_list(names)
+
+    cases = [("a", tree_path, {"inlet.P_src": 1.2e4}, ["inlet.P", "inlet.Q", "V_vessels"]),
+             ("b", tree_path, {"inlet.P_src": 0.9e4}, ["inlet.P", "inlet.Q", "V_vessels"]),
+             ("c", heart_path, {"aorta.Q": 1e-4}, ["P_lv", "V_lv"])]
+    serial, parallel = {}, {}
+    for key, path, inputs, names in cases:
+        fmu = FmuInstance(path, f"serial-{key}").initialize()
+        run(fmu, inputs, names, serial, key)
+        fmu.free()
+    fmus_ = {key: FmuInstance(path, f"parallel-{key}").initialize() for key, path, _, _ in cases}
+    threads = [threading.Thread(target=run, args=(fmus_[key], inputs, names, parallel, key))
+               for key, _, inputs, names in cases]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    for fmu in fmus_.values():
+        fmu.free()
+    assert parallel == serial and serial["a"] != serial["b"]

@@ -96,7 +96,8 @@ def cmd_ssp(args):
         outs = [(target(out_dir / f"{name}.ssd", archive_dir / f"{name}.ssp"), archive_dir / f"{name}.ssp")
                 for name in BUNDLED_SYSTEMS]  # (ssd stem = name)
         for name, (out, archive) in zip(BUNDLED_SYSTEMS, outs):
-            print(write_ssp(name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles, **master))
+            print(write_ssp(name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles,
+                            python=args.python, **master))
             print(write_ssp_archive(name, archive, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
         return EXIT_DONE
     if not args.name:
@@ -109,7 +110,7 @@ def cmd_ssp(args):
     check_output_file(Path(args.fmu_dir or default_fmu_dir()) / f"{args.name}.ssp", ".ssp", option="--fmu-dir")
     out = check_output_file(out, ".ssd", option="-o")
     print(write_ssp(args.name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles,
-                    **master))
+                    python=args.python, **master))
     print(write_ssp_archive(args.name, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
     return EXIT_DONE
 
@@ -133,6 +134,8 @@ def add_subcommands(sub, add=None):
     ssp.add_argument("--all", action="store_true", help="every bundled system")
     ssp.add_argument("--fmu-dir", help="folder of the FMUs (default: the repository's fmus/)")
     ssp.add_argument("--build", action="store_true", help="build the FMUs that are missing there")
+    ssp.add_argument("--python", action="store_true",
+                     help="with --build: pythonfmu FMUs instead of native ones")
     ssp.add_argument("--cycles", type=int, help="length of the default experiment in heart beats")
     ssp.add_argument("--step", type=float, help="macro step [s] (default 1e-3)")
     ssp.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"))

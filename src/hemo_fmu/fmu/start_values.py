@@ -42,21 +42,24 @@ def with_start_values(fmu_path, values: dict, out_path) -> Path:
         description = _described(old.read(MODEL_DESCRIPTION), values, fmu_path)
         config = json.loads(old.read(CONFIG_ENTRY))
         config[START_VALUES_KEY] = {**config.get(START_VALUES_KEY, {}), **values}
-        fd, tmp = tempfile.mkstemp(suffix=".fmu.tmp", dir=out_path.parent)
-        os.close(fd)
-        try:
-            with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as new:
-                for info in old.infolist():
-                    if info.filename == MODEL_DESCRIPTION:
-                        new.writestr(info, description)
-                    elif info.filename == CONFIG_ENTRY:
-                        new.writestr(info, json.dumps(config, indent=1, sort_keys=True))
-                    else:
-                        new.writestr(info, old.read(info))
-            os.replace(tmp, out_path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        return _rewritten(old, out_path, {MODEL_DESCRIPTION: description,
+                                          CONFIG_ENTRY: json.dumps(config, indent=1, sort_keys=True)})
+
+
+def _rewritten(old: zipfile.ZipFile, out_path: Path, replaced: dict) -> Path:
+    """out_path: a copy of the archive ``old`` with the entries of ``replaced`` ({name: new
+    content}), written under a temporary name and renamed."""
+    fd, tmp = tempfile.mkstemp(suffix=".fmu.tmp", dir=out_path.parent)
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as new:
+            for info in old.infolist():
+                new.writestr(info, replaced[info.filename] if info.filename in replaced
+                             else old.read(info))
+        os.replace(tmp, out_path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return out_path
 
 
@@ -94,22 +97,8 @@ def _native_with_start_values(old: zipfile.ZipFile, fmu_path, values: dict, out_
             typed.set("start", _start_text(tags[TYPES[sections["var_type"][index[el.get("name")]]]],
                                            values[el.get("name")], fmu_path, el.get("name")))
     description = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    fd, tmp = tempfile.mkstemp(suffix=".fmu.tmp", dir=out_path.parent)
-    os.close(fd)
-    try:
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as new:
-            for info in old.infolist():
-                if info.filename == MODEL_DESCRIPTION:
-                    new.writestr(info, description)
-                elif info.filename == UNIT_ENTRY:
-                    new.writestr(info, unit_file.encode(sections))
-                else:
-                    new.writestr(info, old.read(info))
-        os.replace(tmp, out_path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return out_path
+    return _rewritten(old, out_path, {MODEL_DESCRIPTION: description,
+                                      UNIT_ENTRY: unit_file.encode(sections)})
 
 
 def _described(xml: bytes, values: dict, fmu_path) -> bytes:

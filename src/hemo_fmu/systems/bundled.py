@@ -268,12 +268,13 @@ def make_system(bs: BundledSystem, fmu_sources: dict, cycles=None, **master) -> 
 
 
 def write_ssp(system_name, out_path=None, fmu_dir=None, build=False, force_build=False, cycles=None,
+              python=False,
               **master) -> Path:
     """Write the .ssd of a bundled system (default scenarios/<name>.ssd).
 
     FMU sources are written relative to the .ssd, pointing into ``fmu_dir`` (default the
     repository's fmus/).  ``build``: build the FMUs that are missing there first
-    (``force_build``: rebuild all).  The start value of every connected input is bound to
+    (``force_build``: rebuild all; native FMUs, or pythonfmu ones with ``python``).  The start value of every connected input is bound to
     its source's value after initialisation, read from those FMUs (so a master that does not
     propagate outputs before the first step starts where ours does).  ``cycles`` and
     ``master`` override the default experiment length and the master settings
@@ -281,7 +282,7 @@ def write_ssp(system_name, out_path=None, fmu_dir=None, build=False, force_build
     """
     bs = bundled_system(system_name)
     out_path = Path(out_path) if out_path is not None else systems_dir() / f"{bs.name}.ssd"
-    system, _ = _system_with_fmus(bs, out_path.resolve().parent, fmu_dir, build, force_build,
+    system, _ = _system_with_fmus(bs, out_path.resolve().parent, fmu_dir, build, force_build, python,
                                   cycles, master)
     comment = (f"{bs.name}: {bs.description}.\n"
                f"Written by hemo_fmu.systems.bundled.write_ssp (hemo-fmu ssp {bs.name}); do not edit by hand.\n"
@@ -298,7 +299,7 @@ def write_ssp(system_name, out_path=None, fmu_dir=None, build=False, force_build
 
 
 def write_ssp_archive(system_name, out_path=None, fmu_dir=None, build=False, cycles=None,
-                      **master) -> Path:
+                      python=False, **master) -> Path:
     """Write the SSP 1.0 archive of a bundled system (default <fmu_dir>/<name>.ssp): the system
     as SystemStructure.ssd, one FMU per component in resources/ (``<component>.fmu``, whose
     start values are the component's bound values, for masters that apply no bindings, e.g.
@@ -309,7 +310,7 @@ def write_ssp_archive(system_name, out_path=None, fmu_dir=None, build=False, cyc
     bs = bundled_system(system_name)
     fmu_dir = Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
     out_path = Path(out_path) if out_path is not None else fmu_dir / f"{bs.name}.ssp"
-    system, paths = _system_with_fmus(bs, None, fmu_dir, build, False, cycles, master)
+    system, paths = _system_with_fmus(bs, None, fmu_dir, build, False, python, cycles, master)
     for c in system.components:
         c.source = f"resources/{c.name}.fmu"
     flat = [Parameter(f"{c.name}.{p.name}", p.type, p.value, p.unit)
@@ -336,12 +337,12 @@ def write_ssp_archive(system_name, out_path=None, fmu_dir=None, build=False, cyc
     return out_path
 
 
-def _system_with_fmus(bs, ssd_dir, fmu_dir, build, force_build, cycles, master):
+def _system_with_fmus(bs, ssd_dir, fmu_dir, build, force_build, python, cycles, master):
     """The System (sources relative to ``ssd_dir``, or ``resources/<file>`` inside an archive
     when None) with the connected inputs' start values read from the FMUs; and the FMU paths."""
     fmu_dir = Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
     if build or force_build:
-        build_fmus(bs, fmu_dir, force=force_build)
+        build_fmus(bs, fmu_dir, force=force_build, python=python)
     paths = {role: (fmu_dir / fname).resolve() for role, fname in fmu_files(bs).items()}
     missing = [str(p) for p in paths.values() if not p.is_file()]
     if missing:
