@@ -5,7 +5,7 @@ masters"):
 
 * libcosim (libcosimpy) runs the archive as it is: it applies the first parameter binding of
   each component and starts from the bound start values: equal to our Jacobi run to ~1e-11
-  mmHg from the first step (the bound is 1e-6 mmHg);
+  mmHg from the first step (the bound is 1e-9 mmHg);
 * Ecos (ecospy) applies the parameter sets of the one name given to its init (every component's
   set is named ``PARAMETER_SET``) and runs Jacobi: equal to ours to ~1e-11 mmHg; without a
   name it applies none, and the archive's FMUs start from their own (= the bound) values;
@@ -142,9 +142,9 @@ def test_libcosim_and_ecos_run_the_archive_as_our_jacobi(fmu_dir, work, name):
     lc, ec, ec_own = _libcosim(archive, n), _ecos(archive, n), _ecos(archive, n, parameter_set=None)
     print(f"\n{name}: max |dP| over {beats} beats: libcosim {_max_mmhg(lc, ours):.2e} mmHg, "
           f"Ecos {_max_mmhg(ec, ours):.2e} mmHg, Ecos without a parameter set {_max_mmhg(ec_own, ours):.2e} mmHg")
-    assert _max_mmhg(lc, ours) < 1e-6
-    assert _max_mmhg(ec, ours) < 1e-6
-    assert _max_mmhg(ec_own, ours) < 1e-6  # the archive's FMUs start from the bound values
+    assert _max_mmhg(lc, ours) < 1e-9
+    assert _max_mmhg(ec, ours) < 1e-9
+    assert _max_mmhg(ec_own, ours) < 1e-9  # the archive's FMUs start from the bound values
     assert np.max(ours) / MMHG > 60.0  # the heart ejects: a real pulse, not a flat line
 
 
@@ -152,14 +152,14 @@ def test_libcosim_and_ecos_run_the_archive_as_our_jacobi(fmu_dir, work, name):
 @pytest.mark.parametrize("name", list(BEATS))
 def test_fmpy_simulate_ssp_is_our_jacobi_from_zero_inputs(fmu_dir, work, name):
     """One beat of the archive in fmpy (no parameter set passed) against our master with
-    start_inputs="zero" (the bound is 1e-6 mmHg; measured ~1e-11), and against our designed
+    start_inputs="zero" (the bound is 1e-9 mmHg; measured ~1e-11), and against our designed
     run, from which fmpy's first beat differs visibly (its zero start)."""
     theirs = _fmpy(_archive(fmu_dir, work, name, 1), PER_BEAT)
     assert len(theirs) == PER_BEAT
     zero, designed = _ours(fmu_dir, work, name, 1, "zero"), _ours(fmu_dir, work, name, 1)
     print(f"\n{name}, beat 1: fmpy vs our zero-start Jacobi {_max_mmhg(theirs, zero):.1e} mmHg, "
           f"vs our designed Jacobi {_max_mmhg(theirs, designed):.1e} mmHg")
-    assert _max_mmhg(theirs, zero) < 1e-6
+    assert _max_mmhg(theirs, zero) < 1e-9
     assert _max_mmhg(theirs, designed) > 1.0
     assert np.max(theirs) / MMHG > 60.0  # the Windkessels' bound values apply: a real pulse
 

@@ -99,7 +99,9 @@ def test_ecos_command_line_runs_a_bundled_system_like_hemo_cosim(ecos, system_fo
     for probe in ("inlet.P", "aorta.P", "iliac_1.P", "iliac_2.P"):
         mine, ecos_p = ours[f"tree.{probe}"][:n], theirs[f"tree::{probe}[REAL]"]
         assert np.ptp(mine) > 10 * MMHG  # the pulse is under way: the comparison means something
-        assert np.max(np.abs(ecos_p - mine)) < 1e-6 * MMHG, probe
+        # the CLI's CSV holds 6 decimals of a Pa: it rounds to 5e-7 Pa (3.7e-9 mmHg); the API
+        # (tests/test_cosim_hosts.py) agrees to 1e-11 mmHg
+        assert np.max(np.abs(ecos_p - mine)) <= 5.0e-7 * (1 + 1e-9) + 1e-12 * np.max(np.abs(mine)), probe
 
 
 def test_ecos_survives_an_fmu_whose_python_packages_are_missing(ecos, system_folder, tmp_path):

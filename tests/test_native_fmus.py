@@ -461,3 +461,45 @@ def test_instances_stepping_in_parallel_threads_give_the_serial_results(tmp_path
     for fmu in fmus_.values():
         fmu.free()
     assert parallel == serial and serial["a"] != serial["b"]
+
+
+def test_the_fmus_own_sources_build_a_binary_that_gives_its_results(tmp_path):
+    """A user on a platform we do not ship builds the FMU from its sources/ with the command
+    documentation/index.html gives: the library gives the shipped binary's outputs."""
+    path = build_fmu(REPO / "scenarios" / "fmu_aortic_bifurcation.toml", tmp_path / "t.fmu")
+    md, vr = _extract_fmu(path, tmp_path / "x")
+    sources = tmp_path / "x" / "sources"
+    built = tmp_path / "from_sources.so"
+    cc = subprocess.run(["cc", "-std=c11", "-O2", "-shared", "-fPIC", "-fvisibility=hidden",
+                         "fmi/hemo_fmu.c", "-o", str(built), "-lm", "-lpthread"], cwd=sources,
+                        capture_output=True, text=True)
+    assert cc.returncode == 0, cc.stderr
+    host = _compile_host(tmp_path / "host", extra=["-ldl"])
+    uri = (tmp_path / "x" / "resources").as_uri()
+    args = [uri, md.guid, "30", "0.001", str(vr["inlet.P_src"]), "12000", str(vr["inlet.P"]),
+            str(vr["V_vessels"])]
+    shipped = tmp_path / "x" / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    a = subprocess.run([str(host), "run", str(shipped), *args], capture_output=True, text=True)
+    b = subprocess.run([str(host), "run", str(built), *args], capture_output=True, text=True)
+    assert a.returncode == 0 and b.returncode == 0, a.stderr + b.stderr
+    assert a.stdout == b.stdout and len(a.stdout.splitlines()) == 30
+
+
+@pytest.mark.parametrize("unit", ["heart", "windkessel", "venous_return"])
+def test_fmus_readme_lists_the_lumped_fmus_variables(unit, tmp_path):
+    """fmus/README.md's table of each lumped FMU names every variable of the table the
+    model description and documentation/index.html are written from (native_vars)."""
+    from hemo_fmu.fmu.native_lumped import heart_unit, venous_return_unit, windkessel_unit
+    from hemo_fmu.lumped import HeartParameters, WindkesselParameters
+    from hemo_fmu.lumped.venous_return import VenousReturnParameters
+
+    made = {"heart": lambda: heart_unit(HeartParameters(), "HemoHeart"),
+            "windkessel": lambda: windkessel_unit(WindkesselParameters(), "HemoWindkessel"),
+            "venous_return": lambda: venous_return_unit(VenousReturnParameters(), "X", 2)}[unit]()
+    readme = (REPO / "fmus" / "README.md").read_text()
+    section = readme[readme.index(f"## {unit}.fmu"):]
+    section = section[:section.index("\n## ", 3)]
+    listed = set(re.findall(r"`([A-Za-z_][\w.]*)`", section))
+    for v in made.variables:
+        name = re.sub(r"_\d+$", "_1", v.name)  # the inlets: Q_in_1 ... Q_in_n
+        assert name in listed or v.name in listed, f"{unit}: {v.name} is not in fmus/README.md"
