@@ -374,6 +374,11 @@ def test_blood_stiffness_walls_and_throats_changed_in_the_fmu_are_tree_units(tmp
             assert fmu.get_list([v.fmi_name for v in outputs]) == [unit.values[v.name] for v in outputs]
         # the parameters acted: a stiffer, denser run is another run
         assert abs(unit.values["mid.P"] - plain.values["mid.P"]) > 10.0
+        # the viscous wall: the pressure holds its viscous part, P_elastic is P(A) alone;
+        # on the elastic wall of the plain run they are one number
+        assert abs(fmu.get("mid.P") - fmu.get("mid.P_elastic")) > 1e-3
+        assert plain.values["mid.P"] == plain.values["mid.P_elastic"]
+        assert plain.values["root.P"] == plain.values["root.P_elastic"]
     finally:
         fmu.free()
 

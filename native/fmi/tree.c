@@ -19,8 +19,8 @@ enum { CT_RHO, CT_DT_PER_CFL, CT_SECONDS_PER_CELL_STEP, CT_MAX_STEP_SECONDS, CT_
 
 /* where a variable acts: the end-parameter row it is written to, or what it reads */
 typedef enum {
-    T_NONE, T_EP, T_CFL, T_THREADS, T_PORT_Q, T_PORT_P, T_WK_PC, T_WK_QVEN, T_PROBE_P,
-    T_PROBE_Q, T_VOLUME, T_RHO, T_MU, T_BETA_SCALE, T_GAMMA, T_AREA_RATIO, T_FIELD_A, T_FIELD_Q,
+    T_NONE, T_EP, T_CFL, T_THREADS, T_PORT_Q, T_PORT_P, T_PORT_PE, T_WK_PC, T_WK_QVEN, T_PROBE_P,
+    T_PROBE_Q, T_PROBE_PE, T_VOLUME, T_RHO, T_MU, T_BETA_SCALE, T_GAMMA, T_AREA_RATIO, T_FIELD_A, T_FIELD_Q,
     T_FIELD_P
 } target_kind;
 
@@ -278,7 +278,8 @@ static hemo_status parse_targets(hemo_instance *inst, tree_unit *u)
         {"port.Q_set", T_EP, E_VALUE}, {"port.P_set", T_EP, E_VALUE},
         {"wk.R1", T_EP, E_R}, {"wk.R2", T_EP, E_R2}, {"wk.C", T_EP, E_C},
         {"wk.P_out", T_EP, E_POUT}, {"cfl", T_CFL, 0}, {"threads", T_THREADS, 0},
-        {"port.Q", T_PORT_Q, 0}, {"port.P", T_PORT_P, 0}, {"wk.P_C", T_WK_PC, 0},
+        {"port.Q", T_PORT_Q, 0}, {"port.P", T_PORT_P, 0}, {"port.P_elastic", T_PORT_PE, 0},
+        {"probe.P_elastic", T_PROBE_PE, 0}, {"wk.P_C", T_WK_PC, 0},
         {"wk.Q_ven", T_WK_QVEN, 0}, {"probe.P", T_PROBE_P, 0}, {"probe.Q", T_PROBE_Q, 0},
         {"V_vessels", T_VOLUME, 0}, {"blood.rho", T_RHO, 0}, {"blood.mu", T_MU, 0},
         {"vessel.beta_scale", T_BETA_SCALE, 0}, {"vessel.Gamma", T_GAMMA, 0},
@@ -300,8 +301,10 @@ static hemo_status parse_targets(hemo_instance *inst, tree_unit *u)
         g->kind = TABLE[t].kind;
         g->row = TABLE[t].row;
         g->index = inst->vindex[k];
-        int64_t limit = (g->kind == T_PROBE_P || g->kind == T_PROBE_Q) ? u->size[SZ_PROBES]
+        int64_t limit = (g->kind == T_PROBE_P || g->kind == T_PROBE_Q || g->kind == T_PROBE_PE)
+                            ? u->size[SZ_PROBES]
                         : (g->kind == T_EP || g->kind == T_PORT_Q || g->kind == T_PORT_P ||
+                           g->kind == T_PORT_PE ||
                            g->kind == T_WK_PC || g->kind == T_WK_QVEN) ? ne
                                                                        : INT64_MAX;
         int field = g->kind == T_FIELD_A || g->kind == T_FIELD_Q || g->kind == T_FIELD_P;
@@ -484,16 +487,23 @@ static void apply_values(hemo_instance *inst, tree_unit *u)
             u->a.ep[u->targets[k].row * ne + u->targets[k].index] = inst->values[k];
 }
 
-static double port_pressure(const tree_unit *u, int64_t e)
+/* the elastic pressure P(A) of end e's boundary state (what its port law couples with) */
+static double port_pressure_elastic(const tree_unit *u, int64_t e)
 {
     int64_t ne = u->size[SZ_ENDS];
     const double *ep = u->a.ep;
-    double A = u->a.UbA[e];
-    double p = hemo_pressure(A, ep[E_BETA * ne + e], ep[E_SQRTA0 * ne + e], ep[E_P0 * ne + e],
-                             ep[E_M * ne + e]);
+    return hemo_pressure(u->a.UbA[e], ep[E_BETA * ne + e], ep[E_SQRTA0 * ne + e],
+                         ep[E_P0 * ne + e], ep[E_M * ne + e]);
+}
+
+/* the port's pressure: elastic plus a viscous wall's part (Simulation.port_pressure) */
+static double port_pressure(const tree_unit *u, int64_t e)
+{
+    int64_t ne = u->size[SZ_ENDS];
+    double p = port_pressure_elastic(u, e);
     double term = u->end_visc[e], k = u->end_visc[ne + e];
     if (k == 0.0) return p;
-    return p + hemo_viscous_pressure(term, k, A, u->a.pstate[S_DADT * ne + e]);
+    return p + hemo_viscous_pressure(term, k, u->a.UbA[e], u->a.pstate[S_DADT * ne + e]);
 }
 
 static double vessel_volume(const tree_unit *u)
@@ -513,6 +523,7 @@ static void outputs(hemo_instance *inst, tree_unit *u, double h, int sampled)
             inst->values[k] = h > 0.0 ? (u->a.vol[e] - u->vol0[e]) / h : u->a.UbQ[e];
             break;
         case T_PORT_P: inst->values[k] = port_pressure(u, e); break;
+        case T_PORT_PE: inst->values[k] = port_pressure_elastic(u, e); break;
         case T_WK_PC: inst->values[k] = u->a.pstate[S_PC * ne + e]; break;
         case T_WK_QVEN:
             if (h > 0.0) inst->values[k] = (u->a.pstate[S_VOUT * ne + e] - u->ven0[e]) / h;
@@ -523,6 +534,9 @@ static void outputs(hemo_instance *inst, tree_unit *u, double h, int sampled)
         case T_PROBE_Q:
             if (sampled) inst->values[k] = u->samples[e * N_SAMPLE_VALUES + SMP_Q];
             break;
+        case T_PROBE_PE:
+            if (sampled) inst->values[k] = u->samples[e * N_SAMPLE_VALUES + SMP_P_ELASTIC];
+            break;
         case T_VOLUME: inst->values[k] = vessel_volume(u); break;
         default: break;
         }
@@ -532,7 +546,9 @@ static void outputs(hemo_instance *inst, tree_unit *u, double h, int sampled)
 static int has_probe_outputs(hemo_instance *inst, const tree_unit *u)
 {
     for (int64_t k = 0; k < inst->n_vars; k++)
-        if (u->targets[k].kind == T_PROBE_P || u->targets[k].kind == T_PROBE_Q) return 1;
+        if (u->targets[k].kind == T_PROBE_P || u->targets[k].kind == T_PROBE_Q ||
+            u->targets[k].kind == T_PROBE_PE)
+            return 1;
     return 0;
 }
 

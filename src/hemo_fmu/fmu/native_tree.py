@@ -36,6 +36,7 @@ def tree_targets(unit: TreeUnit) -> dict:
             out[f"{port.name}.{key}"] = (f"port.{key}", e)
         out[f"{port.name}.Q"] = ("port.Q", e)
         out[f"{port.name}.P"] = ("port.P", e)
+        out[f"{port.name}.P_elastic"] = ("port.P_elastic", e)
     for port in unit.base_model.ports:
         if port.external:
             continue
@@ -43,6 +44,7 @@ def tree_targets(unit: TreeUnit) -> dict:
         if port.kind == "windkessel":
             out[f"{port.name}.Q"] = ("port.Q", e)
             out[f"{port.name}.P"] = ("port.P", e)
+            out[f"{port.name}.P_elastic"] = ("port.P_elastic", e)
             for what in ("P_C", "Q_ven", "R1", "R2", "C", "P_out"):
                 out[f"{port.name}.{what}"] = (f"wk.{what}", e)
         elif port.kind == "thevenin":
@@ -52,6 +54,7 @@ def tree_targets(unit: TreeUnit) -> dict:
         var = _probe_var(model, probe.name)
         out[f"{var}.P"] = ("probe.P", k)
         out[f"{var}.Q"] = ("probe.Q", k)
+        out[f"{var}.P_elastic"] = ("probe.P_elastic", k)
     out["V_vessels"] = ("V_vessels", -1)
     out["cfl"] = ("cfl", -1)
     out["threads"] = ("threads", -1)

@@ -48,6 +48,7 @@ from ..model import Model
 from ..network import LayoutParameters, PrimaryLayout
 from ..profiles import Linear
 from ..integrators import cfl_problem
+from ..rows import SMP_P, SMP_P_ELASTIC, SMP_Q
 from ..simulation import Simulation
 
 EXTERNAL_KINDS = ("thevenin", "windkessel", "flow", "pressure")
@@ -299,6 +300,7 @@ class TreeUnit:
             else:
                 vals[f"{name}.Q"] = sim.port_flow(name)
             vals[f"{name}.P"] = sim.port_pressure(name)
+            vals[f"{name}.P_elastic"] = sim.port_pressure_elastic(name)
         for k, name in enumerate(self._internal_wk):
             vals[f"{name}.P_C"] = sim.capacitor_pressure(name)
             if h > 0.0 and ven0 is not None:
@@ -306,8 +308,9 @@ class TreeUnit:
         if self._probe_out:
             values = sim.probe_values() if samples is None else samples[0]
             for k, var in self._probe_out:
-                vals[f"{var}.P"] = float(values[k, 0])
-                vals[f"{var}.Q"] = float(values[k, 1])
+                vals[f"{var}.P"] = float(values[k, SMP_P])
+                vals[f"{var}.Q"] = float(values[k, SMP_Q])
+                vals[f"{var}.P_elastic"] = float(values[k, SMP_P_ELASTIC])
         vals["V_vessels"] = sim.vessel_volume()
 
     # ------------------------------------------------------------------ state
@@ -390,8 +393,11 @@ def _interface(model: Model):
     for pr in model.probes:
         var = _probe_var(model, pr.name, port_names)
         variables += [
-            Var(f"{var}.P", "output", "real", "Pa", f"pressure at probe {pr.name!r} (end of step)"),
+            Var(f"{var}.P", "output", "real", "Pa", f"pressure at probe {pr.name!r} (end of step; "
+                "a viscoelastic wall's viscous part included)"),
             Var(f"{var}.Q", "output", "real", "m3/s", f"flow at probe {pr.name!r} (end of step)"),
+            Var(f"{var}.P_elastic", "output", "real", "Pa",
+                f"elastic pressure P(A) at probe {pr.name!r} (end of step; = P on an elastic wall)"),
         ]
     variables.append(Var("V_vessels", "output", "real", "m3", "blood volume in all vessels"))
     variables.append(Var("cfl", "parameter", "real", "1", "CFL number of the internal steps",
@@ -432,7 +438,10 @@ def _midpoint_gamma(vessel) -> float:
 def _port_outputs(name):
     return [Var(f"{name}.Q", "output", "real", "m3/s",
                 "step-mean flow in the vessel's direction (volume passed / step)"),
-            Var(f"{name}.P", "output", "real", "Pa", "port pressure at the end of the step")]
+            Var(f"{name}.P", "output", "real", "Pa", "port pressure at the end of the step (a "
+                "viscoelastic wall's viscous part included)"),
+            Var(f"{name}.P_elastic", "output", "real", "Pa", "the port's elastic pressure P(A) at the "
+                "end of the step (what the port law couples with; = P on an elastic wall)")]
 
 
 def _probe_var(model, probe_name, port_names=None):
