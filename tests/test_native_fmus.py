@@ -508,3 +508,27 @@ def test_fmus_readme_lists_the_lumped_fmus_variables(unit, tmp_path):
     for v in made.variables:
         name = re.sub(r"_\d+$", "_1", v.name)  # the inlets: Q_in_1 ... Q_in_n
         assert name in listed or v.name in listed, f"{unit}: {v.name} is not in fmus/README.md"
+
+
+@pytest.mark.parametrize("which", ["heart", "windkessel", "venous_return", "aorta_test"])
+def test_native_and_python_fmus_have_the_same_variables(native_fmus, python_fmus, which):
+    """hemo-fmu build and build --python: the same names, causalities, variabilities, types,
+    units and start values (the native ones add ranges and nominal values; pythonfmu writes
+    a start value with 15 significant digits, the native writer exactly: 346638207.279 and
+    346638207.27900004 for the heart's E_max)."""
+    def table(path):
+        md = read_model_description(str(path))
+        return {v.name: (v.causality, v.variability, v.type, v.unit,
+                         None if v.start is None else str(v.start))
+                for v in md.modelVariables}
+
+    native, python = table(native_fmus[which]), table(python_fmus[which])
+    assert set(native) == set(python)
+    for name in native:
+        n, p = native[name], python[name]
+        assert n[:4] == p[:4], name
+        if n[0] in ("parameter", "input"):
+            if n[2] == "Real":
+                assert float(n[4]) == pytest.approx(float(p[4]), rel=1e-14, abs=0.0), name
+            else:
+                assert n[4] == p[4], name
