@@ -33,9 +33,10 @@ ZIG = [sys.executable, "-m", "ziglang", "cc"]
 
 # platform tuple -> (compiler command, extra flags, libraries, suffix)
 PLATFORMS = {
-    "x86_64-linux": (["gcc"], ["-fPIC", "-fno-ident", "-Wl,--build-id=sha1", "-Wl,-z,defs",
+    "x86_64-linux": (["gcc"], ["-fPIC", "-fno-ident", "-s", "-Wl,--build-id=sha1", "-Wl,-z,defs",
                                "-Wl,-z,now"], ["-lm", "-lpthread"], ".so"),
-    "x86_64-windows": (["x86_64-w64-mingw32-gcc"], ["-fno-ident", "-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1",
+    "x86_64-windows": (["x86_64-w64-mingw32-gcc"], ["-fno-ident", "-s", "-static-libgcc",
+                                                     "-D__USE_MINGW_ANSI_STDIO=1",
                                                      "-Wl,--no-insert-timestamp"], [], ".dll"),
     # -s: no debug map (zig's would name the object in its cache, a path of this machine)
     "x86_64-darwin": (ZIG + ["-target", "x86_64-macos"],

@@ -101,8 +101,11 @@ def check_archive(src, where, path):
 
 
 def _check_binary(src, where, path, identifier):
-    """The FMU holds a binary for this platform (else loading it fails with a raw OSError)."""
+    """The FMU holds a whole binary for this platform and processor (else loading it fails
+    with a raw OSError, or a truncated one faults the process when a missing page is read)."""
     import fmpy
+
+    from .binary import binary_problem
     wanted = f"binaries/{fmpy.platform}/{identifier}{fmpy.sharedLibraryExtension}"
     with zipfile.ZipFile(path) as z:
         if wanted not in z.namelist():
@@ -110,6 +113,10 @@ def _check_binary(src, where, path, identifier):
             raise CapabilityError(src, where, f"{path} has no binary for this platform ({wanted}; it has: "
                                   f"{', '.join(have) or 'no binaries'})",
                                   "use an FMU built for this platform (hemo-fmu build rebuilds ours)")
+        problem = binary_problem(z.read(wanted))
+    if problem:
+        raise CapabilityError(src, where, f"{path}: its binary {wanted} cannot be loaded: {problem}",
+                              "rebuild or re-download the FMU (hemo-fmu build rebuilds ours)")
 
 
 def validate(system: System) -> ValidatedSystem:
