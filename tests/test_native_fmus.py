@@ -532,3 +532,23 @@ def test_native_and_python_fmus_have_the_same_variables(native_fmus, python_fmus
                 assert float(n[4]) == pytest.approx(float(p[4]), rel=1e-14, abs=0.0), name
             else:
                 assert n[4] == p[4], name
+
+
+def test_fmi3_terminals_and_build_description_are_schema_valid(tmp_path):
+    """terminalsAndIcons.xml and sources/buildDescription.xml against the FMI 3.0 XSDs that
+    fmpy ships (fmpy validate checks the model description only)."""
+    import fmpy
+    from lxml import etree
+
+    schemas = Path(fmpy.__file__).parent / "schema" / "fmi3"
+    path = build_fmu(REPO / "scenarios" / "fmu_aortic_bifurcation.toml", tmp_path / "t.fmu", fmi=3)
+    with zipfile.ZipFile(path) as z:
+        for member, xsd in (("terminalsAndIcons/terminalsAndIcons.xml", "fmi3TerminalsAndIcons.xsd"),
+                            ("sources/buildDescription.xml", "fmi3BuildDescription.xsd")):
+            schema = etree.XMLSchema(etree.parse(str(schemas / xsd)))
+            doc = etree.fromstring(z.read(member))
+            assert schema.validate(doc), (member, schema.error_log)
+        terminals = etree.fromstring(z.read("terminalsAndIcons/terminalsAndIcons.xml"))
+    names = {t.get("name"): {m.get("variableName") for m in t} for t in terminals.iter("Terminal")}
+    assert names["inlet"] == {"inlet.P_src", "inlet.R", "inlet.open", "inlet.Q", "inlet.P",
+                              "inlet.P_elastic"}
