@@ -552,3 +552,18 @@ def test_fmi3_terminals_and_build_description_are_schema_valid(tmp_path):
     names = {t.get("name"): {m.get("variableName") for m in t} for t in terminals.iter("Terminal")}
     assert names["inlet"] == {"inlet.P_src", "inlet.R", "inlet.open", "inlet.Q", "inlet.P",
                               "inlet.P_elastic"}
+
+
+def test_doctor_says_a_native_fmu_needs_no_python_and_names_a_broken_binary(tmp_path):
+    from hemo_fmu.fmu.doctor import diagnose
+
+    good = build_heart(tmp_path / "heart.fmu")
+    ok, line = diagnose(good, python="/no/such/python")  # no Python is asked
+    assert ok and "needs no Python" in line and "linux64" in line
+    bad = tmp_path / "bad.fmu"
+    with zipfile.ZipFile(good) as old, zipfile.ZipFile(bad, "w") as new:
+        for info in old.infolist():
+            data = old.read(info)
+            new.writestr(info, data[:1000] if info.filename.startswith("binaries/linux64/") else data)
+    ok, line = diagnose(bad)
+    assert not ok and "truncated" in line and "Fix:" in line

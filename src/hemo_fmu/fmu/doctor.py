@@ -45,11 +45,34 @@ def _fmu_needs(path: Path):
     return identifier, list(config.get("host_requirements", HOST_REQUIREMENTS))
 
 
+def _native(path: Path, identifier: str) -> tuple[bool, str]:
+    """A native FMU needs no Python: what it has for this machine."""
+    import fmpy
+
+    from ..cosim.binary import binary_problem
+    with zipfile.ZipFile(path) as zf:
+        names = zf.namelist()
+        platforms = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+        wanted = f"binaries/{fmpy.platform}/{identifier}{fmpy.sharedLibraryExtension}"
+        problem = (binary_problem(zf.read(wanted)) if wanted in names else
+                   f"it has no binary for this platform ({fmpy.platform})")
+    if problem:
+        return False, (f"{identifier}: a native FMU (binaries: {', '.join(platforms)}), but {problem}. "
+                       "Fix: build it on this platform from its sources/ (documentation/index.html "
+                       "gives the command), or rebuild it with hemo-fmu build")
+    return True, (f"{identifier}: a native FMU: it needs no Python and nothing else on the host "
+                  f"(binaries: {', '.join(platforms)}; this platform's, {wanted}, is whole)")
+
+
 def diagnose(fmu_path, python=None) -> tuple[bool, str]:
     """(True, what was found) when ``python`` (default this interpreter) can host the FMU,
-    else (False, the line fmi2Instantiate fails with)."""
+    else (False, the line fmi2Instantiate fails with).  A native FMU needs no Python: its
+    binary for this machine is checked instead."""
     path = Path(fmu_path)
     identifier, requires = _fmu_needs(path)
+    with zipfile.ZipFile(path) as zf:
+        if "resources/unit.bin" in zf.namelist():
+            return _native(path, identifier)
     python = str(python or sys.executable)
     try:
         out = subprocess.run([python, "-c", _CHECK, *requires], capture_output=True, text=True,
