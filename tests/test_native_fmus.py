@@ -567,3 +567,44 @@ def test_doctor_says_a_native_fmu_needs_no_python_and_names_a_broken_binary(tmp_
             new.writestr(info, data[:1000] if info.filename.startswith("binaries/linux64/") else data)
     ok, line = diagnose(bad)
     assert not ok and "truncated" in line and "Fix:" in line
+
+
+def test_fmi3_refuses_what_its_state_machine_forbids(tmp_path):
+    """The FMI 3.0 layer over the same instance layer: forbidden calls are fmi3Error (fmpy
+    raises) and change nothing; a wrong instantiation token is refused."""
+    from fmpy.fmi3 import FMU3Slave
+
+    path = build_fmu(REPO / "scenarios" / "fmu_aortic_bifurcation.toml", tmp_path / "t3.fmu", fmi=3)
+    md = read_model_description(str(path))
+    v = {x.name: x.valueReference for x in md.modelVariables}
+    unzipped = extract(str(path))
+
+    def instance(token):
+        s = FMU3Slave(guid=token, unzipDirectory=unzipped,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="i")
+        s.instantiate()
+        return s
+
+    with pytest.raises(Exception):
+        instance("{00000000-0000-0000-0000-000000000000}")
+    s = instance(md.guid)
+    try:
+        with pytest.raises(Exception):
+            s.doStep(0.0, 1e-3)  # before initialisation
+        with pytest.raises(Exception):
+            s.getFloat64([v["inlet.P"]])  # instantiated: no getter
+        s.enterInitializationMode(startTime=0.0)
+        s.exitInitializationMode()
+        with pytest.raises(Exception):
+            s.setFloat64([v["inlet.P"]], [1.0])  # an output
+        with pytest.raises(Exception):
+            s.setFloat64([v["blood.rho"]], [1100.0])  # fixed, after initialisation
+        with pytest.raises(Exception):
+            s.getFloat64([v["aorta.A_cells"]], nValues=3)  # the array has 86 values
+        s.doStep(0.0, 1e-3)  # the refusals left it able to step
+        assert s.getFloat64([v["time"]])[0] == pytest.approx(1e-3)
+        s.terminate()
+        with pytest.raises(Exception):
+            s.doStep(1e-3, 1e-3)  # after terminate
+    finally:
+        s.freeInstance()
