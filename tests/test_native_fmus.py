@@ -608,3 +608,56 @@ def test_fmi3_refuses_what_its_state_machine_forbids(tmp_path):
             s.doStep(1e-3, 1e-3)  # after terminate
     finally:
         s.freeInstance()
+
+
+_ONE_COMPONENT_SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0" name="one">
+  <ssd:System name="one">
+    <ssd:Elements>
+      <ssd:Component name="heart" type="application/x-fmu-sharedlibrary" source="resources/heart.fmu">
+        <ssd:Connectors><ssd:Connector name="P_lv" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+</ssd:SystemStructureDescription>
+"""
+
+
+@pytest.mark.slow
+def test_ecos_runs_the_fmi3_heart_as_fmpy_runs_the_fmi2_one(tmp_path):
+    """Ecos (ecospy) is the other FMI 3.0 host that installs here (libcosimpy 0.0.6 loads no
+    FMI 3.0 FMU: measured): the FMI 3.0 heart in it equals the FMI 2.0 heart in fmpy."""
+    import ctypes
+    import importlib.util
+
+    if importlib.util.find_spec("ecospy") is None:
+        pytest.skip("ecospy (the test extra) is not installed")
+    tbb = Path(sys.prefix) / "lib" / "libtbb.so.12"  # pip's tbb, which ecospy's library links
+    if tbb.is_file():
+        ctypes.CDLL(str(tbb), mode=ctypes.RTLD_GLOBAL)
+    from ecospy import EcosSimulation
+
+    archive = tmp_path / "one.ssp"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr("SystemStructure.ssd", _ONE_COMPONENT_SSD)
+        z.write(build_heart(tmp_path / "heart3.fmu", fmi=3), "resources/heart.fmu")
+    sim = EcosSimulation(ssp_path=str(archive), step_size=1e-3)
+    sim.init()
+    theirs = []
+    try:
+        for _ in range(150):
+            sim.step()
+            theirs.append(sim.get_real("heart::P_lv"))
+    finally:
+        sim.terminate()
+    fmu = FmuInstance(build_heart(tmp_path / "heart2.fmu"), "heart").initialize()
+    ours, t = [], 0.0
+    try:
+        for _ in range(150):
+            fmu.step(t, 1e-3)
+            t += 1e-3
+            ours.append(fmu.get("P_lv"))
+    finally:
+        fmu.free()
+    assert theirs == ours and max(ours) > 1.0e4
