@@ -77,6 +77,19 @@ def _callbacks():
 
 
 # --------------------------------------------------------------------------- one unit
+def _VALUES(ctype):
+    """The argument types of fmi2Get* / fmi2Set*: instance, references, count, values."""
+    return [c_void_p, POINTER(c_uint), ctypes.c_size_t, POINTER(ctype)]
+
+
+def _raw(dll, name, argtypes):
+    """The FMU library's function ``name`` as a function object of its own (``dll[name]``;
+    ``dll.name`` is the one fmpy's wrappers type), returning the fmi2Status."""
+    f = dll[name]
+    f.argtypes, f.restype = argtypes, c_int
+    return f
+
+
 class _Unit:
     """One FMU instance and its pre-built exchange buffers."""
 
@@ -85,17 +98,20 @@ class _Unit:
         self.name, self.md, self.log = name, md, log
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        f = self.fmu._functions if hasattr(self.fmu, "_functions") else {}
-
-        def fn(n):
-            return f[n] if n in f else getattr(self.fmu.dll, n)
-        self._doStep = fn("fmi2DoStep")
-        self._getReal, self._setReal = fn("fmi2GetReal"), fn("fmi2SetReal")
-        self._getInteger, self._setInteger = fn("fmi2GetInteger"), fn("fmi2SetInteger")
-        self._getBoolean, self._setBoolean = fn("fmi2GetBoolean"), fn("fmi2SetBoolean")
-        self._getState = fn("fmi2GetFMUstate") if md.coSimulation.canGetAndSetFMUstate else None
-        self._setState = fn("fmi2SetFMUstate") if md.coSimulation.canGetAndSetFMUstate else None
-        self._freeState = fn("fmi2FreeFMUstate") if md.coSimulation.canGetAndSetFMUstate else None
+        # the hot loop calls the library's functions directly (fmpy's public wrappers check
+        # and log every call in Python); each is a function object of its own, typed here
+        dll = self.fmu.dll
+        states = md.coSimulation.canGetAndSetFMUstate
+        self._doStep = _raw(dll, "fmi2DoStep", [c_void_p, c_double, c_double, c_int])
+        self._getReal, self._setReal = (_raw(dll, n, _VALUES(c_double)) for n in ("fmi2GetReal", "fmi2SetReal"))
+        self._getInteger, self._setInteger = (_raw(dll, n, _VALUES(c_int))
+                                              for n in ("fmi2GetInteger", "fmi2SetInteger"))
+        self._getBoolean, self._setBoolean = (_raw(dll, n, _VALUES(c_int))
+                                              for n in ("fmi2GetBoolean", "fmi2SetBoolean"))
+        self._getState = _raw(dll, "fmi2GetFMUstate", [c_void_p, POINTER(c_void_p)]) if states else None
+        self._setState = _raw(dll, "fmi2SetFMUstate", [c_void_p, c_void_p]) if states else None
+        self._freeState = _raw(dll, "fmi2FreeFMUstate", [c_void_p, POINTER(c_void_p)]) if states else None
+        self._terminate = _raw(dll, "fmi2Terminate", [c_void_p])
         self.c = None
         self.state = c_void_p()
         self.instantiated = False
@@ -314,8 +330,7 @@ class _Unit:
                 self._freeState(self.c, byref(self.state))
                 self.state = c_void_p()
             if terminate and not self.failed:  # no fmi2Terminate after an error (FMI 2.0)
-                self.fmu._functions["fmi2Terminate"](self.c) if hasattr(self.fmu, "_functions") \
-                    else self.fmu.terminate()
+                self._terminate(self.c)
         except Exception:
             pass
         try:
