@@ -37,7 +37,7 @@ from hemo_fmu.simulation import Simulation
 
 pytestmark = pytest.mark.slow
 
-MMHG = 133.322387415
+from hemo_fmu.units import MMHG  # noqa: E402  (Pa per mmHg: one constant for the package and its tests)
 T = 0.8  # heart period of the bundled systems
 CYCLES = 2  # the comparisons use the second beat
 

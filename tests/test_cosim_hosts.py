@@ -33,7 +33,7 @@ from hemo_fmu.cosim import run_cosim
 from hemo_fmu.systems.bundled import (BUNDLED_SYSTEMS, PARAMETER_SET, build_fmus, bundled_system,
                                     write_ssp, write_ssp_archive)
 
-MMHG = 133.322387415
+from hemo_fmu.units import MMHG  # noqa: E402  (Pa per mmHg: one constant for the package and its tests)
 H = 1.0e-3
 T = 0.8
 SIGNAL = ("tree", "inlet.P")

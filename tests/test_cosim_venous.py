@@ -16,7 +16,7 @@ import pytest
 
 from hemo_fmu.lumped.venous_return import VenousReturn, VenousReturnParameters
 
-MMHG = 133.322387415
+from hemo_fmu.units import MMHG  # noqa: E402  (Pa per mmHg: one constant for the package and its tests)
 
 
 @pytest.fixture(scope="module")

@@ -40,7 +40,7 @@ from support.lumped_cases import REFERENCE, run_cases
 
 REPO = Path(__file__).resolve().parents[1]
 HEADER = REPO / "native" / "core" / "hemo_lumped.h"
-MMHG = 133.322387415
+from hemo_fmu.units import MMHG  # noqa: E402  (Pa per mmHg: one constant for the package and its tests)
 # arrays whose recording went through numpy's vectorised pow (see the module docstring)
 NOT_BITWISE = {"double_hill": 1e-15}
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-MMHG = 133.322387415  # Pa
+from hemo_fmu.units import MMHG  # noqa: E402  (Pa per mmHg: one constant for the package and its tests)
 STEP, STOP = 1e-3, 0.2  # s: a quarter of a beat, through the start of ejection
 SYSTEM = "heart_aortic_bifurcation"
 

@@ -21,7 +21,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
 REFERENCE = REPO / "tests" / "reference" / "lumped_python.npz"
-MMHG = 133.322387415
+from hemo_fmu.units import MMHG  # noqa: E402  (Pa per mmHg: one constant for the package and its tests)
 BEATS = 2
 HEART_STEPS = (1.0e-4, 5.0e-4, 1.0e-3, 2.5e-3)  # dt_max = 1e-4: 1, 5, 10, 25 sub-steps
 VENOUS_STEPS = (1.0e-4, 1.0e-3, 2.5e-3)

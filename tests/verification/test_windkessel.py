@@ -22,7 +22,7 @@ from hemo_fmu import Simulation
 from .conftest import load
 
 TOL = 0.01
-MMHG = 133.322387415
+from hemo_fmu.units import MMHG  # noqa: E402  (Pa per mmHg: one constant for the package and its tests)
 
 
 @pytest.mark.parametrize("P_out_mmHg", [0.0, 10.0])
