@@ -10,7 +10,8 @@ tree at a proximal end, out of it at a distal end).  With Windkessel outlets the
 volume that left the tree is in the capacitor, C (P_C - P_C0), or has gone through R2
 (sim.venous_volume), so tree + capacitors + venous volume = volume in.
 
-Tolerance: 1e-10 of the volume that passed the inlet (the brief), checked at 20
+Tolerance: 1e-10 of the volume that passed the inlet (conservation to round-off: far above
+the sum of a few thousand steps' rounding, far below any real leak), checked at 20
 instants of each run.  The round-off floor is ~ eps x V_vessels x sqrt(steps):
 1e-19 m^3 for the single vessel (1e-12 of its small throughput).
 """

@@ -12,7 +12,7 @@ Outlets: a prescribed pressure P = 0 (reflecting: the transient decays through
 friction only, e-fold ~0.25 s, so 3.5 s are run) and a Windkessel with R1 = rho c0/A0
 (absorbing: steady after a few transits).
 
-Tolerance: 1 % (the brief) on the drop between the end probes and between the
+Tolerance: 1 % (the verification suite's bound for an analytic value) on the drop between the end probes and between the
 interior probes at L/4 and 3L/4.  Also checked: the flow is uniform along the tube
 (steady state reached) to 1e-4.
 

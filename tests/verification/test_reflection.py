@@ -12,7 +12,7 @@ the pressure-wave reflection coefficient is P_b / P_f (same sign for R_t > 0).
    R_t times the incident one.  This checks what the outlet sends into the vessel,
    including what the boundary face flux and the interior scheme do with it.
 
-Tolerances (the brief): R_t = 0 reflects < 1 % of the incident amplitude; R_t = 0.5 and
+Tolerances (the verification suite's bounds): R_t = 0 reflects < 1 % of the incident amplitude; R_t = 0.5 and
 1 reflect 50 % and 100 % within 2 % (absolute 0.01 and 0.02 of the incident amplitude).
 """
 from __future__ import annotations

@@ -6,7 +6,7 @@ linear (u/c ~ 1e-3), so its arrival times at the probes z = 0.5, 1.0, 1.5, 2.5 m
 a line whose slope is c0.  Cells are coarsened to 2 mm (the measured speed changes by
 < 0.05 % between 1 and 2 mm) and probes are sampled every 0.2 ms.
 
-Tolerance: 1 % of c0 (the brief).  Two arrival measures: the pulse centroid (robust to
+Tolerance: 1 % of c0 (the verification suite's bound for an analytic value).  Two arrival measures: the pulse centroid (robust to
 the small friction wake) and the parabola-refined peak.
 """
 from __future__ import annotations

@@ -10,7 +10,7 @@ The CCA (scenarios/cca.toml: openBF inflow, R1 = 3.38e8, R2 = 1.78e9, C = 1.75e-
 is run to its periodic state (cycle-to-cycle 0.1 mmHg), then one more cycle is stepped
 in 1 ms pieces: Q_m is the exact volume through the port over the cycle / T (port
 volume), the pressures are means of 1 ms samples.  Also with P_out = 10 mmHg, so the
-offset is checked too.  Tolerance 1 % (the brief).
+offset is checked too.  Tolerance 1 % (the verification suite's bound for an analytic solution on a coarse grid).
 """
 from __future__ import annotations
 
