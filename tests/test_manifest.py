@@ -121,17 +121,22 @@ def test_a_second_writer_into_one_out_refuses_at_once(tmp_path, capsys, command)
         quiet = [] if command == "study" else ["--quiet"]
         assert main([command, str(inputs[command]), "--out", str(out)] + quiet) == 2
         line = _one_error_line(capsys.readouterr().err)
-        assert f"another hemo-fmu is writing it (hemo-fmu cosim, pid {proc.pid}" in line
+        assert f"another hemo-fmu cosim (pid {proc.pid}, started now) is writing there" in line
+        assert line.endswith("Fix: wait for it, or give another --out")
         assert not out.exists() and lock.lock_path(out).exists()  # the other's lock is left alone
     finally:
         proc.kill()
         proc.wait()
 
 
-def test_a_stale_lock_is_taken_over(tmp_path):
+def test_a_stale_lock_is_taken_over(tmp_path, capsys):
     out = tmp_path / "R"
-    lock.lock_path(out).write_text(json.dumps({"pid": _dead_pid(), "host": owner.host(), "start": None}))
-    assert _run(out)[0] == 0
+    dead = _dead_pid()
+    lock.lock_path(out).write_text(json.dumps({"pid": dead, "host": owner.host(), "start": None}))
+    code, err = _run(out, capsys)
+    assert code == 0
+    assert f"hemo-fmu: note: --out {out}: took over the lock of hemo-fmu (pid {dead}, started ?), " \
+           "which is no longer running" in err.splitlines()
     assert not lock.lock_path(out).exists()  # released at the end
     assert sorted(p.name for p in tmp_path.iterdir()) == ["R"]
 

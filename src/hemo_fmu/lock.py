@@ -3,14 +3,23 @@
 The lock is created with O_EXCL (two processes cannot both create it) and records its
 owner (pid, host, process start time).  A lock whose owner is dead (same host, pid gone or
 reused) is taken over; one held by a live process, or by a process on another host, makes
-the second writer refuse at once with the owner named.  The lock sits beside DIR, not in it,
-because ``run`` replaces DIR as a whole.  A process may take the same lock again (the CLI
-holds it for the whole command, the library function it calls takes it too).
+the second writer refuse at once with the owner named:
+
+    hemo-fmu: error: --out results/x: another hemo-fmu cosim (pid 1234, started
+    2025-01-31 14:02:11) is writing there. Fix: wait for it, or give another --out
+
+A takeover is said in one line (``note``, default: on stderr).  The lock sits beside DIR,
+not in it, because ``run`` replaces DIR as a whole.  A process may take the same lock again
+(the CLI holds it for the whole command, the library function it calls takes it too).
+Every command that writes an output folder takes it through ``hemo_fmu.outputs.writing``
+(``run``, ``cosim``, ``study``, ``build --all``, ``ssp --build``).
 """
 from __future__ import annotations
 
 import json
 import os
+import signal
+import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -32,6 +41,35 @@ def _read(path: Path):
         return json.loads(path.read_text())
     except (OSError, ValueError, UnicodeDecodeError):
         return None
+
+
+def _started(held: dict) -> str:
+    """When the holder took the lock, as a reader wants it (2025-01-31 14:02:11)."""
+    since = str(held.get("since") or "?")
+    return since[:19].replace("T", " ")
+
+
+def holder(held) -> str:
+    """``hemo-fmu cosim (pid 1234, started 2025-01-31 14:02:11)`` for a lock's content."""
+    if not isinstance(held, dict):
+        return "hemo-fmu (an unknown process)"
+    where = "" if held.get("host") in (None, owners.host()) else f" on {held.get('host')}"
+    command = str(held.get("command") or "hemo-fmu")
+    if not command.startswith("hemo-fmu"):
+        command = f"hemo-fmu {command}"
+    return f"{command} (pid {held.get('pid')}{where}, started {_started(held)})"
+
+
+def _busy(target, held, option) -> OutputError:
+    return OutputError(target, f"another {holder(held)} is writing there",
+                       f"wait for it, or give another {option}", option)
+
+
+def _say(note, line):
+    if note is None:
+        print(f"hemo-fmu: note: {line}", file=sys.stderr, flush=True)
+    elif note:
+        note(line)
 
 
 def _create(path: Path, command: str) -> bool:
@@ -68,7 +106,31 @@ def _take_over(path: Path, stale) -> bool:
         guard.unlink(missing_ok=True)
 
 
-def acquire(target, command: str, option="--out") -> Path:
+def held_by_other(target):
+    """The content of ``target``'s lock when a live process other than this one holds it
+    (else None).  Reads only."""
+    path = lock_path(target)
+    if _HELD.get(path) or not path.exists():
+        return None
+    held = _read(path)
+    if held is None or owners.is_me(held) or not owners.alive(held):
+        return None
+    return held
+
+
+def refuse_if_held(target, option="--out"):
+    """Raise the "another hemo-fmu is writing there" error when a live process holds
+    ``target``'s lock: a command whose own checks of ``target`` fail says this instead,
+    since the other writer's half-written folder is what made them fail."""
+    held = held_by_other(target)
+    if held is not None:
+        raise _busy(target, held, option)
+
+
+def acquire(target, command: str, option="--out", note=None) -> Path:
+    """Take ``target``'s lock for ``command`` (re-entrant), or raise the one-line error naming
+    the live process that holds it.  A dead holder's lock is taken over, said through
+    ``note(line)`` (None: on stderr; False: nothing)."""
     path = lock_path(target)
     if _HELD.get(path):
         _HELD[path] += 1
@@ -86,11 +148,12 @@ def acquire(target, command: str, option="--out") -> Path:
             time.sleep(0.05)
             continue
         if owners.alive(held):
-            raise OutputError(target, f"another hemo-fmu is writing it ({held.get('command', '?')}, "
-                              f"{owners.describe(held)}, since {held.get('since', '?')})",
-                              f"wait for it to end or stop it (kill {held.get('pid')}), or give another "
-                              f"{option}; a lock whose process has ended is taken over", option)
-        _take_over(path, held)
+            raise _busy(target, held, option)
+        if _take_over(path, held) and _create(path, command):
+            _HELD[path] = 1
+            _say(note, f"{option + ' ' if option else ''}{target}: took over the lock of {holder(held)}, "
+                 "which is no longer running")
+            return path
     raise OutputError(target, f"its lock {path} cannot be taken", f"delete {path} if no hemo-fmu "
                       "is writing there", option)
 
@@ -106,10 +169,29 @@ def release(path: Path):
 
 
 @contextmanager
-def holding(target, command: str, option="--out"):
-    """Hold the lock of output ``target`` inside the block (released however it ends)."""
-    path = acquire(target, command, option)
+def _signals_deferred():
+    """SIGINT and SIGTERM wait (are delivered at the end of the block), so that a Ctrl-C
+    cannot fall between creating the lock and holding it (it would be left behind)."""
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None:
+        yield
+        return
+    old = mask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
+        yield
+    finally:
+        mask(signal.SIG_SETMASK, old)
+
+
+@contextmanager
+def holding(target, command: str, option="--out", note=None):
+    """Hold the lock of output ``target`` inside the block (released however it ends:
+    normally, an error, Ctrl-C, SIGTERM turned into KeyboardInterrupt)."""
+    path = None
+    try:
+        with _signals_deferred():
+            path = acquire(target, command, option, note)
         yield path
     finally:
-        release(path)
+        if path is not None:
+            release(path)

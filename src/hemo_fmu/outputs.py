@@ -20,8 +20,10 @@ from __future__ import annotations
 
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
+from . import lock as _lock
 from . import manifest as mf
 from .errors import OutputError
 from .lock import holding as output_lock  # noqa: F401  (the callers' one name for it)
@@ -111,6 +113,25 @@ def check_output_dir(path, kind: str, option="--out") -> Path:
             if err is not None:
                 raise err
     return p
+
+
+@contextmanager
+def writing(path, command: str, check, option="--out", note=None):
+    """The one way a command becomes the writer of output ``path`` (run, cosim, study,
+    build --all, ssp --build): ``check()`` (the checks of ``path`` that touch nothing),
+    then the lock (hemo_fmu.lock; a second writer is refused with the other's pid, before
+    anything is written), then ``check()`` again under the lock; yields what the second
+    ``check()`` returns and holds the lock until the block ends, however it ends.
+
+    When the first check fails while a live hemo-fmu holds the lock, the error is that
+    other writer (its half-written folder is what the check refused), not the check's."""
+    try:
+        check()
+    except OutputError:
+        _lock.refuse_if_held(path, option)
+        raise
+    with output_lock(path, command, option, note=note):
+        yield check()
 
 
 def check_collection_dir(path, option="-o") -> Path:

@@ -15,7 +15,7 @@ import numpy as np
 
 from .checks import pressure_warning
 from .manifest import write_error
-from .outputs import check_output_dir, clean_leftovers, new_partial, output_lock, remove_ours, swap_in
+from .outputs import check_output_dir, clean_leftovers, new_partial, output_lock, remove_ours, swap_in, writing
 from .units import MMHG
 from .simulation import QUANTITIES as SAMPLE_QUANTITIES, RunResult
 
@@ -105,11 +105,12 @@ def write_results(result: RunResult, model, scenario_path, out_dir, plot=False, 
     Holds the output's lock while it writes (the CLI holds it for the whole command).
     A write the disk refuses is a WriteError and the earlier result stays; a Ctrl-C while
     the figures are drawn keeps the run without them (PlotsInterrupted, after the swap)."""
-    out_dir = check_output_dir(out_dir, "run")
-    try:
-        left_out = _write_swapped(result, model, scenario_path, out_dir, plot, title)
-    except OSError as exc:  # a staging folder or a rename the disk refused: one line
-        raise write_error(out_dir, exc, "the earlier result, if any, is unchanged") from None
+    target = out_dir
+    with writing(target, "hemo-fmu run", lambda: check_output_dir(target, "run")) as out_dir:
+        try:
+            left_out = _write_swapped(result, model, scenario_path, out_dir, plot, title)
+        except OSError as exc:  # a staging folder or a rename the disk refused: one line
+            raise write_error(out_dir, exc, "the earlier result, if any, is unchanged") from None
     if left_out:
         raise PlotsInterrupted(out_dir, left_out)
     return out_dir

@@ -65,9 +65,13 @@ def study_main(args) -> int:
         if args.scheduler is None and (any(tls.values()) or args.insecure):
             raise ScenarioError("hemo-fmu study", "--tls-*/--insecure", "they apply to --scheduler only",
                                 "give --scheduler ADDRESS, or leave them out for a local cluster")
-        table = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler,
-                          plot=args.plot, progress=args.progress, max_samples=args.max_samples,
-                          tls=tls, insecure=args.insecure)
+        from ..outputs import check_output_dir, writing
+        # one writer per output: a second study (or run, cosim) into --out refuses at once,
+        # naming this one's pid, before it writes anything
+        with writing(args.out, "hemo-fmu study", lambda: check_output_dir(args.out, "study")):
+            table = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler,
+                              plot=args.plot, progress=args.progress, max_samples=args.max_samples,
+                              tls=tls, insecure=args.insecure)
     except KeyboardInterrupt:
         print(f"\nhemo-fmu: interrupted; finished samples are kept in {args.out}: "
               "run the same command again to resume", file=sys.stderr)
