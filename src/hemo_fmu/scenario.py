@@ -26,7 +26,7 @@ from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, cfl_fix, cfl_problem
 from .reader import Reader as _Reader
 from .reader import check_name, check_unique, read_toml, table_array
 from .steady import INITIAL_STATES
-from .waveforms import load_waveform
+from .waveforms import WAVEFORM_FIX, load_waveform
 
 PORT_TYPES = ("flow", "pressure", "reflective", "thevenin", "windkessel")
 _TOP_KEYS = {"scenario", "blood", "run", "vessels", "ports", "junctions", "probes", "output",
@@ -248,7 +248,7 @@ def _read_port(source, table, k, vessels, base_dir, blood, allow):
             port.value = r.number("value", default=0.0)
             check_value(source, f"ports[{k}].value", port.value, WAVEFORM_QUANTITY[kind], allow)
         else:
-            r.fail("waveform", "missing", "give a waveform (file, half_sine, constant) or a value")
+            r.fail("waveform", "missing", f"{WAVEFORM_FIX}, or value = ... (a constant)")
     elif kind == "reflective":
         port.Rt = r.number("Rt")
         if not -1.0 <= port.Rt <= 1.0:

@@ -17,6 +17,13 @@ from .model import Waveform
 from .reader import Reader
 
 WAVEFORM_KEYS = {"file", "kind", "amplitude", "duration", "period", "scale", "constant", "lookup"}
+WAVEFORM_KINDS = ("half_sine", "constant")  # the values of kind = ... (a table is file = ...)
+# The forms of a port's waveform, as the errors that ask for one write them (every one is
+# what load_waveform reads: tests/test_wording.py loads each)
+WAVEFORM_FORMS = ('{ file = "inlet.dat" }', '{ kind = "half_sine", amplitude = 1e-6, duration = 0.4 }',
+                  '{ constant = 5e-6 }', '{ kind = "constant", amplitude = 5e-6 }')
+WAVEFORM_FIX = ("give waveform = " + ", ".join(WAVEFORM_FORMS[:-1]) + " or " + WAVEFORM_FORMS[-1]
+                + " (each may take scale = ...)")
 
 
 def _check_table_period(r, t, period):
@@ -28,7 +35,8 @@ def _check_table_period(r, t, period):
 
 
 def load_waveform(source, spec, field, base_dir):
-    """A waveform from its TOML spec: {file=...}, {kind="half_sine", ...} or {constant=...}."""
+    """A waveform from its TOML spec: {file=...}, {kind="half_sine", ...}, {constant=...} or
+    {kind="constant", amplitude=...} (WAVEFORM_FORMS)."""
     if not isinstance(spec, dict):
         raise ScenarioError(source, field, f"{spec!r} is not a table",
                             'write e.g. waveform = { file = "inlet.dat" }')
@@ -42,9 +50,17 @@ def load_waveform(source, spec, field, base_dir):
         period = r.number("period", default=float(t[-1]), positive=True, unit="s")
         _check_table_period(r, t, period)
         return Waveform("table", times=t, values=v, period=period, scale=scale, source=str(path))
+    if not r.has("kind") and not r.has("constant"):
+        r.fail("kind", "missing: the table has no file, kind or constant", WAVEFORM_FIX)
+    kind = r.string("kind", default="constant", choices=WAVEFORM_KINDS)
+    if kind == "constant":  # { constant = X } or { kind = "constant", amplitude = X }
+        if r.has("constant") and r.has("amplitude"):
+            r.fail("amplitude", "given together with constant", "give the value once: constant = 5e-6")
+        key = "amplitude" if r.has("amplitude") and not r.has("constant") else "constant"
+        return Waveform("constant", amplitude=r.number(key, unit="m^3/s or Pa"), scale=scale)
     if r.has("constant"):
-        return Waveform("constant", amplitude=r.number("constant"), scale=scale)
-    kind = r.string("kind", choices=("half_sine",))
+        r.fail("constant", f"given with kind = {kind!r}", "give constant = ... without kind (or "
+               'kind = "constant"), or the half-sine\'s amplitude and duration')
     return Waveform(kind, amplitude=r.number("amplitude", unit="m^3/s or Pa"),
                     duration=r.number("duration", positive=True, unit="s"),
                     period=r.number("period", default=0.0, nonnegative=True, unit="s"), scale=scale)
