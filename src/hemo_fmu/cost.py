@@ -11,6 +11,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .network import vessel_law
+from .progress import count
 
 # Beyond these a run is refused up front (they are far above every bundled scenario:
 # sherwin55 has ~6e3 cells and ~1e9 cell-steps to a periodic state).
@@ -108,8 +109,8 @@ def check_run_cost(model, source) -> str:
         raise ScenarioError(source, "run.output_dt", f"the run would hold {n_samples:.3g} samples x "
                             f"{n_series} series = {_bytes(result_bytes)} in memory (limit "
                             f"{_bytes(MAX_RESULT_BYTES)})", "raise output_dt (or shorten the run)")
-    bound = "" if transient else f"at most {ctl.max_cycles} cycles, "
-    return (f"{n} cells, {bound}~{steps:.3g} steps of {dt:.2g} s; estimated "
+    bound = "" if transient else f"at most {count(ctl.max_cycles, 'cycle')}, "
+    return (f"{count(n, 'cell')}, {bound}~{steps:.3g} steps of {dt:.2g} s; estimated "
             f"{'' if transient else 'at most '}{_duration(seconds)}")
 
 

@@ -36,3 +36,9 @@ def checked(progress, where: str):
         raise TypeError(f"{where}: progress={progress!r} is not a callable progress(done, total, "
                         "detail). Fix: pass None, or e.g. hemo_fmu.cli.console.ProgressBar(name)")
     return progress
+
+
+def count(n, noun: str, plural: str | None = None) -> str:
+    """``n`` and ``noun`` as a line says them: "1 cycle", "2 cycles", "0 vessels" (``plural``
+    for a noun whose plural is not noun + "s").  Every count hemo-fmu prints goes through it."""
+    return f"{n} {noun if n == 1 else (plural or noun + 's')}"

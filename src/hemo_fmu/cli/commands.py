@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ScenarioError, SimulationError
+from ..progress import count
 from .console import EXIT_DONE, EXIT_FAILED, EXIT_INTERRUPTED, ProgressBar, run_command
 from .console import console_main as _console_main
 
@@ -67,11 +68,10 @@ def one_blas_thread():
 
 def cmd_run(args):
     one_blas_thread()  # before the imports below load numpy
-    from ..outputs import check_output_dir, output_lock
-    check_output_dir(args.out, "run")
+    from ..outputs import check_output_dir, writing
     # one writer per output, from the first check to the last file: a second run into the
-    # same --out refuses at once instead of racing this one
-    with output_lock(args.out, "hemo-fmu run"):
+    # same --out refuses at once (exit 2, naming this one's pid) instead of racing this one
+    with writing(args.out, "hemo-fmu run", lambda: check_output_dir(args.out, "run")):
         return _run(args)
 
 
@@ -104,8 +104,8 @@ def _run(args):
     clean_leftovers(out, "run", report=lambda line: print(f"hemo-fmu: {line}", file=sys.stderr))
     if not args.quiet:
         if sim.threads_used < model.run.threads:
-            print(f"{model.name}: {model.run.threads} threads asked, {sim.threads_used} used "
-                  f"({sim.layout.n_cells} cells in {len(model.vessels)} vessels: more threads "
+            print(f"{model.name}: {count(model.run.threads, 'thread')} asked, {sim.threads_used} used "
+                  f"({count(sim.layout.n_cells, 'cell')} in {count(len(model.vessels), 'vessel')}: more threads "
                   "would cost more than they save)", file=sys.stderr)
         print(f"{model.name}: {estimate}", file=sys.stderr, flush=True)
         if sim.initial_note:
@@ -126,7 +126,7 @@ def _run(args):
         return EXIT_INTERRUPTED
     _warn_implausible(result, out)
     if result.interrupted:
-        what = (f"{result.cycles} cycles done, the last complete one written" if result.periodic
+        what = (f"{count(result.cycles, 'cycle')} done, the last complete one written" if result.periodic
                 else f"{result.window:.3g} s of {model.run.end_time:g} s written")
         print(f"hemo-fmu: interrupted: {what} to {out} (summary.json status \"interrupted\")",
               file=sys.stderr)
@@ -136,11 +136,11 @@ def _run(args):
         diff = result.cycle_difference_mmHg
         change = (f"cycle-to-cycle {diff:.3g} mmHg" if diff is not None and diff == diff
                   else "1 cycle: no cycle-to-cycle difference yet")
-        print(f"{model.name}: {result.cycles} cycles, {state} ({change}), "
+        print(f"{model.name}: {count(result.cycles, 'cycle')}, {state} ({change}), "
               f"{result.wall_time:.2f} s wall; results in {out}")
         if not result.converged and args.require_converged:
-            print(f"hemo-fmu: error: {scenario}: run.max_cycles: not periodic after {result.cycles} "
-                  "cycles. Fix: raise run.max_cycles (or --cycles) or run.tolerance", file=sys.stderr)
+            print(f"hemo-fmu: error: {scenario}: run.max_cycles: not periodic after "
+                  f"{count(result.cycles, 'cycle')}. Fix: raise run.max_cycles (or --cycles) or run.tolerance", file=sys.stderr)
             return EXIT_FAILED
     else:
         print(f"{model.name}: {result.window:.3g} s simulated in {result.wall_time:.2f} s wall; results in {out}")
@@ -164,12 +164,14 @@ def cmd_build(args):
         if args.scenario:
             raise ScenarioError("hemo-fmu build", "--all", f"given together with {args.scenario!r}",
                                 "give a scenario or --all, not both")
-        from ..outputs import check_collection_dir
-        if args.output:
-            check_collection_dir(args.output)
-        for path in build_all(args.output or "fmus", portable=args.portable, python=args.python,
-                              fmi=args.fmi):
-            print(path)
+        from ..outputs import check_collection_dir, writing
+        folder = args.output or "fmus"
+        # one writer per folder of FMUs: a second build --all (or ssp --build) into it is
+        # refused, naming this one's pid, before it builds anything
+        with writing(folder, "hemo-fmu build --all", lambda: check_collection_dir(folder), option="-o"):
+            _say_building_all(folder, args)
+            for path in build_all(folder, portable=args.portable, python=args.python, fmi=args.fmi):
+                print(path)
         return EXIT_DONE
     if not args.scenario:
         raise ScenarioError("hemo-fmu build", "SCENARIO", "missing", "give a scenario file or --all")
@@ -179,8 +181,22 @@ def cmd_build(args):
     check_model_size(model_of(scenario, "build"), scenario)
     out = args.output or str(Path("fmus") / (Path(scenario).stem + ".fmu"))
     check_output_file(out, ".fmu")
+    print(f"hemo-fmu: building {out} from {scenario} ({_flavour(args)})", file=sys.stderr, flush=True)
     print(build_fmu(scenario, out, portable=args.portable, python=args.python, fmi=args.fmi))
     return EXIT_DONE
+
+
+def _flavour(args) -> str:
+    return "pythonfmu, FMI 2.0" if args.python else f"native, FMI {args.fmi}.0"
+
+
+def _say_building_all(folder, args):
+    """The line before ``build --all`` starts (it takes seconds: every FMU is packaged)."""
+    from ..fmu.build import bundled_tree_scenarios
+    trees = [Path(p).stem for p in bundled_tree_scenarios()]
+    n = 3 + len(trees)
+    print(f"hemo-fmu: building {count(n, 'FMU')} into {folder} ({_flavour(args)}): heart, windkessel, "
+          f"venous_return, {', '.join(trees)}", file=sys.stderr, flush=True)
 
 
 def cmd_scenarios(args):

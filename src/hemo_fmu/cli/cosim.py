@@ -16,14 +16,15 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..progress import count as _count
 from .console import EXIT_DONE, EXIT_INTERRUPTED, ProgressBar, run_command
 
 
 def cmd_cosim(args):
-    from ..outputs import check_output_dir, output_lock
-    check_output_dir(args.out, "cosim")
-    # one writer per output for the whole command: a second cosim into --out refuses at once
-    with output_lock(args.out, "hemo-fmu cosim"):
+    from ..outputs import check_output_dir, writing
+    # one writer per output for the whole command: a second cosim (or run, study) into --out
+    # refuses at once, naming this one's pid, before it writes anything
+    with writing(args.out, "hemo-fmu cosim", lambda: check_output_dir(args.out, "cosim")):
         return _cosim(args)
 
 
@@ -36,6 +37,10 @@ def _cosim(args):
     bar = None
     if not args.quiet:
         print(f"{system.system.name}: {check_experiment(system, args.system)}", file=sys.stderr, flush=True)
+        # unpacking and instantiating the FMUs comes first (seconds for pythonfmu ones, whose
+        # slaves start an interpreter each): said before it starts
+        print(f"{system.system.name}: loading {_count(len(system.system.components), 'FMU')} "
+              "(unpack, instantiate, initialise)", file=sys.stderr, flush=True)
         bar = ProgressBar(system.system.name)
     try:
         result = run_cosim(args.system, args.out, plot=args.plot, progress=bar, system=system)
@@ -66,7 +71,7 @@ def _check_ssp_options(args):
 
 def cmd_ssp(args):
     from ..errors import ScenarioError
-    from ..systems.bundled import BUNDLED_SYSTEMS, default_fmu_dir, write_ssp, write_ssp_archive
+    from ..systems.bundled import BUNDLED_SYSTEMS, default_fmu_dir
 
     _check_ssp_options(args)
     master = {}
@@ -95,10 +100,9 @@ def cmd_ssp(args):
         archive_dir = out_dir if args.output else Path(args.fmu_dir or default_fmu_dir())
         outs = [(target(out_dir / f"{name}.ssd", archive_dir / f"{name}.ssp"), archive_dir / f"{name}.ssp")
                 for name in BUNDLED_SYSTEMS]  # (ssd stem = name)
-        for name, (out, archive) in zip(BUNDLED_SYSTEMS, outs):
-            print(write_ssp(name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles,
-                            python=args.python, **master))
-            print(write_ssp_archive(name, archive, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
+        with _building(args):
+            for name, (out, archive) in zip(BUNDLED_SYSTEMS, outs):
+                _write_system(args, name, out, archive, master)
         return EXIT_DONE
     if not args.name:
         raise ScenarioError("hemo-fmu ssp", "NAME", "missing",
@@ -107,12 +111,45 @@ def cmd_ssp(args):
         raise ScenarioError("hemo-fmu ssp", "NAME", f"{args.name!r} is not a bundled system",
                             f"use one of: {', '.join(BUNDLED_SYSTEMS)}")
     out = args.output if args.output else systems_dir() / f"{args.name}.ssd"
-    check_output_file(Path(args.fmu_dir or default_fmu_dir()) / f"{args.name}.ssp", ".ssp", option="--fmu-dir")
+    archive = Path(args.fmu_dir or default_fmu_dir()) / f"{args.name}.ssp"
+    check_output_file(archive, ".ssp", option="--fmu-dir")
     out = check_output_file(out, ".ssd", option="-o")
-    print(write_ssp(args.name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles,
-                    python=args.python, **master))
-    print(write_ssp_archive(args.name, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
+    with _building(args):
+        _write_system(args, args.name, out, archive, master)
     return EXIT_DONE
+
+
+def _building(args):
+    """``--build`` builds FMUs into the FMU folder: it holds that folder's lock, as
+    ``build --all`` does (a second builder there is refused, naming this one's pid)."""
+    from contextlib import nullcontext
+    if not args.build:
+        return nullcontext()
+    from ..outputs import check_collection_dir, writing
+    from ..systems.bundled import default_fmu_dir
+    folder = str(args.fmu_dir or default_fmu_dir())
+    return writing(folder, "hemo-fmu ssp --build",
+                   lambda: check_collection_dir(folder, "--fmu-dir"), option="--fmu-dir")
+
+
+def _write_system(args, name, out, archive, master):
+    """Write one system's .ssd and .ssp archive, each announced on stderr before it starts
+    (the FMUs are instantiated for the start values, and packed into the archive: seconds)."""
+    from ..systems.bundled import bundled_system, default_fmu_dir, fmu_files, write_ssp, write_ssp_archive
+    bs = bundled_system(name)
+    fmu_dir = Path(args.fmu_dir or default_fmu_dir())
+    if args.build:
+        missing = [f for f in fmu_files(bs).values() if not (fmu_dir / f).is_file()]
+        if missing:
+            print(f"hemo-fmu: {name}: building {_count(len(missing), 'FMU')} into {fmu_dir} "
+                  f"({'pythonfmu' if args.python else 'native'}): {', '.join(missing)}",
+                  file=sys.stderr, flush=True)
+    print(f"hemo-fmu: {name}: writing {out} (start values from its FMUs)", file=sys.stderr, flush=True)
+    print(write_ssp(name, out, fmu_dir=args.fmu_dir, build=args.build, cycles=args.cycles,
+                    python=args.python, **master))
+    print(f"hemo-fmu: {name}: writing the archive {archive} (the system, one FMU per component, "
+          "an .ssv)", file=sys.stderr, flush=True)
+    print(write_ssp_archive(name, archive, fmu_dir=args.fmu_dir, cycles=args.cycles, **master))
 
 
 def add_subcommands(sub, add=None):

@@ -44,6 +44,7 @@ import numpy as np
 from ..checks import pressure_warning
 from ..errors import HemoError
 from ..progress import checked as checked_progress
+from ..progress import count
 from ..progress import close as close_progress
 from .errors import CosimError, FMUFailure
 from .master import Master
@@ -221,9 +222,9 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=None,
     """
     if out_dir is None:
         return _run_cosim(ssd_path, None, plot, progress, system)
-    from ..outputs import check_output_dir, output_lock
-    check_output_dir(out_dir, "cosim")
-    with output_lock(out_dir, "hemo-fmu cosim"):  # one writer per output, for the whole run
+    from ..outputs import check_output_dir, writing
+    # one writer per output, for the whole run (a second writer is refused naming this one)
+    with writing(out_dir, "hemo-fmu cosim", lambda: check_output_dir(out_dir, "cosim")):
         return _run_cosim(ssd_path, out_dir, plot, progress, system)
 
 
@@ -412,10 +413,10 @@ def check_experiment(vsys, ssd_path) -> str:
     if not math.isfinite(n_steps) or n_steps > MAX_MACRO_STEPS:
         raise MasterSettingsError(
             where, "DefaultExperiment stopTime", f"{s.stop_time:g} s at a step of {s.master.step_size:g} s "
-            f"is {n_steps:.3g} macro steps, about {hours:.3g} h for {len(s.components)} FMUs (limit "
+            f"is {n_steps:.3g} macro steps, about {hours:.3g} h for {count(len(s.components), 'FMU')} (limit "
             f"{MAX_MACRO_STEPS:.0e} steps)", "lower stopTime or raise the step size")
     when = f"{seconds / 60:.3g} min" if seconds >= 60 else f"{seconds:.2g} s"
-    return (f"{n_steps:.0f} macro steps of {s.master.step_size:g} s, {len(s.components)} FMUs; "
+    return (f"{count(round(n_steps), 'macro step')} of {s.master.step_size:g} s, {count(len(s.components), 'FMU')}; "
             f"estimated {when}")
 
 
@@ -541,14 +542,48 @@ def _write_logs(man, logs):
             man.write(f"fmu_logs/{name}.log", "".join(f"[{a}] {b}\n" for a, b in lines).encode())
 
 
+def key_pressure(summary: dict):
+    """(signal, its statistics) of the pressure a modeller reads first: the inlet pressure
+    of the tree (the first recorded ``<component>.inlet.P``), else the highest recorded
+    pressure (the arterial one); None when the run recorded no pressure in Pa."""
+    stats = {name: st for name, st in (summary.get("signal_statistics") or {}).items()
+             if isinstance(st, dict) and st.get("max_mmHg") is not None}
+    if not stats:
+        return None
+    for name in summary.get("signals") or stats:
+        if name in stats and name.endswith(".inlet.P") and not name.startswith(("wk_", "heart.", "venous.")):
+            return name, stats[name]
+    name = max(stats, key=lambda n: stats[n]["max_mmHg"])
+    return name, stats[name]
+
+
+def pressure_words(summary: dict) -> str:
+    """``tree.inlet.P 109/69 mmHg, mean 93 mmHg (last cycle)``: the key pressure's systolic
+    (max), diastolic (min) and mean over the statistics window; "" when none was recorded."""
+    key = key_pressure(summary)
+    if key is None:
+        return ""
+    name, st = key
+    period = (summary.get("master") or {}).get("period_s")
+    ran = (summary.get("end_time_s") or 0) - (summary.get("start_time_s") or 0)
+    # the statistics are those of the last period when the run lasted one (summary.json)
+    over = "last cycle" if period and ran >= period * (1 - 1e-9) else "whole run"
+    return (f"{name} {st['max_mmHg']:.0f}/{st['min_mmHg']:.0f} mmHg, mean {st['mean_mmHg']:.0f} mmHg "
+            f"({over})")
+
+
 def print_report(result: CosimResult, stream=None):
+    """The closing line of a co-simulation: what ran, how it ended, the key pressure
+    (``pressure_words``), the loop's wall time and where the results are."""
     stream = stream if stream is not None else sys.stdout
     s = result.summary
     wall = s["wall_time_s"]
     state = "complete" if result.complete else f"INCOMPLETE ({s['status']})"
     share = s.get("master_share")
     own = s.get("master_own_share")
-    print(f"{s['system']}: {s['steps']} steps of {s['master']['step_size_s']:g} s to t = "
-          f"{s['end_time_s']:.6g} s, {state}; loop {wall.get('loop', 0):.2f} s wall, outside "
+    pressure = pressure_words(s)
+    print(f"{s['system']}: {count(s['steps'], 'step')} of {s['master']['step_size_s']:g} s to t = "
+          f"{s['end_time_s']:.6g} s, {state}{'; ' + pressure if pressure else ''}; "
+          f"loop {wall.get('loop', 0):.2f} s wall, outside "
           f"fmi2DoStep {(share or 0) * 100:.1f} % (master's own code {(own or 0) * 100:.1f} %)"
           + (f"; results in {result.out_dir}" if result.out_dir else ""), file=stream)

@@ -30,7 +30,8 @@ import threading
 import time
 import uuid
 
-from ..errors import HemoError, ScenarioError, SimulationError
+from ..errors import HemoError, OutputError, ScenarioError, SimulationError
+from ..progress import count
 from .features import feature_columns, sample_features
 from .runners import make_runner
 from .sampling import make_design
@@ -92,7 +93,7 @@ def run_one(runner, sample_id, values, pwv=()):
         row.update(converged=out.converged, cycles=out.cycles,
                    cycle_difference_mmHg=None if diff is None else float(diff))
         if not out.converged:
-            row["message"] = (f"not periodic after {out.cycles} cycles (cycle difference "
+            row["message"] = (f"not periodic after {count(out.cycles, 'cycle')} (cycle difference "
                               f"{diff if diff is not None else math.nan:.3g} mmHg); raise run.max_cycles")
         waveforms = {"t": out.times, "P": out.P, "Q": out.Q, "A": out.A}
     except SimulationError as exc:
@@ -125,7 +126,7 @@ class Progress:
         self._last_line = -1
         if self.enabled:
             if already:
-                print(f"study {name}: {already} samples already done, {total} to run", file=self.stream)
+                print(f"study {name}: {count(already, 'sample')} already done, {total} to run", file=self.stream)
             self._draw()
 
     def update(self, status):
@@ -196,15 +197,22 @@ def usable_workers(workers):
     cores = default_workers()
     n = workers or cores
     if n > cores:
-        print(f"hemo-fmu: note: --workers {n} is more than the {cores} usable cores; starting "
-              f"{cores} workers", file=sys.stderr)
+        print(f"hemo-fmu: note: --workers {n} is more than the {count(cores, 'usable core')}; starting "
+              f"{count(cores, 'worker')}", file=sys.stderr)
         n = cores
     return n
 
 
-def open_client(workers=None, scheduler=None, security=None):
+def open_client(workers=None, scheduler=None, security=None, say=None):
     """(client, cluster): a LocalCluster of ``workers`` processes, or a client of ``scheduler``
-    (checked by scheduler.probe_scheduler first, so that a wrong server ends in one line)."""
+    (checked by scheduler.probe_scheduler first, so that a wrong server ends in one line).
+    ``say(line)`` is told what starts before it starts (a cluster takes seconds)."""
+    say = say or (lambda line: None)
+    if scheduler:
+        say(f"connecting to the Dask scheduler at {scheduler}")
+    else:  # (importing distributed alone takes a second or two: said before it)
+        n = usable_workers(workers)
+        say(f"starting a local Dask cluster of {count(n, 'worker process', 'worker processes')}")
     from distributed import Client, LocalCluster
     if scheduler:
         from .scheduler import connect_timeout, probe_scheduler
@@ -215,7 +223,6 @@ def open_client(workers=None, scheduler=None, security=None):
             raise StudyRunError(f"cannot reach the Dask scheduler at {scheduler} ({exc}). Fix: check "
                                 "the address (tls://host:port) and that `dask scheduler` runs there, "
                                 "or omit --scheduler to start a local cluster") from None
-    n = usable_workers(workers)
     # The worker processes ignore SIGINT (the disposition is inherited when they start): a
     # Ctrl-C in the terminal reaches the whole process group, and only this driver should
     # act on it, by cancelling the tasks and closing the cluster; workers that caught it
@@ -315,7 +322,12 @@ def run_study(path, out, workers=None, scheduler=None, plot=False, progress=True
         from .scheduler import probe_scheduler, security_for
         security = security_for(scheduler, insecure=insecure, **(tls or {}))
         probe_scheduler(scheduler, security)
-    check_output_dir(out, "study")
+    from ..lock import refuse_if_held
+    try:
+        check_output_dir(out, "study")
+    except OutputError:  # another writer's folder, half written: name the writer
+        refuse_if_held(out)
+        raise
     study = load_study(path)
     runner = make_runner(study)
     design = make_design(study)
@@ -345,7 +357,9 @@ def _run(study, runner, design, columns, store, out, workers, scheduler, plot, p
     lost, own, bar = [], None, None
     try:
         if todo and not local and client is None:
-            client, cluster = open_client(workers, scheduler, security)
+            say = (lambda line: print(f"study {study.name}: {line}", file=sys.stderr, flush=True)) \
+                if progress else None
+            client, cluster = open_client(workers, scheduler, security, say=say)
             own = (client, cluster)
         bar = Progress(study.name, len(todo), already, enabled=progress)
         if todo and local:
@@ -361,12 +375,13 @@ def _run(study, runner, design, columns, store, out, workers, scheduler, plot, p
                 own[1].close()
         table = finish(store, study, design, runner, columns, plot=plot)
     if lost and progress:
-        print(f"study {study.name}: {len(lost)} samples were lost with their workers or the scheduler; "
-              "run the same command again to run them", file=sys.stderr)
+        print(f"study {study.name}: {count(len(lost), 'sample')} {'was' if len(lost) == 1 else 'were'} lost "
+              "with their workers or the scheduler; run the same command again to run them", file=sys.stderr)
     n_err = sum(1 for r in table if r["status"] == "error")
     if n_err and progress:
-        print(f"study {study.name}: {n_err} samples ended in an unexpected error (status error, see "
-              "message in samples.csv); they run again on the next run", file=sys.stderr)
+        print(f"study {study.name}: {count(n_err, 'sample')} ended in an unexpected error (status error, see "
+              f"message in samples.csv); {'it runs' if n_err == 1 else 'they run'} again on the next run",
+              file=sys.stderr)
     if progress:
         n_bad = sum(1 for r in table if r["status"] != "ok")
         print(f"study {study.name}: {len(table)}/{design.n_samples} samples in {out}"
