@@ -20,6 +20,7 @@ import json
 import os
 import signal
 import sys
+import threading
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -170,17 +171,27 @@ def release(path: Path):
 
 @contextmanager
 def _signals_deferred():
-    """SIGINT and SIGTERM wait (are delivered at the end of the block), so that a Ctrl-C
-    cannot fall between creating the lock and holding it (it would be left behind)."""
-    mask = getattr(signal, "pthread_sigmask", None)
-    if mask is None:
+    """A Ctrl-C or SIGTERM inside the block is acted on at its end, so that it cannot fall
+    between creating the lock and holding it (the lock would be left behind).  The handlers
+    are swapped, not the signal mask: a process-directed signal goes to any thread that does
+    not block it (numpy's BLAS threads), whose handler still interrupts the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread gets Python's signal handlers
+        return
+    caught = []
+    try:
+        old = {s: signal.signal(s, lambda signum, frame: caught.append(signum))
+               for s in (signal.SIGINT, signal.SIGTERM)}
+    except (ValueError, OSError):  # no signals here (an embedding host)
         yield
         return
-    old = mask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
         yield
     finally:
-        mask(signal.SIG_SETMASK, old)
+        for s, handler in old.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+        for s in dict.fromkeys(caught):
+            signal.raise_signal(s)  # now, to the handler the process had
 
 
 @contextmanager

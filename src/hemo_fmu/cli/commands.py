@@ -191,9 +191,13 @@ def _flavour(args) -> str:
 
 
 def _say_building_all(folder, args):
-    """The line before ``build --all`` starts (it takes seconds: every FMU is packaged)."""
+    """The line before ``build --all`` starts (it takes seconds: every FMU is packaged),
+    after the names it will write are checked (a refusal is then the only line)."""
     from ..fmu.build import bundled_tree_scenarios
+    from ..outputs import check_output_file
     trees = [Path(p).stem for p in bundled_tree_scenarios()]
+    for name in ["heart", "windkessel", "venous_return"] + trees:
+        check_output_file(Path(folder) / f"{name}.fmu", ".fmu")  # build_all checks them again
     n = 3 + len(trees)
     print(f"hemo-fmu: building {count(n, 'FMU')} into {folder} ({_flavour(args)}): heart, windkessel, "
           f"venous_return, {', '.join(trees)}", file=sys.stderr, flush=True)
