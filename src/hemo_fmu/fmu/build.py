@@ -226,10 +226,11 @@ def build_fmu(scenario_path, out_path=None, *, name=None, portable=False, python
     out_path = Path(out_path) if out_path is not None else DEFAULT_OUT_DIR / f"{scenario_path.stem}.fmu"
     # the scenario's name and content hash, never the build machine's path to it
     if not python:
+        from ..progress import count
         from .native_build import write_native_fmu
         from .native_tree import native_tree_unit
         what = (f"hemo-fmu {__version__}: 1D arterial tree {model.name!r} "
-                f"({unit.sim.layout.n_cells} cells); external ports: "
+                f"({count(unit.sim.layout.n_cells, 'cell')}); external ports: "
                 f"{', '.join(f'{p.name} ({p.mode})' for p in unit.ports) or 'none'}; native "
                 "binary: nothing needed on the host")
         return write_native_fmu(native_tree_unit(unit, identifier, what), out_path, fmi=fmi)

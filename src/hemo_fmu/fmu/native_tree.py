@@ -178,6 +178,7 @@ def tree_terminals(unit: TreeUnit, variables: list[NativeVar]) -> dict:
 
 def native_tree_unit(unit: TreeUnit, identifier: str, description: str):
     """The NativeUnit of a tree (native_build writes it as an FMU)."""
+    from ..progress import count
     from .native_build import NativeUnit
     model = unit.base_model
     ports = ", ".join(f"{p.name} ({p.mode})" for p in unit.ports) or "none"
@@ -188,7 +189,7 @@ def native_tree_unit(unit: TreeUnit, identifier: str, description: str):
         default_experiment={"startTime": 0.0, "stopTime": float(model.run.period),
                             "stepSize": 1.0e-3},
         documentation=(f"<p>The 1D arterial network <code>{model.name}</code>: "
-                       f"{len(model.vessels)} vessels, {unit.sim.layout.n_cells} cells; "
+                       f"{count(len(model.vessels), 'vessel')}, {count(unit.sim.layout.n_cells, 'cell')}; "
                        f"external ports: {ports}. Inputs act over the next step; outputs are "
                        "step means (flows) and end-of-step values (pressures, probes). See "
                        "hemo-fmu's fmus/README.md for the port convention.</p>"))
