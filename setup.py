@@ -12,7 +12,8 @@
 * The native FMUs carry the C sources they are built from (native/core, native/fmi): they
   are copied into the package (hemo_fmu/fmu/sources) for an installed hemo-fmu.
 * The scenarios stay at the top of the checkout, where the README and the .ssd files refer
-  to them; they are copied into the package so that an installed hemo-fmu can run
+  to them; they are copied into the package (the TOML files and data/, not the .ssd files,
+  which point at the checkout's fmus/) so that an installed hemo-fmu can run
   ``hemo-fmu run cca`` from any directory.
 """
 import os
@@ -27,7 +28,10 @@ from setuptools.command.build_ext import build_ext
 from setuptools.command.build_py import build_py
 
 ROOT = Path(__file__).resolve().parent
-SCENARIO_FILES = ("*.toml", "*.ssd", "data/**/*")
+# not the checkout's .ssd files: they are `hemo-fmu ssp` outputs whose FMU sources point at
+# the checkout's fmus/; an installed hemo-fmu writes a bundled system's .ssd and FMUs into the
+# user cache on first use (hemo_fmu.systems.cache)
+SCENARIO_FILES = ("*.toml", "data/**/*")
 CORE_SOURCE = ROOT / "native" / "core" / "hemo_core.c"
 SUFFIX = {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
 PREFIX = "" if sys.platform == "win32" else "lib"

@@ -249,10 +249,16 @@ def test_the_wheel_carries_the_bundled_scenarios(tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path / "dist"),
                     str(src)], check=True, capture_output=True, timeout=600)
     wheel = next((tmp_path / "dist").glob("hemo_fmu-*.whl"))
-    names = set(zipfile.ZipFile(wheel).namelist())
-    for rel in ("cca.toml", "sherwin55.toml", "study_cca.toml", "heart_aortic_bifurcation.ssd",
+    zf = zipfile.ZipFile(wheel)
+    names = set(zf.namelist())
+    for rel in ("cca.toml", "sherwin55.toml", "study_cca.toml", "study_heart_ibif.toml",
                 "data/boileau2015_cca/cca_inlet.dat", "data/alastruey2007_circle_of_willis/circle_of_willis.yaml"):
         assert f"hemo_fmu/scenarios/{rel}" in names, rel
+    # no .ssd (their FMU sources point at the checkout's fmus/: an installed hemo-fmu writes a
+    # bundled system's .ssd into the user cache), and no installed file names that folder
+    scenarios = [n for n in names if n.startswith("hemo_fmu/scenarios/")]
+    assert not [n for n in scenarios if n.endswith(".ssd")]
+    assert not [n for n in scenarios if b"../fmus" in zf.read(n)]
 
 
 def test_remove_ours_deletes_only_what_hemo_fmu_wrote(tmp_path):

@@ -6,7 +6,6 @@ command takes it.  The command line, the studies and the FMU builder all read mo
 """
 from __future__ import annotations
 
-from pathlib import Path
 
 from .errors import ScenarioError
 from .filetypes import require_kind
@@ -16,12 +15,14 @@ MODEL_FILES = "a TOML scenario or an openBF YAML model"
 
 
 def load_model(path, command="load_model") -> Model:
-    """The validated Model of a TOML scenario (.toml) or an openBF YAML model (.yaml/.yml).
+    """The validated Model of a TOML scenario (.toml) or an openBF YAML model (.yaml/.yml):
+    a path, or a bundled name as ``hemo-fmu run`` takes it (``"cca"``, ``"boileau2015_cca"``).
 
     ``command`` names the caller in the error for a file of another kind
     ("this is a study file; `hemo-fmu run` takes a TOML scenario or an openBF YAML model").
     """
-    path = Path(path)
+    from .paths import resolve_input
+    path = resolve_input(path, (".toml", ".yaml", ".yml"))
     require_kind(path, command, ("scenario", "openbf"), MODEL_FILES)
     suffix = path.suffix.lower()
     if suffix in (".yaml", ".yml"):

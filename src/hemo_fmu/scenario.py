@@ -412,8 +412,11 @@ def _read_plot_probes(out, probe_names):
 
 
 def load_scenario(path) -> Model:
-    """Read a TOML scenario file (all values SI) into a validated Model."""
-    path = Path(path)
+    """Read a TOML scenario file (all values SI) into a validated Model: a path, or the name
+    of a bundled scenario (``load_scenario("cca")``; a file of that name here wins), as
+    ``hemo-fmu run`` takes them."""
+    from .paths import resolve_input
+    path = resolve_input(path, (".toml",))
     return model_from_dict(read_toml(path), str(path), path.parent)
 
 

@@ -30,8 +30,8 @@ EXAMPLES = {
   hemo-fmu build --all -o my_fmus
   hemo-fmu build fmu_aortic_bifurcation -o fmus/ibif_tree.fmu""",
     "cosim": """examples:
-  hemo-fmu cosim scenarios/heart_aortic_bifurcation.ssd --out results/ibif --plot
-                                      # (from the checkout, after `hemo-fmu build --all`)""",
+  hemo-fmu cosim heart_aortic_bifurcation --out results/ibif --plot   # a bundled system, by name
+  hemo-fmu cosim my_system.ssd --out results/mine   # your own .ssd (FMU paths relative to it)""",
     "ssp": """examples:
   hemo-fmu ssp heart_aortic_bifurcation -o my_system.ssd --step 5e-4
   hemo-fmu ssp --all -o systems/ --build""",
@@ -39,7 +39,8 @@ EXAMPLES = {
   hemo-fmu study study_cca --out results/study_cca --plot   # a bundled study, by name
   hemo-fmu study my_study.toml --out results/s --workers 2 --max-samples 10""",
     "scenarios": """examples:
-  hemo-fmu scenarios                                 # name, kind and file of each bundled input""",
+  hemo-fmu scenarios                                 # every bundled input by kind, name and file
+  hemo-fmu scenarios --copy cca my_cca               # my_cca/cca.toml + its waveform, to edit""",
 }
 
 
@@ -184,12 +185,35 @@ def cmd_build(args):
 
 
 def cmd_scenarios(args):
-    from ..filetypes import DESCRIPTIONS, file_kind
-    from ..paths import bundled_files, bundled_scenarios_dir
-    print(f"bundled inputs in {bundled_scenarios_dir()} (run one by name: hemo-fmu run cca --out DIR)")
-    for p in bundled_files():
-        kind = file_kind(p)
-        print(f"  {p.stem:<28} {DESCRIPTIONS.get(kind, kind).split(' (')[0]:<22} {p.name}")
+    if args.copy:
+        return _copy_scenario(*args.copy)
+    from ..catalog import KIND_COMMANDS, KIND_TITLES, KINDS, bundled_items
+    from ..paths import bundled_scenarios_dir, cache_dir
+    folder = bundled_scenarios_dir()
+    items = bundled_items()
+    print(f"bundled inputs (files in {folder}); each runs by name from any directory, a file "
+          "of that name in the working directory wins:")
+    files = {"scenario": "NAME.toml", "openbf": "data/NAME/*.yaml", "study": "NAME.toml",
+             "system": f"FMUs and .ssd built once into the cache {cache_dir()}"}
+    for kind in KINDS:
+        print(f"{KIND_TITLES[kind]} ({KIND_COMMANDS[kind]}; {files[kind]}):")
+        for i in (i for i in items if i.kind == kind):
+            text = i.description if len(i.description) <= 90 else i.description[:87].rstrip() + "..."
+            print(f"  {i.name:<31}{text}".rstrip())
+    print("hemo-fmu scenarios --copy NAME DIR copies one out with the data files it reads, to edit it")
+    return EXIT_DONE
+
+
+def _copy_scenario(name, dest):
+    """``hemo-fmu scenarios --copy NAME DIR``: the bundled input and every file it reads."""
+    from ..catalog import copy_bundled, find_item
+    item = find_item(name)
+    written = copy_bundled(name, dest)
+    main = written[0]
+    command = {"scenario": "run", "openbf": "run", "study": "study", "system": "cosim"}[item.kind]
+    print(f"{name}: copied {len(written)} file{'s' if len(written) != 1 else ''} into {dest} "
+          f"({', '.join(str(Path(w).relative_to(Path(dest).expanduser())) for w in written)}); run it: "
+          f"hemo-fmu {command} {main} --out DIR")
     return EXIT_DONE
 
 
@@ -256,7 +280,12 @@ def build_parser():
     study = _add(sub, "study", "run a parameter study (sweep, cohort, Sobol) on Dask")
     add_study_arguments(study)
     study.set_defaults(func=study_main)
-    scen = _add(sub, "scenarios", "list the bundled scenarios, studies and systems")
+    scen = _add(sub, "scenarios", "list the bundled scenarios, openBF models, systems and studies "
+                "(each runs by name), or copy one out with its data files")
+    scen.add_argument("--copy", nargs=2, metavar=("NAME", "DIR"),
+                      help="copy the bundled NAME into the folder DIR with the files it reads "
+                           "(waveform tables, a study's base), keeping their layout; refuses to "
+                           "overwrite a file hemo-fmu did not write")
     scen.set_defaults(func=cmd_scenarios)
     return parser
 

@@ -3,7 +3,8 @@
 Wiring (commands.build_parser): ``from .cosim import add_subcommands; add_subcommands(sub)``;
 ``python -m hemo_fmu.cosim`` runs ``main`` (the two subcommands without the rest of the CLI).
 
-* ``hemo-fmu cosim SYSTEM.ssd --out DIR [--plot] [--quiet]``: run an SSP system;
+* ``hemo-fmu cosim SYSTEM.ssd|NAME --out DIR [--plot] [--quiet]``: run an SSP system (a
+  bundled one by name: its FMUs and .ssd from the user cache, hemo_fmu.systems.cache);
 * ``hemo-fmu ssp NAME [-o OUT.ssd] [--fmu-dir DIR] [--build] [--cycles N] [--step H]
   [--algorithm jacobi|gauss-seidel] [--iterate] [--extrapolate]``: write the .ssd of a bundled
   system and its .ssp archive (the .ssd, the FMUs and one .ssv) beside the FMUs; ``--all``:
@@ -27,10 +28,18 @@ def cmd_cosim(args):
         return _cosim(args)
 
 
+def system_path(arg) -> str:
+    """The .ssd to run: a file as given, or a bundled system by name, its FMUs and .ssd built
+    (once, one line says so) or reused in the user cache (hemo_fmu.systems.cache)."""
+    from ..systems.cache import resolve_system
+    return str(resolve_system(arg))
+
+
 def _cosim(args):
     from ..cosim.run import CosimInterrupted, check_experiment, print_report, run_cosim
     from ..cosim.validate import load_system
     from ..filetypes import require_kind
+    args.system = system_path(args.system)
     require_kind(args.system, "hemo-fmu cosim", ("ssp",), "an SSP system (.ssd)")
     system = load_system(args.system)  # every named SSPError before anything runs
     bar = None
@@ -120,7 +129,8 @@ def add_subcommands(sub, add=None):
     makes each parser, with its examples; default ``sub.add_parser``)."""
     add = add or (lambda sub, name, help: sub.add_parser(name, help=help))
     co = add(sub, "cosim", "run an SSP 1.0 co-simulation system (.ssd) of FMUs")
-    co.add_argument("system", help="the system's .ssd file")
+    co.add_argument("system", help="the system's .ssd file, or the name of a bundled system "
+                    "(hemo-fmu scenarios; its FMUs are built once into the user cache)")
     co.add_argument("--out", required=True, metavar="DIR",
                     help="output directory (results.csv, summary.json): new, empty, or a previous "
                          "`cosim` result (replaced); anything else is refused")

@@ -358,13 +358,30 @@ def load_study(path) -> Study:
     return study_from_dict(read_toml(path, "study", StudyError), str(path), path.parent)
 
 
+def study_base(base_name, base_dir) -> Path:
+    """The base file of a study: ``base`` relative to the study's folder; when no such file
+    is there and it names a bundled system (``heart_aortic_bifurcation``, with or without
+    ``.ssd``), that system's .ssd in the user cache (its FMUs built there once, one line
+    says so: hemo_fmu.systems.cache), so that a bundled study, or a copy of one, runs
+    anywhere."""
+    base = (Path(base_dir) / base_name).resolve()
+    if base.exists() or "/" in base_name or "\\" in base_name:
+        return base
+    from ..systems.bundled import BUNDLED_SYSTEMS
+    stem = base_name[:-len(".ssd")] if base_name.lower().endswith(".ssd") else base_name
+    if stem not in BUNDLED_SYSTEMS:
+        return base
+    from ..systems.cache import cached_system
+    return cached_system(stem)
+
+
 def study_from_dict(data, source="<study>", base_dir=".") -> Study:
     top = _Reader(source, data, "", _TOP_KEYS)
     for key in ("parameters", "pwv"):
         table_array(top, data, key)
     head = _Reader(source, data.get("study", {}), "study", _STUDY_KEYS)
     base_name = head.string("base")
-    base = (Path(base_dir) / base_name).resolve()
+    base = study_base(base_name, base_dir)
     runner = head.string("runner", default="ssp" if base.suffix.lower() in (".ssp", ".ssd") else "scenario",
                          choices=("scenario", "ssp"))
     design = head.string("design", choices=DESIGNS)

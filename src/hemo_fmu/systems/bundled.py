@@ -30,7 +30,6 @@ import os
 import shutil
 import tempfile
 import zipfile
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..cosim.ssp import (Component, Connection, Connector, MasterSettings, Parameter, ParameterBinding,
@@ -39,6 +38,8 @@ from ..errors import ScenarioError
 from ..lumped.heart import HeartParameters
 from ..paths import fmus_dir, scenarios_dir, systems_dir
 from ..scenario import load_scenario
+from .registry import (BUNDLED_SYSTEMS, CLOSED_LOOP_HEART, CLOSED_LOOP_VENOUS,  # noqa: F401
+                       CLOSED_LOOP_WINDKESSEL, BundledSystem, bundled_system)
 
 # Every component's (single, inline) parameter binding is one ParameterSet of this name: libcosim
 # applies the first binding of each component whatever its name, Ecos applies the sets of the one
@@ -47,57 +48,6 @@ PARAMETER_SET = "initial"
 
 # units of the connectors (the FMUs declare the same ones in their model descriptions)
 PA, FLOW, RES, VOL = "Pa", "m3/s", "Pa.s/m3", "m3"
-
-
-@dataclass
-class BundledSystem:
-    name: str
-    tree_scenario: str  # file in scenarios/
-    description: str
-    cycles: int  # the default experiment's length in heart periods
-    venous: bool = False
-    heart: dict = field(default_factory=dict)  # HeartParameters overrides (SI)
-    venous_params: dict = field(default_factory=dict)  # VenousReturnParameters overrides (SI)
-    windkessel: dict = field(default_factory=dict)  # WindkesselParameters overrides for every outlet
-    step_size: float = 1.0e-3
-    probes: bool = True  # record the tree's probe pressures
-
-    @property
-    def period(self) -> float:
-        return float(self.heart.get("period", HeartParameters().period))
-
-
-# Closed loop: the initial state is the loop's periodic state at the start of a beat, measured
-# by running 60 beats from the defaults (VenousReturnParameters' target pressures, V_lv0 =
-# 135 mL, P_C0 = 80 mmHg; `python benchmarks/cosim.py settle`), so that the 50 beats of the
-# default experiment start near it (from the defaults the loop drifts for ~40 beats while
-# blood shifts from the lungs to the systemic veins).  The tree starts empty (at P = 0) and
-# takes its 9.7 mL of stressed volume from the heart in the first beat: P_sv0 carries that
-# volume (646.70 Pa measured + 9.7 mL x E_sv = 654.34 Pa), so the total is the settled one.
-CLOSED_LOOP_VENOUS = {"P_sv0": 654.34, "P_rv0": 317.13, "P_pa0": 1978.37, "P_pu0": 1197.93}  # Pa
-CLOSED_LOOP_HEART = {"V_lv0": 1.1229e-4}  # m^3 (112.3 mL)
-CLOSED_LOOP_WINDKESSEL = {"P_C0": 10806.3}  # Pa (81.05 mmHg)
-
-BUNDLED_SYSTEMS = {
-    "heart_aortic_bifurcation": BundledSystem(
-        "heart_aortic_bifurcation", "fmu_aortic_bifurcation.toml",
-        "heart -> aortic bifurcation (3 vessels) -> two Windkessels", cycles=10),
-    "heart_circle_of_willis": BundledSystem(
-        "heart_circle_of_willis", "fmu_circle_of_willis.toml",
-        "heart -> 33-vessel aorta and circle of Willis -> 11 Windkessels", cycles=5, probes=False),
-    "closed_loop": BundledSystem(
-        "closed_loop", "fmu_aortic_bifurcation.toml",
-        "closed circulation: heart -> aortic bifurcation -> two Windkessels -> venous and "
-        "pulmonary return -> heart", cycles=50, venous=True, venous_params=CLOSED_LOOP_VENOUS,
-        heart=CLOSED_LOOP_HEART, windkessel=CLOSED_LOOP_WINDKESSEL),
-}
-
-
-def bundled_system(name) -> BundledSystem:
-    try:
-        return BUNDLED_SYSTEMS[name]
-    except KeyError:
-        raise KeyError(f"no bundled system {name!r}; known: {', '.join(BUNDLED_SYSTEMS)}") from None
 
 
 def default_fmu_dir() -> Path:
@@ -131,7 +81,7 @@ def build_fmus(bs: BundledSystem, fmu_dir, force=False, python=False) -> dict:
             out[role] = path
             continue
         if role == "tree":
-            out[role] = build_fmu(scenarios_dir() / bs.tree_scenario, path, python=python)
+            out[role] = build_fmu(tree_scenario_path(bs), path, python=python)
         elif role == "heart":
             out[role] = build_heart(path, python=python)
         elif role == "windkessel":
@@ -141,9 +91,20 @@ def build_fmus(bs: BundledSystem, fmu_dir, force=False, python=False) -> dict:
     return out
 
 
-def _n_windkessels(bs):
-    model = load_scenario(scenarios_dir() / bs.tree_scenario)
+def tree_scenario_path(bs: BundledSystem) -> Path:
+    """The tree scenario of a system: the checkout's scenarios/ (working in one: an edited
+    scenario is what the system runs), else the copy installed with the package."""
+    from ..paths import bundled_scenarios_dir
+    path = scenarios_dir() / bs.tree_scenario
+    return path if path.is_file() else bundled_scenarios_dir() / bs.tree_scenario
+
+
+def n_windkessels(bs):
+    model = load_scenario(tree_scenario_path(bs))
     return sum(1 for p in model.ports if p.external and p.kind == "windkessel")
+
+
+_n_windkessels = n_windkessels
 
 
 def windkessel_values(port, bs: BundledSystem) -> dict:
@@ -166,7 +127,7 @@ def venous_parameters(bs: BundledSystem):
 
 def make_system(bs: BundledSystem, fmu_sources: dict, cycles=None, **master) -> System:
     """The System of a bundled definition; ``fmu_sources``: {role: source path as written}."""
-    model = load_scenario(scenarios_dir() / bs.tree_scenario)
+    model = load_scenario(tree_scenario_path(bs))
     inlet = next(p for p in model.ports if p.external and p.kind == "thevenin")
     wk_ports = [p for p in model.ports if p.external and p.kind == "windkessel"]
     tree_conn, heart_conn = [], []
@@ -344,7 +305,15 @@ def _system_with_fmus(bs, ssd_dir, fmu_dir, build, force_build, python, cycles, 
     if build or force_build:
         build_fmus(bs, fmu_dir, force=force_build, python=python)
     paths = {role: (fmu_dir / fname).resolve() for role, fname in fmu_files(bs).items()}
-    missing = [str(p) for p in paths.values() if not p.is_file()]
+    return system_with_fmu_paths(bs, ssd_dir, paths, cycles, master), paths
+
+
+def system_with_fmu_paths(bs, ssd_dir, paths: dict, cycles=None, master=None) -> System:
+    """The System of ``bs`` whose FMUs are ``paths`` ({role: file}; sources written relative
+    to ``ssd_dir``, or ``resources/<file>`` when None), the connected inputs' start values
+    read from those FMUs."""
+    master = master or {}
+    missing = [str(p) for p in paths.values() if not Path(p).is_file()]
     if missing:
         raise ScenarioError(missing[0], "file", "missing: the system's start values are read from "
                             "its FMUs", "build them first (hemo-fmu build --all, or hemo-fmu ssp --build)")
@@ -352,7 +321,7 @@ def _system_with_fmus(bs, ssd_dir, fmu_dir, build, force_build, python, cycles, 
                       else f"resources/{p.name}") for role, p in paths.items()}
     system = make_system(bs, sources, cycles=cycles, **master)
     bind_input_start_values(system, {c.name: paths[_role(c.name)] for c in system.components})
-    return system, paths
+    return system
 
 
 def _role(component_name):
