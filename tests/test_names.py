@@ -352,3 +352,9 @@ def test_copy_a_study_an_openbf_model_and_a_system(root, tmp_path):
     for fmu in Path("H/fmus").glob("*.fmu"):
         assert fmu.read_bytes() == next((root / "fmus").glob(f"*/{fmu.name}")).read_bytes()
     shutil.rmtree("H")
+
+
+def test_load_study_takes_bundled_names(root):
+    from hemo_fmu.study.spec import load_study
+    study = load_study("study_cca")
+    assert study.name == "study_cca" and study.base == (bundled_scenarios_dir() / "cca.toml").resolve()

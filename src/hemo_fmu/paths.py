@@ -1,8 +1,11 @@
-"""Where the bundled scenarios and the built FMUs live.
+"""Where the bundled scenarios, the built FMUs and the user cache live.
 
 The bundled scenarios ship inside the package (``hemo_fmu/scenarios``, package data of the
-wheel; in a checkout the same files are the repository's ``scenarios/``), so
-``hemo-fmu run cca`` works from any directory.  The project root (for ``fmus/`` and the
+wheel: the TOML files and data/, not the checkout's .ssd files; in a checkout the same files
+are the repository's ``scenarios/``), so ``hemo-fmu run cca`` works from any directory
+(``resolve_input``: scenarios and studies by stem, openBF models by their data/ folder's
+name).  The bundled systems' FMUs and .ssd are built into the user cache (``cache_dir``,
+hemo_fmu.systems.cache).  The project root (for ``fmus/`` and the
 default place of ``hemo-fmu ssp``) is $HEMO_FMU_ROOT if set, else the working directory when
 it holds a ``scenarios/`` folder (a checkout, as the README runs it), else the source tree of
 an editable install.

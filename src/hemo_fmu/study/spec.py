@@ -353,8 +353,10 @@ def _check_design_size(source, design, samples, params):
 
 
 def load_study(path) -> Study:
-    """Read a study file into a validated ``Study`` (the base is checked by its runner)."""
-    path = Path(path)
+    """Read a study file into a validated ``Study`` (the base is checked by its runner): a
+    path, or the name of a bundled study (``"study_cca"``), as ``hemo-fmu study`` takes it."""
+    from ..paths import resolve_input
+    path = resolve_input(path, (".toml",))
     return study_from_dict(read_toml(path, "study", StudyError), str(path), path.parent)
 
 
