@@ -358,3 +358,14 @@ def test_load_study_takes_bundled_names(root):
     from hemo_fmu.study.spec import load_study
     study = load_study("study_cca")
     assert study.name == "study_cca" and study.base == (bundled_scenarios_dir() / "cca.toml").resolve()
+
+
+def test_an_unwritable_cache_is_one_line(tmp_path, monkeypatch, capsys):
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    monkeypatch.setenv("HEMO_FMU_CACHE", str(blocked / "cache"))
+    monkeypatch.chdir(tmp_path)
+    assert main(["cosim", "closed_loop", "--out", "c", "--quiet"]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert f"the user cache {blocked / 'cache' / 'fmus'}: cannot be written" in line
+    assert "Fix: set HEMO_FMU_CACHE" in line and blocked.read_text() == "not a folder"

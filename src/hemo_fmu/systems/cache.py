@@ -149,14 +149,32 @@ def _clean_dead_staging(parent: Path):
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+def _unwritable(folder, exc):
+    return OutputError(folder, f"cannot be written ({exc.strerror or exc})",
+                       "set HEMO_FMU_CACHE (or XDG_CACHE_HOME) to a folder you can write to",
+                       option="the user cache")
+
+
+def _make_dir(folder: Path):
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise PermissionError(13, "Permission denied")
+    except OSError as exc:
+        raise _unwritable(folder, exc) from None
+
+
 def _publish(parent: Path, key: str, file: str, produce, record: dict) -> Path:
     """Build the entry ``parent/key`` in a staging folder (``produce(folder)`` writes ``file``
     there) and rename it into place; the winner's entry when another process got there first."""
-    parent.mkdir(parents=True, exist_ok=True)
-    _clean_dead_staging(parent)
     final = parent / key
     tmp = parent / f".{key}.building-{os.getpid()}-{secrets.token_hex(4)}"
-    tmp.mkdir()
+    _make_dir(parent)
+    try:
+        tmp.mkdir()
+    except OSError as exc:
+        raise _unwritable(parent, exc) from None
+    _clean_dead_staging(parent)
     try:
         (tmp / "owner.json").write_text(json.dumps(owners.me()) + "\n")
         produce(tmp)
@@ -225,6 +243,8 @@ def cached_system(name, cycles=None, report=_say, root=None) -> Path:
         if report:
             report(f"{name}: its {len(plan)} FMUs and .ssd from the cache, built earlier ({ssd_dir / f'{name}.ssd'})")
         return ssd_dir / f"{name}.ssd"
+    for folder in (root / "fmus", root / "systems"):  # an unwritable cache: one line, before any other
+        _make_dir(folder)
     if report:
         what = f"its FMUs ({', '.join(todo)}) and .ssd" if todo else "its .ssd"
         report(f"{name}: building {what} into the cache {root} (once: later runs reuse them)")
