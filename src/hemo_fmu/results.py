@@ -142,11 +142,20 @@ def _write_files(new, result, model, scenario_path, plot, title):
 
 def _write_plots(new, result, model, title):
     """The PNGs, one by one; a Ctrl-C (SIGTERM) stops drawing and returns the ones not
-    finished: the converged run is worth more than its figures, which a rerun can draw."""
-    from .plots import plot_probes, plot_space_time
-    jobs = [("probes.png", lambda p: plot_probes(result, p, title=title, chosen=model.plot_probes))]
+    finished: the converged run is worth more than its figures, which a rerun can draw.
+    probes.png (and probes_2.png ... when a network's probes fill more than a page),
+    space_time.png, and network.png for a network of more than one vessel."""
+    from . import plots
+    labels = plots.probe_labels(model)
+    pages, _ = plots.probe_pages(plots.probe_traces(result, labels, model.plot_probes))
+    jobs = []
+    for k, name in enumerate(plots.page_file_names("probes", max(1, len(pages)))):
+        jobs.append((name, lambda p, k=k: plots.plot_probes(result, p, title=title, chosen=model.plot_probes,
+                                                            labels=labels, page=k)))
     if result.fields:
-        jobs.append(("space_time.png", lambda p: plot_space_time(result.fields, p, title=title)))
+        jobs.append(("space_time.png", lambda p: plots.plot_space_time(result.fields, p, title=title)))
+    if len(model.vessels) > 1:
+        jobs.append(("network.png", lambda p: plots.plot_network(model, result, p, title=title)))
     new.expect(*[name for name, _ in jobs])  # declared before matplotlib writes them
     for k, (name, draw) in enumerate(jobs):
         try:

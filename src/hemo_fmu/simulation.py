@@ -64,6 +64,9 @@ class RunResult:
     periodic: bool
     fields: dict = field(default_factory=dict)
     interrupted: bool = False  # Ctrl-C / SIGTERM: the result holds what was complete
+    # (n_times, n_vessels, 5): the same quantities at every vessel's midpoint, in the model's
+    # vessel order (the points the cycle-to-cycle check reads; network.png colours by them)
+    vessel_samples: np.ndarray | None = None
 
     def probe(self, name, quantity="P"):
         k = self.probe_names.index(name)
@@ -536,4 +539,4 @@ class Simulation:
                          wall_time=_time.perf_counter() - wall0, steps=self.steps - steps0,
                          steps_last_window=steps_window, window=span,
                          n_cells=self.layout.n_cells, periodic=self.model.run.end_time is None,
-                         fields=self._fields(times))
+                         fields=self._fields(times), vessel_samples=samples[:, n_user:])

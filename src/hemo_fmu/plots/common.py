@@ -1,4 +1,5 @@
-"""PNG figures of a run: probe waveforms and space-time maps (the review's single-vessel figure)."""
+"""What every figure shares: the Agg backend, line styles, titles, the atomic PNG write; and the
+space-time maps of one vessel (the review's single-vessel figure)."""
 from __future__ import annotations
 
 import itertools
@@ -8,8 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .manifest import atomic_write  # noqa: E402
-from .units import MMHG  # noqa: E402
+from ..manifest import atomic_write  # noqa: E402
+from ..units import MMHG  # noqa: E402
 
 # more lines than this in one axes cannot be told apart: plot a chosen subset instead
 MAX_PLOTTED_LINES = 8
@@ -43,27 +44,6 @@ def run_title(result, name=None):
         return head + "whole run"
     state = "" if result.converged else ", NOT converged"
     return head + f"last cycle (cycle {result.cycles}{state})"
-
-
-def plot_probes(result, path, title=None, chosen=None):
-    """P [mmHg] and Q [mL/s] at the probes (a readable subset of many) over the window."""
-    names = choose_probes(result.probe_names, chosen)
-    fig, (ax_p, ax_q) = plt.subplots(2, 1, figsize=(9.5, 6), sharex=True)
-    for name, (colour, style) in zip(names, line_styles(len(names))):
-        k = result.probe_names.index(name)
-        kw = dict(color=colour, linestyle=style, label=name)
-        ax_p.plot(result.times, result.samples[:, k, 0] / MMHG, **kw)
-        ax_q.plot(result.times, result.samples[:, k, 1] * 1e6, **kw)
-    ax_p.set_ylabel("P [mmHg]")
-    ax_q.set_ylabel("Q [mL/s]")
-    ax_q.set_xlabel("t [s]")
-    shown = "" if len(names) == len(result.probe_names) else \
-        f"{len(names)} of {len(result.probe_names)} probes"
-    ax_p.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), title=shown or None,
-                title_fontsize="small")
-    ax_p.set_title(run_title(result, title))
-    fig.tight_layout()
-    save_png(fig, path, bbox_inches="tight")
 
 
 def plot_space_time(fields, path, title=None):
