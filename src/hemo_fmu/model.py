@@ -171,6 +171,7 @@ class Probe:
     name: str
     vessel: str
     position: float  # m from the proximal end
+    label: str | None = None  # what the figures call it (None: plots.labels chooses)
 
 
 @dataclass
@@ -216,7 +217,9 @@ class Model:
                 "vessels": [v.to_dict() for v in self.vessels],
                 "ports": [_port_dict(p) for p in self.ports],
                 "junctions": [_plain(j) for j in self.junctions],
-                "probes": [_plain(p) for p in self.probes],
+                # (a probe without a label is written as before: no "label" key)
+                "probes": [{k: v for k, v in _plain(p).items() if k != "label" or v is not None}
+                           for p in self.probes],
                 "stenoses": [_plain(s) for s in self.stenoses],
                 "run": _plain(self.run),
                 "source": None if self.source is None else str(self.source),

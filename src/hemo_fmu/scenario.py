@@ -276,9 +276,18 @@ def _read_port(source, table, k, vessels, base_dir, blood, allow):
     return port
 
 
+MAX_LABEL = 60  # characters of a probe's label (one legend line)
+
+
 def _read_probe(source, table, k, vessels):
-    r = _Reader(source, table, f"probes[{k}]", {"name", "vessel", "position", "fraction"})
+    r = _Reader(source, table, f"probes[{k}]", {"name", "vessel", "position", "fraction", "label"})
     name = r.string("name")
+    label = None
+    if r.has("label"):  # what the figures call the probe (default: plots.labels)
+        label = r.string("label")
+        if not label.strip() or len(label) > MAX_LABEL or any(ord(c) < 32 for c in label):
+            r.fail("label", f"{label!r} is not a label for a figure",
+                   f"give a short line of text (1 to {MAX_LABEL} characters), e.g. label = \"L. MCA\"")
     vessel = r.string("vessel")
     if vessel not in vessels:
         r.fail("vessel", f"unknown vessel {vessel!r}", f"use one of: {', '.join(vessels)}")
@@ -293,7 +302,7 @@ def _read_probe(source, table, k, vessels):
     if not -1e-12 <= z <= length * (1 + 1e-12):
         r.fail("position", f"{z} m is outside the vessel (length {length} m)",
                f"give a position in [0, {length}] m from the proximal end")
-    return Probe(name=name, vessel=vessel, position=min(max(z, 0.0), length))
+    return Probe(name=name, vessel=vessel, position=min(max(z, 0.0), length), label=label)
 
 
 def _read_run(source, table, allow):

@@ -3,7 +3,7 @@
 Wiring (commands.build_parser): ``from .cosim import add_subcommands; add_subcommands(sub)``;
 ``python -m hemo_fmu.cosim`` runs ``main`` (the two subcommands without the rest of the CLI).
 
-* ``hemo-fmu cosim SYSTEM.ssd --out DIR [--plot] [--quiet]``: run an SSP system;
+* ``hemo-fmu cosim SYSTEM.ssd --out DIR [--plot] [--record PATTERNS] [--quiet]``: run an SSP system;
 * ``hemo-fmu ssp NAME [-o OUT.ssd] [--fmu-dir DIR] [--build] [--cycles N] [--step H]
   [--algorithm jacobi|gauss-seidel] [--iterate] [--extrapolate]``: write the .ssd of a bundled
   system and its .ssp archive (the .ssd, the FMUs and one .ssv) beside the FMUs; ``--all``:
@@ -38,7 +38,8 @@ def _cosim(args):
         print(f"{system.system.name}: {check_experiment(system, args.system)}", file=sys.stderr, flush=True)
         bar = ProgressBar(system.system.name)
     try:
-        result = run_cosim(args.system, args.out, plot=args.plot, progress=bar, system=system)
+        result = run_cosim(args.system, args.out, plot=args.plot, progress=bar, system=system,
+                           record=getattr(args, "record", None))
     except CosimInterrupted as exc:
         print(f"hemo-fmu: interrupted at t = {exc.end_time:.6g} s; the results so far are in "
               f"{exc.out_dir} (summary.json status \"interrupted\")", file=sys.stderr)
@@ -124,7 +125,12 @@ def add_subcommands(sub, add=None):
     co.add_argument("--out", required=True, metavar="DIR",
                     help="output directory (results.csv, summary.json): new, empty, or a previous "
                          "`cosim` result (replaced); anything else is refused")
-    co.add_argument("--plot", action="store_true", help="also write results.png")
+    co.add_argument("--plot", action="store_true",
+                    help="also write results.png and, with the tree's probes recorded, probes.png")
+    co.add_argument("--record", action="append", metavar="PATTERNS",
+                    help="record only these <component>.<variable> glob patterns, comma-separated or "
+                         "repeated (e.g. 'tree.*.Q,heart.P_lv'); default: the connected outputs, the "
+                         ".ssd's Record extras and the tree's probes")
     co.add_argument("--quiet", action="store_true", help="no progress bar")
     co.set_defaults(func=cmd_cosim)
     ssp = add(sub, "ssp", "write the SSP .ssd and .ssp archive of a bundled co-simulation system")

@@ -9,7 +9,8 @@ earlier failed result).  The manifest ``.hemo-fmu-output`` records every file wr
 its size and sha256 (results.csv's prefix at each heartbeat while running):
 
 * ``results.csv``: ``t`` [s] and every connected output (plus the master's
-  ``Record`` extras), one column each named ``<component>.<variable>``, in
+  ``Record`` extras and the tree FMUs' probe outputs; ``record`` patterns choose
+  instead, cosim/record.py), one column each named ``<component>.<variable>``, in
   the FMUs' units (SI), full double precision.  The header is written first and
   rows are appended as they come, flushed at least every second of wall time
   and every 1000 rows, so a run that stops (or is killed) keeps what it computed.
@@ -24,7 +25,9 @@ its size and sha256 (results.csv's prefix at each heartbeat while running):
   "running" whose pid is gone belongs to a killed run.  Ctrl-C or SIGTERM ends
   the run at the next output point with status "interrupted".
 * ``fmu_logs/<component>.log``: the messages each FMU logged (only if any).
-* ``results.png`` with ``plot=True``: pressures [mmHg] and flows [mL/s].
+* ``results.png`` with ``plot=True``: pressures [mmHg] and flows [mL/s] of the system's
+  signals; ``probes.png`` (``probes_2.png``, ...) the tree's probes as ``hemo-fmu run``
+  draws them (named after their vessels, each row of flows on its own scale).
 """
 from __future__ import annotations
 
@@ -89,9 +92,12 @@ class _Writer:
     incoming row is kept (results.csv always has every row)."""
 
     def __init__(self, manifest, columns, n_rows, n_real, n_int, flush_every=1.0, flush_rows=1000,
-                 memory_budget=MEMORY_BUDGET, heartbeat=None):
+                 memory_budget=MEMORY_BUDGET, heartbeat=None, pick_real=None, pick_int=None):
         self.columns = columns
         self.n_real, self.n_int = n_real, n_int
+        # the recorded signals' slots in the master's buffers (None: the first n_real / n_int)
+        self.pick_real = slice(0, n_real) if pick_real is None else np.asarray(pick_real, dtype=np.intp)
+        self.pick_int = slice(0, n_int) if pick_int is None else np.asarray(pick_int, dtype=np.intp)
         row_bytes = 8 * (1 + max(n_real, 1)) + 4 * max(n_int, 1)
         capacity = max(16, min(n_rows, int(memory_budget // row_bytes)))
         self.t = np.full(capacity, np.nan)
@@ -118,7 +124,7 @@ class _Writer:
 
     def _keep(self, t, y_real, y_int):
         if self.fh is not None:
-            self.pending.append(np.concatenate(([t], y_real[:self.n_real], y_int[:self.n_int])))
+            self.pending.append(np.concatenate(([t], y_real[self.pick_real], y_int[self.pick_int])))
             if len(self.pending) >= self.flush_rows or _time.perf_counter() - self._last >= self.flush_every:
                 self.flush()
         seen, self.seen = self.seen, self.seen + 1
@@ -133,8 +139,10 @@ class _Writer:
                 return
         k = self.n
         self.t[k] = t
-        self.r[k] = y_real
-        self.i[k] = y_int
+        if self.n_real:
+            self.r[k] = y_real[self.pick_real]
+        if self.n_int:
+            self.i[k] = y_int[self.pick_int]
         self.n = k + 1
 
     @property
@@ -210,7 +218,7 @@ class CosimInterrupted(KeyboardInterrupt):
 
 
 def run_cosim(ssd_path, out_dir, plot=False, progress=None,
-              system: ValidatedSystem | None = None) -> CosimResult:
+              system: ValidatedSystem | None = None, record=None) -> CosimResult:
     """Run the SSP system ``ssd_path`` and write its results into ``out_dir`` (None: write nothing).
 
     Validation (every named SSPError) happens before any FMU is loaded or any file is
@@ -218,28 +226,32 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=None,
     (``complete: false``) are written.  ``progress``: None (or False) for none, or a
     ``hemo_fmu.progress.Progress``, called as ``progress(done, total, None)`` after every
     macro step (the command line passes its progress bar); this function prints nothing.
+    ``record``: glob patterns over ``<component>.<variable>`` choosing results.csv's columns
+    (None: the connected outputs, the Record extras and the tree FMUs' probes; record.py).
     """
     if out_dir is None:
-        return _run_cosim(ssd_path, None, plot, progress, system)
+        return _run_cosim(ssd_path, None, plot, progress, system, record)
     from ..outputs import check_output_dir, output_lock
     check_output_dir(out_dir, "cosim")
     with output_lock(out_dir, "hemo-fmu cosim"):  # one writer per output, for the whole run
-        return _run_cosim(ssd_path, out_dir, plot, progress, system)
+        return _run_cosim(ssd_path, out_dir, plot, progress, system, record)
 
 
-def _run_cosim(ssd_path, out_dir, plot, progress, system):
+def _run_cosim(ssd_path, out_dir, plot, progress, system, record=None):
+    from .record import choose_recording, with_recording
     from ..outputs import check_output_dir
     out = check_output_dir(out_dir, "cosim") if out_dir is not None else None
     vsys = system if system is not None else load_system(ssd_path)
     s = vsys.system
     check_experiment(vsys, ssd_path)
+    chosen = choose_recording(vsys, record, ssd_path)  # a pattern matching nothing: refused here
+    vsys = with_recording(vsys, chosen)  # (in order: the columns are the same on every run)
+    recorded = set(chosen)
     bar = checked_progress(progress, "run_cosim")
     master = Master(vsys)
     # recorded columns: reals first, then integers/booleans, in the order of the master's buffers
-    sig_r = sorted((g for g in master.signals if g.type == "Real"), key=lambda g: g.index)
-    sig_i = sorted((g for g in master.signals if g.type != "Real"), key=lambda g: g.index)
-    assert [g.index for g in sig_r] == list(range(len(sig_r)))
-    assert [g.index for g in sig_i] == list(range(len(sig_i)))
+    sig_r = sorted((g for g in master.signals if g.type == "Real" and g.name in recorded), key=lambda g: g.index)
+    sig_i = sorted((g for g in master.signals if g.type != "Real" and g.name in recorded), key=lambda g: g.index)
     columns = ["t"] + [g.name for g in sig_r] + [g.name for g in sig_i]
     n_steps = int(round((s.stop_time - s.start_time) / s.master.step_size))
     every = 1 if s.master.output_interval is None else int(round(s.master.output_interval / s.master.step_size))
@@ -250,7 +262,7 @@ def _run_cosim(ssd_path, out_dir, plot, progress, system):
         man = _fresh_manifest(out)
     try:
         result, status, error = _stream(vsys, ssd_path, master, columns, sig_r, sig_i, n_rows, out, man,
-                                        bar, plot)
+                                        bar, plot, record)
     except BaseException:  # an error of our own (a full disk, a bug): the earlier result comes back
         if previous is not None:
             _settle_previous(out, previous, "failed", None, sys.exc_info()[1])
@@ -262,11 +274,13 @@ def _run_cosim(ssd_path, out_dir, plot, progress, system):
     return result
 
 
-def _stream(vsys, ssd_path, master, columns, sig_r, sig_i, n_rows, out, man, bar, plot):
+def _stream(vsys, ssd_path, master, columns, sig_r, sig_i, n_rows, out, man, bar, plot, record=None):
     """Run the master, streaming the rows into ``man``'s folder; (result, status, error).
     Whatever escapes (a full disk, a bug) first rewrites summary.json as "failed" with the
     reason: a summary never stays "running" after an exit Python sees."""
-    summary = _summary_head(vsys, ssd_path, master, columns)
+    from .record import signal_labels
+    labels = signal_labels(vsys) if man is not None else {}  # (for the files' figures and readers)
+    summary = _summary_head(vsys, ssd_path, master, columns, record, labels)
     try:
         return _run_and_write(vsys, summary, master, columns, sig_r, sig_i, n_rows, out, man, bar, plot)
     except BaseException as exc:
@@ -303,7 +317,8 @@ def _run_and_write(vsys, summary, master, columns, sig_r, sig_i, n_rows, out, ma
             summary["end_time_s"] = master.t
             _write_summary(man, summary)
 
-    writer = _Writer(man, columns, n_rows, len(sig_r), len(sig_i), heartbeat=heartbeat)
+    writer = _Writer(man, columns, n_rows, len(sig_r), len(sig_i), heartbeat=heartbeat,
+                     pick_real=[g.index for g in sig_r], pick_int=[g.index for g in sig_i])
     _write_summary(man, summary)
     error = None
     status = "failed"
@@ -337,8 +352,8 @@ def _run_and_write(vsys, summary, master, columns, sig_r, sig_i, n_rows, out, ma
         _write_logs(man, logs)
         _write_summary(man, summary)
         if plot and data.shape[0] > 1:
-            from .plots import plot_results
-            man.expect("results.png")  # declared before matplotlib writes it
+            from .plots import figure_names, plot_results
+            man.expect(*figure_names(result))  # declared before matplotlib writes them
             plot_results(result, out / "results.png")
         man.finish()
     return result, status, error
@@ -419,8 +434,10 @@ def check_experiment(vsys, ssd_path) -> str:
             f"estimated {when}")
 
 
-def _summary_head(vsys, ssd_path, master, columns):
+def _summary_head(vsys, ssd_path, master, columns, record=None, labels=None):
+    from .record import parse_patterns
     s, ms = vsys.system, vsys.system.master
+    labels = labels or {}
     return {
         "system": s.name,
         "ssd": str(ssd_path) if ssd_path is not None else None,
@@ -450,6 +467,10 @@ def _summary_head(vsys, ssd_path, master, columns):
                                 "parameters_bound": len(c.parameter_values())}
                        for c in s.components},
         "signals": columns[1:],
+        # --record's patterns (None: the default set, cosim/record.py)
+        "record": parse_patterns(record) if record is not None else None,
+        # what the figures call the probe signals (the vessel, or the probe's name)
+        "signal_labels": {c: labels[c] for c in columns[1:] if c in labels},
         "wall_time_s": {},
         "units": "SI as the FMUs declare them (Pa, m^3/s, m^3, s); mmHg where named",
     }
