@@ -33,11 +33,12 @@ def test_cosim_reproduces_the_numba_era_run(name, fmu_dir, tmp_path):
     ssd = write_ssp(name, tmp_path / f"{name}.ssd", fmu_dir=fmu_dir)
     text = re.sub(r'stopTime="[^"]*"', f'stopTime="{STOP}"', Path(ssd).read_text())
     Path(ssd).write_text(text)
-    run_cosim(ssd, tmp_path / "out", progress=False)
-    with open(tmp_path / "out" / "results.csv") as f:
-        rows = list(csv.reader(f))
     with np.load(REFERENCE) as ref:
         columns, expected = list(ref[f"{name}/columns"]), ref[f"{name}/values"]
+    # the columns the numba era recorded (the default since also records the tree's probes)
+    run_cosim(ssd, tmp_path / "out", progress=False, record=[str(c) for c in columns[1:]])
+    with open(tmp_path / "out" / "results.csv") as f:
+        rows = list(csv.reader(f))
     assert rows[0] == columns
     got = np.array(rows[1:], dtype=float)
     scale = np.maximum(np.abs(got), np.abs(expected))

@@ -171,7 +171,7 @@ class Probe:
     name: str
     vessel: str
     position: float  # m from the proximal end
-    label: str | None = None  # what the figures call it (None: plots.labels chooses)
+    label: str | None = None  # what the figures call it (None: hemo_fmu.labels chooses)
 
 
 @dataclass

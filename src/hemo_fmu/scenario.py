@@ -283,7 +283,7 @@ def _read_probe(source, table, k, vessels):
     r = _Reader(source, table, f"probes[{k}]", {"name", "vessel", "position", "fraction", "label"})
     name = r.string("name")
     label = None
-    if r.has("label"):  # what the figures call the probe (default: plots.labels)
+    if r.has("label"):  # what the figures call the probe (default: hemo_fmu.labels)
         label = r.string("label")
         if not label.strip() or len(label) > MAX_LABEL or any(ord(c) < 32 for c in label):
             r.fail("label", f"{label!r} is not a label for a figure",

@@ -91,7 +91,7 @@ def signal_labels(vsys) -> dict:
     """{signal: label} for the probe outputs: ``tree.v23.P`` -> ``l_mca`` when the tree's
     model is known (the FMU's resources/hemo_fmu/model.json, or the scenario of the FMU's
     model name among the scenarios, when its probes are the FMU's); else the probe's name."""
-    from ..plots.labels import probe_labels
+    from ..labels import probe_labels  # (no matplotlib: cosim without --plot imports none)
     by_comp = {}
     for c, n, var in _outputs(vsys):
         m = PROBE_OUTPUT.match(var.description or "")

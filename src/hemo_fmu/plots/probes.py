@@ -118,7 +118,7 @@ def classic_layout(pages) -> bool:
 
 
 def plot_probes(result, path, title=None, chosen=None, labels=None, page=0):
-    """Page ``page`` of probes.png for a run (``labels``: plots.labels.probe_labels)."""
+    """Page ``page`` of probes.png for a run (``labels``: hemo_fmu.labels.probe_labels)."""
     traces = probe_traces(result, labels, chosen)
     pages, drawn = probe_pages(traces)
     head = run_title(result, title)
