@@ -222,7 +222,10 @@ def test_cosim_records_the_tree_probes_by_default_and_record_narrows(willis_ssd,
     model = load_scenario(SCEN / "fmu_circle_of_willis.toml")
     vs = _short(willis_ssd)
     before = list(vs.system.master.record)
-    r = run_cosim(None, tmp_path / "all", system=vs)
+    from hemo_fmu.systems.probe_models import tree_models
+    models = tree_models(vs)
+    assert list(models) == ["tree"]
+    r = run_cosim(None, tmp_path / "all", system=vs, tree_models=models)
     assert vs.system.master.record == before  # the caller's system is not changed
     for p in model.probes:
         assert f"tree.{p.name}.P" in r.columns and f"tree.{p.name}.Q" in r.columns
@@ -230,6 +233,9 @@ def test_cosim_records_the_tree_probes_by_default_and_record_narrows(willis_ssd,
     summary = json.loads((tmp_path / "all" / "summary.json").read_text())
     assert summary["record"] is None and summary["signal_labels"]["tree.v23.P"] == "l_mca"
 
+    run_cosim(None, tmp_path / "bare", system=_short(willis_ssd))  # no models: the probes' names
+    bare = json.loads((tmp_path / "bare" / "summary.json").read_text())["signal_labels"]
+    assert bare["tree.v23.P"] == "v23"
     r = run_cosim(None, None, system=_short(willis_ssd), record=["tree.v2*.Q", "heart.P_lv"])
     assert r.columns == ["t"] + [f"tree.v{k}.Q" for k in [2] + list(range(20, 30))] + ["heart.P_lv"]
     assert np.all(np.isfinite(r.data)) and r["tree.v2.Q"].max() > 0.0

@@ -38,8 +38,9 @@ def _cosim(args):
         print(f"{system.system.name}: {check_experiment(system, args.system)}", file=sys.stderr, flush=True)
         bar = ProgressBar(system.system.name)
     try:
+        from ..systems.probe_models import tree_models  # the probes named after their vessels
         result = run_cosim(args.system, args.out, plot=args.plot, progress=bar, system=system,
-                           record=getattr(args, "record", None))
+                           record=getattr(args, "record", None), tree_models=tree_models(system))
     except CosimInterrupted as exc:
         print(f"hemo-fmu: interrupted at t = {exc.end_time:.6g} s; the results so far are in "
               f"{exc.out_dir} (summary.json status \"interrupted\")", file=sys.stderr)

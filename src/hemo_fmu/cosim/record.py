@@ -15,7 +15,6 @@ import fnmatch
 import json
 import re
 import zipfile
-from pathlib import Path
 
 from .errors import MasterSettingsError
 
@@ -87,52 +86,41 @@ def with_recording(vsys, names):
 
 
 # ---------------------------------------------------------------------- labels
-def signal_labels(vsys) -> dict:
-    """{signal: label} for the probe outputs: ``tree.v23.P`` -> ``l_mca`` when the tree's
-    model is known (the FMU's resources/hemo_fmu/model.json, or the scenario of the FMU's
-    model name among the scenarios, when its probes are the FMU's); else the probe's name."""
-    from ..labels import probe_labels  # (no matplotlib: cosim without --plot imports none)
+def probe_names(vsys) -> dict:
+    """{component: {signal: probe name}} of the tree FMUs' probe outputs."""
     by_comp = {}
     for c, n, var in _outputs(vsys):
         m = PROBE_OUTPUT.match(var.description or "")
         if m:
             by_comp.setdefault(c, {})[f"{c}.{n}"] = m.group("probe")
+    return by_comp
+
+
+def signal_labels(vsys, models=None) -> dict:
+    """{signal: label} for the probe outputs: ``tree.v23.P`` -> ``l_mca`` when the tree's
+    Model is known and has exactly the FMU's probes (``models``: {component: Model}, the
+    command line's from the scenario of the FMU's model name, systems/probe_models.py; else
+    the FMU's resources/hemo_fmu/model.json, a pythonfmu tree's); else the probe's name."""
+    from ..labels import probe_labels  # (no matplotlib: cosim without --plot imports none)
     labels = {}
-    for comp, probes in by_comp.items():
-        model = _tree_model(vsys, comp, set(probes.values()))
-        names = probe_labels(model) if model is not None else {}
+    for comp, probes in probe_names(vsys).items():
+        names = {}
+        for model in ((models or {}).get(comp), _fmu_model(vsys, comp)):
+            if model is not None and {p.name for p in model.probes} == set(probes.values()):
+                names = probe_labels(model)
+                break
         labels.update({signal: names.get(probe, probe) for signal, probe in probes.items()})
     return labels
 
 
-def _tree_model(vsys, comp, probe_names):
-    """The component's tree Model if it can be found and has exactly these probes; else None."""
-    candidates = []
-    path = vsys.system.component(comp).path
+def _fmu_model(vsys, comp):
+    """The Model a tree FMU carries (pythonfmu: resources/hemo_fmu/model.json), or None."""
     try:
-        with zipfile.ZipFile(path) as z:
+        with zipfile.ZipFile(vsys.system.component(comp).path) as z:
             inner = "resources/hemo_fmu/model.json"
-            if inner in z.namelist():
-                candidates.append(("json", z.read(inner)))
-    except (OSError, zipfile.BadZipFile, TypeError, KeyError, AttributeError):
-        pass
-    name = getattr(vsys.descriptions.get(comp), "modelName", None)
-    if name and re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
-        from ..paths import bundled_scenarios_dir, scenarios_dir
-        for folder in (scenarios_dir(), bundled_scenarios_dir()):
-            candidates.append(("toml", Path(folder) / f"{name}.toml"))
-    for kind, what in candidates:
-        try:
-            if kind == "json":
-                from ..model import Model
-                model = Model.from_dict(json.loads(what))
-            elif Path(what).is_file():
-                from ..scenario import load_scenario
-                model = load_scenario(what)
-            else:
-                continue
-        except Exception:  # a figure's names are not worth a failed run: the probe's name then
-            continue
-        if {p.name for p in model.probes} == probe_names:
-            return model
-    return None
+            if inner not in z.namelist():
+                return None
+            from ..model import Model
+            return Model.from_dict(json.loads(z.read(inner)))
+    except Exception:  # a figure's names are not worth a failed run: the probe's name then
+        return None

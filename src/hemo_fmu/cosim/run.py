@@ -218,7 +218,7 @@ class CosimInterrupted(KeyboardInterrupt):
 
 
 def run_cosim(ssd_path, out_dir, plot=False, progress=None,
-              system: ValidatedSystem | None = None, record=None) -> CosimResult:
+              system: ValidatedSystem | None = None, record=None, tree_models=None) -> CosimResult:
     """Run the SSP system ``ssd_path`` and write its results into ``out_dir`` (None: write nothing).
 
     Validation (every named SSPError) happens before any FMU is loaded or any file is
@@ -228,16 +228,18 @@ def run_cosim(ssd_path, out_dir, plot=False, progress=None,
     macro step (the command line passes its progress bar); this function prints nothing.
     ``record``: glob patterns over ``<component>.<variable>`` choosing results.csv's columns
     (None: the connected outputs, the Record extras and the tree FMUs' probes; record.py).
+    ``tree_models``: {component: Model} naming the tree FMUs' probes after their vessels in
+    summary.json and the figures (the command line passes systems.probe_models.tree_models).
     """
     if out_dir is None:
-        return _run_cosim(ssd_path, None, plot, progress, system, record)
+        return _run_cosim(ssd_path, None, plot, progress, system, record, tree_models)
     from ..outputs import check_output_dir, output_lock
     check_output_dir(out_dir, "cosim")
     with output_lock(out_dir, "hemo-fmu cosim"):  # one writer per output, for the whole run
-        return _run_cosim(ssd_path, out_dir, plot, progress, system, record)
+        return _run_cosim(ssd_path, out_dir, plot, progress, system, record, tree_models)
 
 
-def _run_cosim(ssd_path, out_dir, plot, progress, system, record=None):
+def _run_cosim(ssd_path, out_dir, plot, progress, system, record=None, tree_models=None):
     from .record import choose_recording, with_recording
     from ..outputs import check_output_dir
     out = check_output_dir(out_dir, "cosim") if out_dir is not None else None
@@ -262,7 +264,7 @@ def _run_cosim(ssd_path, out_dir, plot, progress, system, record=None):
         man = _fresh_manifest(out)
     try:
         result, status, error = _stream(vsys, ssd_path, master, columns, sig_r, sig_i, n_rows, out, man,
-                                        bar, plot, record)
+                                        bar, plot, record, tree_models)
     except BaseException:  # an error of our own (a full disk, a bug): the earlier result comes back
         if previous is not None:
             _settle_previous(out, previous, "failed", None, sys.exc_info()[1])
@@ -274,12 +276,13 @@ def _run_cosim(ssd_path, out_dir, plot, progress, system, record=None):
     return result
 
 
-def _stream(vsys, ssd_path, master, columns, sig_r, sig_i, n_rows, out, man, bar, plot, record=None):
+def _stream(vsys, ssd_path, master, columns, sig_r, sig_i, n_rows, out, man, bar, plot, record=None,
+            tree_models=None):
     """Run the master, streaming the rows into ``man``'s folder; (result, status, error).
     Whatever escapes (a full disk, a bug) first rewrites summary.json as "failed" with the
     reason: a summary never stays "running" after an exit Python sees."""
     from .record import signal_labels
-    labels = signal_labels(vsys) if man is not None else {}  # (for the files' figures and readers)
+    labels = signal_labels(vsys, tree_models) if man is not None else {}  # (the files' figures, readers)
     summary = _summary_head(vsys, ssd_path, master, columns, record, labels)
     try:
         return _run_and_write(vsys, summary, master, columns, sig_r, sig_i, n_rows, out, man, bar, plot)
