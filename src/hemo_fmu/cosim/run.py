@@ -410,10 +410,12 @@ def _set_aside_previous(out: Path):
     return previous
 
 
-# Beyond this many macro steps a co-simulation is refused up front: at the ~100 us per FMU
-# and step measured for the bundled FMUs, 1e8 steps of 3 FMUs are about 8 hours.
+# Beyond this many macro steps a co-simulation is refused up front (1e8 steps of 3 FMUs are
+# over an hour at the rate below).  The rate is what one FMU's step costs the master with
+# the bundled native FMUs (cosim's closing line prints the loop's wall time); a pythonfmu
+# FMU costs several times more, so its estimate is low.
 MAX_MACRO_STEPS = 1e8
-SECONDS_PER_FMU_STEP = 1.0e-4
+SECONDS_PER_FMU_STEP = 1.5e-5
 
 
 def check_experiment(vsys, ssd_path) -> str:
