@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from support.fmus import native_fmus, python_fmus  # noqa: F401
+from support.fmus import ibif, native_fmus, python_fmus  # noqa: F401
 
 
 @pytest.fixture(scope="session", autouse=True)

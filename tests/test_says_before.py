@@ -54,17 +54,6 @@ def _before(lines, said, marker):
     return said_at[0]
 
 
-@pytest.fixture(scope="module")
-def ibif(tmp_path_factory):
-    root = tmp_path_factory.mktemp("fmus")
-    for args in (["build", "--all", "-o", root / "fmus"],
-                 ["ssp", "heart_aortic_bifurcation", "-o", root / "ibif.ssd", "--fmu-dir", root / "fmus"]):
-        done = subprocess.run(HEMO + [str(a) for a in args], cwd=root, capture_output=True, text=True,
-                              timeout=600)
-        assert done.returncode == 0, done.stderr
-    return root / "ibif.ssd"
-
-
 def test_build_all_says_what_it_builds_before_the_first_fmu(tmp_path):
     out = tmp_path / "fmus"
     lines = _spied(["hemo_fmu.fmu.build:build_heart"], ["build", "--all", "-o", out], tmp_path)

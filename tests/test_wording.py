@@ -136,17 +136,6 @@ def test_a_waveform_table_with_no_form_is_told_the_forms(tmp_path, capsys):
 
 
 # ---------------------------------------------------------------------- cosim's closing line
-@pytest.fixture(scope="module")
-def ibif(tmp_path_factory):
-    root = tmp_path_factory.mktemp("ibif")
-    for args in (["build", "--all", "-o", root / "fmus"],
-                 ["ssp", "heart_aortic_bifurcation", "-o", root / "ibif.ssd", "--fmu-dir", root / "fmus"]):
-        done = subprocess.run(HEMO + [str(a) for a in args], cwd=root, capture_output=True, text=True,
-                              timeout=600)
-        assert done.returncode == 0, done.stderr
-    return root / "ibif.ssd"
-
-
 def test_cosims_closing_line_gives_the_tree_inlets_pressures_of_the_last_cycle(ibif, tmp_path):
     out = tmp_path / "c"
     done = subprocess.run(HEMO + ["cosim", str(ibif), "--out", str(out), "--quiet"], cwd=tmp_path,

@@ -171,3 +171,19 @@ def run_in_process(scenario, T=1.6, h=1.0e-3, external_outlet=True, sample_every
         if (k + 1) % sample_every == 0:
             rows.append((v["root.P"], v["root.Q"], v["mid.P"], heart.P_lv))
     return np.array(rows)
+
+
+@pytest.fixture(scope="session")
+def ibif(tmp_path_factory):
+    """The bundled heart_aortic_bifurcation system as a user makes it with the command line:
+    hemo-fmu build --all, then hemo-fmu ssp ... --fmu-dir; the .ssd's path."""
+    import subprocess
+    import sys
+
+    root = tmp_path_factory.mktemp("ibif")
+    for args in (["build", "--all", "-o", root / "fmus"],
+                 ["ssp", "heart_aortic_bifurcation", "-o", root / "ibif.ssd", "--fmu-dir", root / "fmus"]):
+        done = subprocess.run([sys.executable, "-m", "hemo_fmu", *map(str, args)], cwd=root,
+                              capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stderr
+    return root / "ibif.ssd"
