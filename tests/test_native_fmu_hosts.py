@@ -104,17 +104,17 @@ def test_ecos_command_line_runs_a_bundled_system_like_hemo_cosim(ecos, system_fo
         assert np.max(np.abs(ecos_p - mine)) <= 5.0e-7 * (1 + 1e-9) + 1e-12 * np.max(np.abs(mine)), probe
 
 
-def test_ecos_survives_an_fmu_whose_python_packages_are_missing(ecos, system_folder, tmp_path):
-    if "native" in str(system_folder[0]):
-        pytest.skip("a native FMU needs no Python packages")
+def test_ecos_survives_an_fmu_whose_python_packages_are_missing(ecos, tmp_path):
     """The FMU records no site-packages and a libpython that does not exist, and its own copy
     of hemo_fmu is taken out: whatever Python the binary then finds (none, or one of this
     machine's), the slave cannot be imported; fmi2Instantiate fails with a message and the
     host lives on.  (With the code copy in place a Python with numpy alone can host the
     heart, so only the missing copy makes the failure certain on every machine.)"""
-    root, _ = system_folder
+    from hemo_fmu.fmu import build_heart
+
+    source = build_heart(tmp_path / "built" / "heart.fmu", python=True)  # a pythonfmu FMU
     fmu = tmp_path / "heart.fmu"
-    with zipfile.ZipFile(root / "resources" / "heart.fmu") as old, zipfile.ZipFile(fmu, "w") as new:
+    with zipfile.ZipFile(source) as old, zipfile.ZipFile(fmu, "w") as new:
         for info in old.infolist():
             if info.filename.startswith("resources/_hemo_fmu_"):
                 continue  # the FMU's own copy of the package
