@@ -293,13 +293,17 @@ def _stream(vsys, ssd_path, master, columns, sig_r, sig_i, n_rows, out, man, bar
 
 
 def _record_failure(man, summary, master, exc):
-    """summary.json as "failed" with ``exc`` as the reason, the folder's manifest complete
-    (a failed result, replaceable by the next run).  If the disk refuses even that, the
+    """summary.json as "failed" (a KeyboardInterrupt: "interrupted") with ``exc`` as the reason,
+    the folder's manifest complete (a failed result, replaceable by the next run).  If the disk refuses even that, the
     "running" summary is removed rather than left to say the run goes on."""
     if man is None:
         return
-    summary.update(status="failed", complete=False, end_time_s=master.t,
-                   error={"message": str(exc) or type(exc).__name__, "time_s": master.t})
+    # a Ctrl-C before the loop's own handler (while the FMUs are loaded) is an interruption
+    interrupted = isinstance(exc, KeyboardInterrupt)
+    message = str(exc) or (f"interrupted at t = {master.t:.6g} s, before the first step"
+                           if interrupted else type(exc).__name__)
+    summary.update(status="interrupted" if interrupted else "failed", complete=False,
+                   end_time_s=master.t, error={"message": message, "time_s": master.t})
     summary.pop("heartbeat", None)
     try:
         _write_summary(man, summary)
