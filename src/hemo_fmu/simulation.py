@@ -18,7 +18,8 @@ from .model import DISTAL, Model
 from .network import build_layout
 from .partition import task_groups, vessel_groups  # noqa: F401  (vessel_groups: the tests')
 from .integrators import cfl_fix, cfl_problem, integrator as _integrator
-from .core import CoreSimulation, pressure, vessel_volume, viscous_pressure, wave_speed
+from .core import CoreSimulation, pressure, vessel_volume, viscous_pressure
+from .failures import core_failure
 from .physics import areas_shifted, pressures as _pressures
 from .units import MMHG
 from .profiles import Linear, Profile
@@ -282,7 +283,7 @@ class Simulation:
             samples, fieldA, fieldQ, self._info)
         self._newton_res = self._core.newton_residual
         if status != K.OK:
-            raise self._error(status)
+            raise core_failure(self, status, MAX_STEPS_PER_CALL)
         self._last_fields = (fieldA, fieldQ)
         return samples
     def _core_simulation(self):
@@ -307,55 +308,6 @@ class Simulation:
                          n_groups=self._groups.shape[0] - 1)
             self._core = CoreSimulation(arrays, sizes)
         return self._core
-
-    def _speeds(self, i) -> str:
-        """'u = .. m/s, c = .. m/s, rho = .. kg/m^3' in cell i: which of them made u >= c."""
-        cp, A, rho = self.layout.cp, self.A[i], self.model.blood.rho
-        c = wave_speed(A, cp[K.C_BETA, i], rho, cp[K.C_M, i]) if A > 0 else float("nan")
-        return f"u = {self.Q[i] / A if A > 0 else float('nan'):.3g} m/s, c = {c:.3g} m/s, rho = {rho:g} kg/m^3"
-
-    def _error(self, status) -> SimulationError:
-        lay, info, t = self.layout, self._info, self.t
-        names = list(lay.vessel_index)
-        if status in (K.ERR_NONFINITE, K.ERR_SUPERSONIC):
-            i = int(info[0])
-            v = int(np.searchsorted(lay.vstart, i, side="right") - 1)
-            where = f"vessel {names[v]!r} at z = {lay.z_cells[i]:.4g} m (cell {i - lay.vstart[v]})"
-            if status == K.ERR_NONFINITE:
-                return SimulationError(
-                    f"the state turned NaN or its area non-positive in {where} at t = {t:.6g} s. "
-                    "Fix: lower run.cfl, refine the cells, or check that the inflow and port "
-                    "parameters are physiological (a vessel is collapsing).", t)
-            return SimulationError(
-                f"the flow became supersonic (|u| >= c) in {where} at t = {t:.6g} s "
-                f"({self._speeds(i)}). Fix: lower the inflow, or raise the wave speed c: raise "
-                "beta (or E, h) or widen the vessel; check blood.rho (c ~ 1/sqrt(rho)).", t)
-        if status == K.ERR_PORT:
-            e = int(info[0])
-            port = next((n for n, pe in lay.port_end.items() if pe == e), lay.end_label(e))
-            return SimulationError(
-                f"port {port!r} ({lay.end_label(e)}) has no subsonic solution at t = {t:.6g} s "
-                "(the prescribed flow or pressure cannot pass the outgoing characteristic). Fix: "
-                "lower the prescribed flow, raise the prescribed pressure, or stiffen the vessel.", t)
-        if status == K.ERR_JUNCTION:
-            nd = int(info[0])
-            ends = lay.node_end[lay.node_ptr[nd]:lay.node_ptr[nd + 1]]
-            vessels = ", ".join(lay.end_label(int(e)) for e in ends)
-            return SimulationError(
-                f"{'stenosis' if self._is_stenosis(nd) else 'junction'} {lay.node_names[nd]!r} "
-                f"(ends {vessels}) did not converge at "
-                f"t = {t:.6g} s: residual {self._newton_res:.3g} after {int(info[2])} Newton "
-                "iterations. Fix: check the vessels' areas and stiffness at this node, or lower "
-                "run.cfl.", t)
-        if status == K.ERR_ARGUMENT:  # hemo_advance refused its arguments: our bug, not the model's
-            return SimulationError(
-                f"the solver core refused its arguments at t = {t:.6g} s (integrator code "
-                f"{self._method.code}). This is a bug in hemo-fmu: please report it.", t)
-        return SimulationError(f"the run exceeded {MAX_STEPS_PER_CALL} steps in one call at t = {t:.6g} s")
-
-    def _is_stenosis(self, nd) -> bool:
-        lay = self.layout
-        return bool(lay.ep[P.E_STEN, lay.node_end[lay.node_ptr[nd]]] != 0.0)
 
     def _vessel(self, vessel_name) -> int:
         try:
