@@ -21,7 +21,7 @@ sys.modules["import_graph"] = import_graph
 _spec.loader.exec_module(import_graph)
 
 # physics, ports, stenosis -> core (the C solver through ctypes) -> network -> simulation, with the plain model
-CORE = {"physics", "ports", "stenosis", "core", "network", "partition", "simulation", "failures", "steady",
+CORE = {"physics", "ports", "stenosis", "core", "network", "partition", "simulation", "failures", "controller", "steady",
         "model", "profiles", "units", "rows", "integrators", "errors"}
 CLI = "hemo_fmu.cli"
 

@@ -19,7 +19,7 @@ import pytest
 
 from hemo_fmu import Simulation, load_scenario
 from hemo_fmu import manifest as mf
-from hemo_fmu import simulation as simulation_module
+from hemo_fmu import controller  # the run controller keeps the field budget
 from hemo_fmu.cli import main
 from hemo_fmu.cosim.run import _Writer
 from hemo_fmu.plots import choose_probes, line_styles, run_title
@@ -95,8 +95,8 @@ def test_a_transient_field_keeps_at_most_its_row_budget(monkeypatch):
     model = load_scenario(SINGLE)
     model.run.end_time = 0.05
     model.run.output_dt = 1e-4  # 501 samples
-    monkeypatch.setattr(simulation_module, "FIELD_ROWS", 40)
-    monkeypatch.setattr(simulation_module, "FIELD_CHUNK", 20000)  # 2500 cells: 8 rows a call
+    monkeypatch.setattr(controller, "FIELD_ROWS", 40)
+    monkeypatch.setattr(controller, "FIELD_CHUNK", 20000)  # 2500 cells: 8 rows a call
     result = Simulation(copy.deepcopy(model), record_vessel="vessel").run()
     f = result.fields
     keep = -(-501 // 40)
@@ -104,7 +104,7 @@ def test_a_transient_field_keeps_at_most_its_row_budget(monkeypatch):
     assert np.allclose(f["t"], np.arange(0, 501, keep) * 1e-4)
     assert result.samples.shape[0] == 501  # the probes keep every sample
     # the decimated field is the full field's rows: compare with a run that keeps them all
-    monkeypatch.setattr(simulation_module, "FIELD_ROWS", 10**6)
+    monkeypatch.setattr(controller, "FIELD_ROWS", 10**6)
     full = Simulation(copy.deepcopy(model), record_vessel="vessel").run().fields
     assert np.array_equal(f["A"], full["A"][::keep])
 

@@ -26,7 +26,7 @@ def __getattr__(name):
     elif name == "load_scenario":
         from .scenario import load_scenario as value
     elif name == "RunResult":
-        from .simulation import RunResult as value
+        from .controller import RunResult as value
     elif name == "Simulation":
         from .simulation import Simulation as value
     else:

@@ -17,7 +17,7 @@ from .checks import pressure_warning
 from .manifest import write_error
 from .outputs import check_output_dir, clean_leftovers, new_partial, output_lock, remove_ours, swap_in, writing
 from .units import MMHG
-from .simulation import QUANTITIES as SAMPLE_QUANTITIES, RunResult
+from .controller import QUANTITIES as SAMPLE_QUANTITIES, RunResult
 
 QUANTITIES = ("P", "Q", "A", "u")  # Pa, m^3/s, m^2, m/s
 P_ELASTIC = SAMPLE_QUANTITIES.index("P_elastic")

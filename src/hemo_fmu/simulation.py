@@ -1,77 +1,33 @@
-"""The run loop: state, time stepping to a time, probes, and the periodic-state loop.
+"""The simulation: a network's flat state, its ports and probes, and its advance to a time.
 
 ``Simulation`` owns the flat state of a network and advances it with the
 compiled solver core (native/core, through hemo_fmu.core).  Everything else (the CLI, the FMU wrapper, studies) drives
-this one class, so the monolithic and the co-simulated paths are one code.
+this one class, so the monolithic and the co-simulated paths are one code.  How long a run
+goes and what it reports (cycles to a periodic state, RunResult) is hemo_fmu.controller's;
+what a failed step means, in words, hemo_fmu.failures'.
 """
 from __future__ import annotations
-
-import time as _time
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import ports as P
 from . import rows as K  # the rows and status codes of the core's arrays
 from .errors import SimulationError
-from .model import DISTAL, Model
+from .model import Model
 from .network import build_layout
 from .partition import task_groups, vessel_groups  # noqa: F401  (vessel_groups: the tests')
 from .integrators import cfl_fix, cfl_problem, integrator as _integrator
 from .core import CoreSimulation, pressure, vessel_volume, viscous_pressure
+from .controller import RunResult, run
 from .failures import core_failure
-from .physics import areas_shifted, pressures as _pressures
-from .units import MMHG
 from .profiles import Linear, Profile
-from .steady import (SteadyStateNotConverged, balanced_capacitors, initial_state_kind,
-                     steady_state)
+from .steady import SteadyStateNotConverged, initial_state_kind, steady_state
 
 MAX_STEPS_PER_CALL = 50_000_000
-# the quantities of a probe sample, in the order of rows.SMP_*
-QUANTITIES = ("P", "Q", "A", "u", "P_elastic")
-# memory budget of a recorded space-time field (run --plot): at most FIELD_ROWS time rows are
-# kept, and one core call records at most FIELD_CHUNK values per quantity (2 x 8 B each),
-# so the field never holds more than 2 x 8 B x cells x FIELD_ROWS + 2 x 8 B x FIELD_CHUNK
-FIELD_ROWS = 2000
-FIELD_CHUNK = 4_000_000
-
-# A run from the mean state moves its capacitors between cycles only by more than this many
-# periodicity tolerances: a move costs a cycle (the verdict needs two free cycles), and one
-# smaller than the tolerance settles by itself (measured on cca, ibif, aortic bifurcation)
-MIN_CAPACITOR_MOVE_TOLERANCES = 1.0
-
 # What evolves (get_state copies these and the port inputs, nothing else): the cells, the
 # boundary states, AB2's last rates, the clock (rows.CLK_*), the volume through each end,
 # the ports' own state (rows.S_*)
 _STATE_ARRAYS = ("A", "Q", "UbA", "UbQ", "PhiA_prev", "PhiQ_prev", "clock", "vol", "pstate")
-
-
-@dataclass
-class RunResult:
-    """What a run produced: the probes over the reported window and how it got there."""
-    probe_names: list
-    times: np.ndarray  # s
-    # (n_times, n_probes, 5): P [Pa] (total: elastic + the wall's viscous part), Q [m^3/s],
-    # A [m^2], u [m/s], P_elastic [Pa] (rows.SMP_*)
-    samples: np.ndarray
-    cycles: int
-    converged: bool
-    cycle_difference_mmHg: float | None
-    wall_time: float
-    steps: int  # time steps of the whole run
-    steps_last_window: int  # time steps of the reported window (the last cycle)
-    window: float  # s, duration of the reported window
-    n_cells: int
-    periodic: bool
-    fields: dict = field(default_factory=dict)
-    interrupted: bool = False  # Ctrl-C / SIGTERM: the result holds what was complete
-    # (n_times, n_vessels, 5): the same quantities at every vessel's midpoint, in the model's
-    # vessel order (the points the cycle-to-cycle check reads; network.png colours by them)
-    vessel_samples: np.ndarray | None = None
-
-    def probe(self, name, quantity="P"):
-        k = self.probe_names.index(name)
-        return self.samples[:, k, QUANTITIES.index(quantity)]
 
 
 class Simulation:
@@ -273,7 +229,6 @@ class Simulation:
         nf = self._field_cells.shape[0]
         fieldA = np.zeros((n_samples if nf else 0, nf))
         fieldQ = np.zeros_like(fieldA)
-        lay = self.layout
         ctl = self.model.run
         if (ctl.threads, ctl.integrator, ctl.cfl) != (self._threads, self._method.name, self._cfl):
             self.check_controls()  # changed since the last call (FMU parameters, studies)
@@ -355,140 +310,10 @@ class Simulation:
 
     # ------------------------------------------------------------------ runs
     def run(self, max_cycles=None, progress=None) -> RunResult:
-        """Run the scenario: to a periodic state (cycles) or for run.end_time seconds.
+        """Run the scenario: to a periodic state (cycles) or for run.end_time seconds
+        (hemo_fmu.controller: the cycles, the capacitor balancing, the result).
 
         ``progress(done, total, difference_mmHg)`` is called after every cycle
         (or every 5 % of a transient run).
         """
-        if self.model.run.end_time is not None:
-            return self._run_transient(progress)
-        return self._run_periodic(max_cycles or self.model.run.max_cycles, progress)
-
-    def _run_transient(self, progress):
-        ctl = self.model.run
-        wall0, steps0 = _time.perf_counter(), self.steps
-        # samples on the output grid that lie within the run (end_time need not be on it)
-        n = int(np.floor(ctl.end_time / ctl.output_dt * (1.0 + 1e-12)))
-        # the recorded field is kept at most FIELD_ROWS rows (every k-th sample): a long run
-        # at a fine output_dt would otherwise hold n x cells doubles (24 GB measured)
-        keep = max(1, -(-(n + 1) // FIELD_ROWS))
-        n_chunks = max(min(20, n + 1), -(-(n + 1) * max(1, self._field_cells.shape[0]) // FIELD_CHUNK))
-        chunks = np.array_split(np.arange(n + 1), min(n_chunks, n + 1))
-        parts, fields, done_idx, interrupted = [], [], [], False
-        try:
-            for done, idx in enumerate(chunks, 1):
-                t_end = ctl.end_time if done == len(chunks) else idx[-1] * ctl.output_dt
-                part = self.advance(t_end, idx[0] * ctl.output_dt, ctl.output_dt, len(idx))
-                rows = (idx % keep) == 0
-                parts.append(part)
-                fields.append(tuple(f[rows] if f.shape[0] else f for f in self._last_fields))
-                done_idx.append(idx)
-                if progress:
-                    progress(done, len(chunks), None)
-        except KeyboardInterrupt:
-            if not parts:
-                raise
-            interrupted = True
-        self._last_fields = tuple(np.vstack([f[k] for f in fields]) for k in range(2))
-        idx = np.concatenate(done_idx)
-        self._field_times = idx[idx % keep == 0] * ctl.output_dt
-        result = self._result(idx * ctl.output_dt, np.vstack(parts), 1, True, None, wall0, steps0,
-                              self.steps - steps0)
-        result.interrupted = interrupted
-        return result
-
-    def _run_periodic(self, max_cycles, progress):
-        ctl = self.model.run
-        wall0, steps0 = _time.perf_counter(), self.steps
-        T = ctl.period
-        ns = max(2, int(round(T / ctl.output_dt)))
-        prev, diff, converged, moved = None, None, False, False
-        last = None  # the last complete cycle: (t0, samples, cycle, converged, diff, steps, fields)
-        try:
-            for cycle in range(1, max_cycles + 1):
-                t0, s0 = self.t, self.steps
-                volumes = self._volumes()
-                samples = self.advance(t0 + T, t0, T / ns, ns + 1)
-                pressure_mmHg = samples[:ns, :, 0] / MMHG  # probes and every vessel midpoint
-                if prev is not None:
-                    rmse = np.sqrt(np.mean((pressure_mmHg - prev) ** 2, axis=0))
-                    diff = float(np.max(rmse))
-                    # the verdict compares two cycles of free evolution: none with a correction
-                    # between them
-                    converged = diff < ctl.tolerance_mmHg and not moved
-                prev = pressure_mmHg
-                last = (t0, samples, cycle, converged, diff, self.steps - s0, self._last_fields)
-                if progress:
-                    progress(cycle, max_cycles, diff)
-                if converged:
-                    break
-                moved = self.initial == "mean" and self._balance_capacitors(volumes, T, cycle == 1)
-        except KeyboardInterrupt:
-            if last is None:
-                raise
-            t0, samples, cycle, converged, diff, steps_window, self._last_fields = last
-            result = self._result(t0 + np.arange(ns + 1) * (T / ns), samples, cycle, converged, diff,
-                                  wall0, steps0, steps_window)
-            result.interrupted = True
-            return result
-        times = t0 + np.arange(ns + 1) * (T / ns)
-        return self._result(times, samples, cycle, converged, diff, wall0, steps0, self.steps - s0)
-
-    def _volumes(self):
-        """Vessel volume, and the volume in / out through R2 of every Windkessel so far [m^3]."""
-        wks = [p.name for p in self.model.ports if p.kind == "windkessel"]
-        sgn = {p.name: (1.0 if p.end == DISTAL else -1.0) for p in self.model.ports}
-        return (self.vessel_volume(), {n: sgn[n] * self.port_volume(n) for n in wks},
-                {n: self.venous_volume(n) for n in wks})
-
-    def _balance_capacitors(self, before, T, first) -> bool:
-        """Between cycles: take the Windkessels' slow mode out (steady.balanced_capacitors),
-        capacitors and vessels together, the vessels by their quasi-static response: the
-        difference of the steady states with the capacitors held before and after the move.
-        Returns whether it moved them."""
-        v0, in0, out0 = before
-        if not in0:
-            return False
-        v1, in1, out1 = self._volumes()
-        now = {name: self.capacitor_pressure(name) for name in in0}
-        moved = balanced_capacitors(self.model, self.steady, now,
-                                    {n: in1[n] - in0[n] for n in in0},
-                                    {n: out1[n] - out0[n] for n in in0}, v1 - v0, T, first)
-        threshold = MIN_CAPACITOR_MOVE_TOLERANCES * self.model.run.tolerance_mmHg * MMHG
-        if max(abs(moved[n] - now[n]) for n in now) <= threshold:
-            return False
-        self._shift_state(steady_state(self.model, now), steady_state(self.model, moved))
-        for name, p_c in moved.items():
-            self.pstate[P.S_PC, self.layout.port_end[name]] = p_c
-        return True
-
-    def _shift_state(self, old, new):
-        """Add the difference of two steady states to the present one (pressures and flows)."""
-        cp, ep = self.layout.cp, self.layout.ep
-        self.A[:] = areas_shifted(self.A, new.P - old.P, cp[K.C_BETA], cp[K.C_M])
-        self.Q += new.Q - old.Q
-        self.UbA[:] = areas_shifted(self.UbA, new.P_end - old.P_end, ep[P.E_BETA], ep[P.E_M])
-        self.UbQ += new.Q_end - old.Q_end
-        self.pstate[P.S_QPREV] += new.Q_end - old.Q_end
-
-    def _fields(self, times):
-        if not self.record_vessel:
-            return {}
-        fieldA, fieldQ = self._last_fields
-        v = self.model.vessel(self.record_vessel)
-        z = self.layout.z_cells[self._field_cells]
-        cp = self.layout.cp[:, self._field_cells]
-        Pf = _pressures(fieldA, cp[K.C_BETA], cp[K.C_SQRTA0], cp[K.C_P0], cp[K.C_M])
-        t = getattr(self, "_field_times", None)
-        t = times[:fieldA.shape[0]] if t is None or len(t) != fieldA.shape[0] else t
-        return {"vessel": v.name, "z": z, "t": t, "A": fieldA, "Q": fieldQ, "P": Pf}
-
-    def _result(self, times, samples, cycles, converged, diff, wall0, steps0, steps_window):
-        n_user = len(self.probe_names)
-        span = times[-1] - times[0] if len(times) > 1 else 0.0
-        return RunResult(probe_names=self.probe_names, times=times, samples=samples[:, :n_user],
-                         cycles=cycles, converged=converged, cycle_difference_mmHg=diff,
-                         wall_time=_time.perf_counter() - wall0, steps=self.steps - steps0,
-                         steps_last_window=steps_window, window=span,
-                         n_cells=self.layout.n_cells, periodic=self.model.run.end_time is None,
-                         fields=self._fields(times), vessel_samples=samples[:, n_user:])
+        return run(self, max_cycles, progress)
