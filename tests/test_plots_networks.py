@@ -266,7 +266,8 @@ def test_cosim_plot_shows_the_cerebral_arteries(willis_ssd, tmp_path, capsys):
     assert main(["cosim", str(willis_ssd), "--out", str(narrow), "--record", "tree.v23.*",
                  "--record", "heart.P_lv", "--quiet"]) == 0
     with open(narrow / "results.csv") as fh:
-        assert next(csv.reader(fh)) == ["t", "tree.v23.P", "tree.v23.Q", "heart.P_lv"]
+        # every output of probe v23: P, Q and the elastic pressure P_elastic (fmus/README.md)
+        assert next(csv.reader(fh)) == ["t", "tree.v23.P", "tree.v23.Q", "tree.v23.P_elastic", "heart.P_lv"]
     capsys.readouterr()
     assert main(["cosim", str(willis_ssd), "--out", str(tmp_path / "bad"), "--record", "nope.*",
                  "--quiet"]) == 2
