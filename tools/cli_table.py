@@ -41,12 +41,26 @@ def _option(action) -> str:
     return flag if action.nargs == 0 else f"{flag} {_metavar(action)}"
 
 
+def _build_parser():
+    """hemo-fmu's parser: the installed package's, else (a bare checkout) the source tree's,
+    without leaving the source tree on sys.path (a process this runs in may start others,
+    which inherit sys.path and would import an uninstalled copy)."""
+    try:
+        from hemo_fmu.cli.commands import build_parser
+    except ImportError:
+        src = str(REPO / "src")
+        sys.path.insert(0, src)
+        try:
+            from hemo_fmu.cli.commands import build_parser
+        finally:
+            sys.path.remove(src)
+    return build_parser()
+
+
 def subparsers(parser=None) -> dict[str, argparse.ArgumentParser]:
     """{command name: its parser}, in the order the parser defines them."""
     if parser is None:
-        sys.path.insert(0, str(REPO / "src"))
-        from hemo_fmu.cli.commands import build_parser
-        parser = build_parser()
+        parser = _build_parser()
     for action in parser._actions:
         if isinstance(action, argparse._SubParsersAction):
             return dict(action.choices)
