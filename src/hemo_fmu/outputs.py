@@ -185,12 +185,21 @@ def remove_ours(folder: Path, kind=None) -> bool:
     return mf.remove(folder, data)
 
 
+def _killed_writer(out: Path, kind) -> bool:
+    """Is ``out`` a ``kind`` result still being written by a process that is dead?"""
+    if not out.is_dir():
+        return False
+    data, why = mf.ours(out, kind)
+    return data is not None and why is None and data.get("state") not in ("complete", "removing")
+
+
 def clean_leftovers(out, kind=None, report=None) -> list:
     """Remove what a killed run left beside ``out``: staging and set-aside folders whose
     manifest says they are ``kind`` results and whose owner is dead (a user's folder of the
     same name stays).  If a kill fell between renaming the old result aside and the new one
-    in, ``out`` is missing: the newest complete old result is put back first.  Returns one
-    line per action."""
+    in, ``out`` is missing: the newest complete old result is put back first; if it fell
+    while a new result streamed into ``out`` (cosim), the old one is put back too and the
+    partial one kept as ``out.failed``.  Returns one line per action."""
     out = Path(out)
     lines = []
     olds = [q for q in _siblings(out, "old") if mf.ours(q, kind)[1] is None]
@@ -198,6 +207,21 @@ def clean_leftovers(out, kind=None, report=None) -> list:
         os.replace(olds[-1], out)
         lines.append(f"restored the previous result in {out} (a run was killed while replacing it)")
         olds = olds[:-1]
+    elif olds and _killed_writer(out, kind):
+        # a run that streams into ``out`` (cosim) was killed: its partial result does not
+        # replace the complete one it set aside; it is kept beside it as ``out.failed``
+        failed = out.with_name(out.name + ".failed")
+        if not failed.exists() or remove_ours(failed, kind):
+            os.replace(out, failed)
+            kept = f"; the killed run's partial results are in {failed.name}"
+        else:
+            remove_ours(out, kind)
+            kept = ""
+        if not out.exists():
+            os.replace(olds[-1], out)
+            lines.append(f"restored the previous result in {out}: the run that was replacing it "
+                         f"was killed{kept}")
+            olds = olds[:-1]
     for q in _siblings(out, "partial") + olds:
         if remove_ours(q, kind):
             lines.append(f"removed {q.name}, left beside {out} by a run that was stopped")
