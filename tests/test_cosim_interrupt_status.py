@@ -7,7 +7,6 @@ import json
 import pytest
 
 import hemo_fmu.cosim.run as cosim_run
-from support.fmus import ibif  # noqa: F401
 
 
 def test_an_interrupt_before_the_first_step_is_recorded_as_such(ibif, tmp_path, monkeypatch):

@@ -4,7 +4,6 @@ page is touched; a foreign one fails with a raw OSError."""
 from __future__ import annotations
 
 import zipfile
-from pathlib import Path
 
 import pytest
 

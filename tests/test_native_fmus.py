@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import re
 import shutil
-import struct
 import subprocess
 import sys
 import zipfile
@@ -27,7 +26,7 @@ from hemo_fmu.fmu.native_build import BINARY_DIR, PLATFORMS
 from hemo_fmu.fmu.tree_unit import TreeUnit
 from hemo_fmu.scenario import load_scenario
 from support.fmu_host import FmuInstance
-from support.fmus import WK, fmus, write_scenario  # noqa: F401
+from support.fmus import WK, write_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 HEADERS = REPO / "native" / "fmi" / "headers"

@@ -175,8 +175,6 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
 }
 
 /* ------------------------------------------------------------------ values */
-#define CHUNK3 4096
-
 static fmi3Status get3(hemo_instance *inst, const char *fn, int type, const fmi3ValueReference vr[],
                        size_t n_vr, void *values, size_t n_values)
 {

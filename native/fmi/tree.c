@@ -13,8 +13,8 @@
 
 enum { SZ_CELLS, SZ_FACES, SZ_ENDS, SZ_VESSELS, SZ_NODES, SZ_TASKS, SZ_WAVEFORMS, SZ_PROBES,
        N_SIZES };
-/* the "controls" section */
-enum { CT_RHO, CT_DT_PER_CFL, CT_SECONDS_PER_CELL_STEP, CT_MAX_STEP_SECONDS, CT_MAX_STEPS,
+/* the "controls" section (blood.rho is a variable: its value is the one advanced with) */
+enum { CT_DT_PER_CFL, CT_SECONDS_PER_CELL_STEP, CT_MAX_STEP_SECONDS, CT_MAX_STEPS,
        CT_INTEGRATOR, N_CONTROLS };
 
 /* where a variable acts: the end-parameter row it is written to, or what it reads */

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import rows as K
 from ..cost import MAX_STEP_SECONDS, SECONDS_PER_CELL_STEP
 from ..integrators import integrator
 from ..partition import task_groups, vessel_groups
@@ -101,12 +100,11 @@ def tree_variables(unit: TreeUnit) -> list[NativeVar]:
 def tree_sections(unit: TreeUnit) -> dict:
     """The tree's own sections of the unit file (native/fmi/tree.c reads them)."""
     sim, lay = unit.sim, unit.sim.layout
-    model = unit.sim_model
     sim.reset()
     n_ends = lay.ep.shape[1]
     sizes = [lay.n_cells, lay.fp.shape[1], n_ends, lay.vn.shape[0], lay.node_ptr.shape[0] - 1,
              lay.task_node.shape[0], lay.wf_kind.shape[0], lay.probe_cells.shape[0]]
-    controls = [model.blood.rho, unit._dt_per_cfl, SECONDS_PER_CELL_STEP, MAX_STEP_SECONDS,
+    controls = [unit._dt_per_cfl, SECONDS_PER_CELL_STEP, MAX_STEP_SECONDS,
                 MAX_STEPS_PER_CALL, sim._method.code]
     # the vessel groups and boundary-task groups of every thread count (partition.py)
     group_ptr, groups_flat, tasks_flat = [0], [], []
